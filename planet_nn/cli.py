@@ -1,0 +1,69 @@
+"""``planet-nn`` command line: world | generate | train | evaluate | export | localise | demo.
+
+Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
+``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
+:class:`PlanetNNError` is printed as one line and exits 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from planet_nn.errors import PlanetNNError
+
+# subcommand -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "world": ("planet_nn.world.build", "make a world: DEM, orbital map of each zone, preview"),
+    "generate": ("planet_nn.data.generate", "render a LUNA-style dataset into shards"),
+    "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
+    "evaluate": ("planet_nn.evaluation", "Best-N evaluation of a model against baselines"),
+    "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
+    "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),
+    "demo": ("planet_nn.demo", "from nothing to a localised rover with the shipped model"),
+}
+
+
+def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
+    """The parser; only the ``selected`` subcommand's module is imported (torch is slow)."""
+    parser = argparse.ArgumentParser(prog="planet-nn", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module_name, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module_name)
+        if name != selected:
+            continue
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise
+            p.set_defaults(_missing=True)
+            continue
+        module.add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    selected = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(selected)
+    args = parser.parse_args(argv)
+    if getattr(args, "_missing", False):
+        print(
+            f"error: the '{args.command}' command is not available in this build", file=sys.stderr
+        )
+        return 2
+    try:
+        return int(importlib.import_module(args._module).run(args) or 0)
+    except PlanetNNError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

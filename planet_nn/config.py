@@ -1,0 +1,229 @@
+"""Dataclass configs loaded from YAML, with ``key=value`` command-line overrides.
+
+Each room defines its own config dataclasses (``planet_nn/world/config.py`` and so on),
+with a default and a comment on every field. This module turns YAML into them:
+
+- an unknown or mistyped key is a :class:`ConfigError` naming the key, the file and the
+  nearest valid key;
+- a value of the wrong type is an error naming the key and the expected type;
+- a dataclass may check its own ranges in ``__post_init__`` with :func:`require`;
+- :func:`save_config` writes the resolved config beside an output, atomically.
+
+Degrees appear only in YAML (field names end in ``_deg``); code converts to radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import os
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from planet_nn.errors import ConfigError
+from planet_nn.fileio import atomic_open
+
+T = TypeVar("T")
+
+
+def require(condition: bool, message: str) -> None:
+    """Raise :class:`ConfigError` with ``message`` unless ``condition`` holds."""
+    if not condition:
+        raise ConfigError(message)
+
+
+def load_config(cls: type[T], path: str | os.PathLike | None, overrides: Iterable[str] = ()) -> T:
+    """Build ``cls`` from a YAML file (or from defaults when ``path`` is None) plus overrides.
+
+    ``overrides`` are strings like ``"train.epochs=3"``; the value is parsed as YAML.
+    """
+    source = str(path) if path is not None else "<defaults>"
+    data: dict[str, Any] = {}
+    if path is not None:
+        data = read_yaml(path)
+    for item in overrides:
+        keys, value = parse_override(item)
+        _set_dotted(cls, data, keys, value, source=f"override {item!r}")
+    return from_dict(cls, data, source=source)
+
+
+def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a YAML mapping; a missing file, bad syntax or a non-mapping is a ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {path} does not exist; check the path")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise ConfigError(f"{where}: malformed YAML ({problem}); fix the syntax") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{path}: expected a mapping of keys at the top, got {type(data).__name__}"
+        )
+    return data
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """Split ``"a.b.c=value"`` into (["a", "b", "c"], parsed value)."""
+    if "=" not in item:
+        raise ConfigError(f"override {item!r} must look like key=value, e.g. train.epochs=3")
+    key, raw = item.split("=", 1)
+    keys = [k for k in key.strip().split(".")]
+    if not all(keys):
+        raise ConfigError(f"override {item!r} has an empty key part")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    return keys, value
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any], source: str = "<dict>", prefix: str = "") -> T:
+    """Recursively build dataclass ``cls`` from a mapping, checking keys and types."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: {prefix or 'config'} must be a mapping, got {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for key, value in data.items():
+        if key not in fields:
+            raise ConfigError(_unknown_key_message(source, prefix, key, fields))
+        kwargs[key] = _coerce(hints[key], value, source, f"{prefix}{key}")
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """A dataclass config as plain Python (lists for tuples), ready for YAML or JSON."""
+    return json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+
+
+def save_config(cfg: Any, path: str | os.PathLike) -> Path:
+    """Write the resolved config as YAML to ``path``, atomically."""
+    with atomic_open(path, "w") as f:
+        yaml.safe_dump(to_dict(cfg), f, sort_keys=False)
+    return Path(path)
+
+
+def config_hash(cfg: Any, exclude: Iterable[str] = ()) -> str:
+    """A short sha256 of the config's canonical JSON; top-level keys in ``exclude`` skipped."""
+    d = to_dict(cfg)
+    for key in exclude:
+        d.pop(key, None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ----------------------------------------------------------------------------- internals
+
+
+def _unknown_key_message(source: str, prefix: str, key: str, fields: Mapping[str, Any]) -> str:
+    near = difflib.get_close_matches(str(key), list(fields), n=1, cutoff=0.5)
+    hint = f"; did you mean '{prefix}{near[0]}'?" if near else f"; valid keys: {', '.join(fields)}"
+    return f"{source}: unknown key '{prefix}{key}'{hint}"
+
+
+def _set_dotted(cls: type, data: dict, keys: list[str], value: Any, source: str) -> None:
+    """Set ``data[k0][k1]... = value``, checking each key against the dataclass fields."""
+    node, node_cls, prefix = data, cls, ""
+    for i, key in enumerate(keys):
+        last = i == len(keys) - 1
+        if node_cls is not None and dataclasses.is_dataclass(node_cls):
+            fields = {f.name: f for f in dataclasses.fields(node_cls)}
+            if key not in fields:
+                raise ConfigError(_unknown_key_message(source, prefix, key, fields))
+            hint = typing.get_type_hints(node_cls)[key]
+            node_cls = _dataclass_in(hint)
+        else:
+            node_cls = None
+        if last:
+            node[key] = value
+        else:
+            child = node.get(key)
+            if not isinstance(child, dict):
+                child = {}
+                node[key] = child
+            node = child
+        prefix += f"{key}."
+
+
+def _dataclass_in(hint: Any) -> type | None:
+    if dataclasses.is_dataclass(hint):
+        return hint
+    for arg in typing.get_args(hint):
+        if dataclasses.is_dataclass(arg):
+            return arg
+    return None
+
+
+def _coerce(hint: Any, value: Any, source: str, key: str) -> Any:
+    """Check ``value`` against type ``hint``; convert lists to tuples and ints to floats."""
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if hint is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(arg, value, source, key)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if errors else f"{source}: {key} has an invalid value")
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, value or {}, source, prefix=f"{key}.")
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"{source}: {key} must be one of {list(args)}, got {value!r}")
+        return value
+    if origin in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{source}: {key} must be a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise ConfigError(f"{source}: {key} must have {len(args)} items, got {value!r}")
+            return tuple(
+                _coerce(a, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value))
+            )
+        item = args[0] if args else Any
+        items = [_coerce(item, v, source, f"{key}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{source}: {key} must be a mapping, got {value!r}")
+        vt = args[1] if args else Any
+        return {str(k): _coerce(vt, v, source, f"{key}.{k}") for k, v in value.items()}
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{source}: {key} must be true or false, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{source}: {key} must be a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{source}: {key} must be an integer, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: {key} must be a string, got {value!r}")
+        return value
+    return value

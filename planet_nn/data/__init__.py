@@ -1,0 +1,1 @@
+"""Datasets: shard generation with a manifest, pair samplers and torch datasets."""

@@ -1,0 +1,1 @@
+"""ONNX export of the query tower, map tower and factorised head."""

@@ -1,0 +1,1 @@
+"""Geometry: map georeferencing and the reprojection of rover views onto the ground."""

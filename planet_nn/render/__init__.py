@@ -1,0 +1,1 @@
+"""Rendering: cameras, lunar photometry, orbital images and rover-camera views."""

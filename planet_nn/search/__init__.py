@@ -1,0 +1,1 @@
+"""Localisation search: candidate grids, the map index, sliding-window and hybrid search."""

@@ -1,0 +1,1 @@
+"""The plain training loop, checkpoints and distributed set-up."""

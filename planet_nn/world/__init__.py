@@ -1,0 +1,1 @@
+"""The virtual Moon's terrain: craters, rocks, regolith, albedo, zones and the twin world."""
