@@ -51,9 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser(selected)
     args = parser.parse_args(argv)
     if getattr(args, "_missing", False):
-        print(
-            f"error: the '{args.command}' command is not available in this build", file=sys.stderr
-        )
+        print(f"error: the '{args.command}' command is not available in this build", file=sys.stderr)
         return 2
     try:
         return int(importlib.import_module(args._module).run(args) or 0)

@@ -69,9 +69,7 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ConfigError(
-            f"{path}: expected a mapping of keys at the top, got {type(data).__name__}"
-        )
+        raise ConfigError(f"{path}: expected a mapping of keys at the top, got {type(data).__name__}")
     return data
 
 
@@ -200,7 +198,7 @@ def _coerce(hint: Any, value: Any, source: str, key: str) -> Any:
             if len(value) != len(args):
                 raise ConfigError(f"{source}: {key} must have {len(args)} items, got {value!r}")
             return tuple(
-                _coerce(a, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value))
+                _coerce(a, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
             )
         item = args[0] if args else Any
         items = [_coerce(item, v, source, f"{key}[{i}]") for i, v in enumerate(value)]

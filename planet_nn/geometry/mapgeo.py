@@ -31,9 +31,7 @@ class MapGeo:
         if not self.res_m > 0:
             raise InputError(f"map pixel size must be positive, got res_m={self.res_m}")
         if self.width_px < 1 or self.height_px < 1:
-            raise InputError(
-                f"map must have at least one pixel, got {self.height_px}x{self.width_px}"
-            )
+            raise InputError(f"map must have at least one pixel, got {self.height_px}x{self.width_px}")
 
     @property
     def x_max_m(self) -> float:

@@ -43,9 +43,7 @@ class Raster:
         return self.height_m.device
 
     def to(self, device: torch.device | str) -> Raster:
-        return dataclasses.replace(
-            self, height_m=self.height_m.to(device), albedo=self.albedo.to(device)
-        )
+        return dataclasses.replace(self, height_m=self.height_m.to(device), albedo=self.albedo.to(device))
 
     def contains(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """Boolean mask of points inside the raster's footprint."""
@@ -106,8 +104,6 @@ def sample_grid(field: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: torch.Tens
     gx = 2.0 * (x - geo.x_min_m) / (geo.width_px * geo.res_m) - 1.0
     gy = 2.0 * (geo.y_max_m - y) / (geo.height_px * geo.res_m) - 1.0
     grid = torch.stack([gx, gy], dim=-1).reshape(1, 1, -1, 2).to(grid_field.dtype)
-    out = F.grid_sample(
-        grid_field, grid, mode="bilinear", padding_mode="border", align_corners=False
-    )
+    out = F.grid_sample(grid_field, grid, mode="bilinear", padding_mode="border", align_corners=False)
     out = out.reshape(out.shape[1], *x.shape)
     return out[0] if squeeze else out
