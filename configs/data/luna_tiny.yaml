@@ -1,0 +1,26 @@
+# LUNA-style dataset on the tiny world, sized for 2 CPU cores (a few minutes).
+# Thesis proportions are in luna.yaml; here the small zones get more than their share so
+# validation and testing have enough locations to mean something.
+seed: 0
+world: configs/world/tiny.yaml     # world config (zones train / val / test)
+world_overrides: []
+rig: configs/rig/tiny.yaml         # 4 views, 256 x 144 px, 90 x 50.6 deg, 2 m mast, 15 deg down
+zones:
+  train: 1500
+  val: 200
+  test: 200
+shard_size: 50                     # locations per shard file
+square_m: 50.0                     # top-down and orbital crop side, metres
+image_px: 224                      # 0.223 m/px, the thesis's v0 input
+orbital_margin_m: 50.0
+location_margin_m: 25.0            # the whole 50 m square stays inside the zone
+random_yaw: true
+twin_dem_res_m: 1.0                # orbital DTM resolution (thesis: 1 m/px)
+twin_supersample: 2
+twin_far_margin_m: 300.0
+twin_far_res_m: 1.0
+twin_batch: 16
+render: {}
+artefacts: {}
+reproject: {}
+device: cpu

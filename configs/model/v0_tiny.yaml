@@ -1,0 +1,38 @@
+# v0 MatchNet (thesis 4.3, PLaNNet), tiny: trains in minutes on 2 CPU cores.
+# python train.py --config configs/model/v0_tiny.yaml --out runs/v0_tiny [data.root=DATA]
+seed: 0
+model:                       # recommended block: planet_nn.models.config.PRESETS["v0_tiny"]
+  name: matchnet
+  depth: 18
+  width: 0.25
+  in_channels: 1
+  input_hw: [64, 64]         # 50 m square at 0.78 m/px (the dataset's 224 px squares are resized)
+  head_dim: 64
+train:
+  steps: 600
+  batch_size: 32
+  lr: 2.0e-3
+  min_lr: 1.0e-5
+  warmup_steps: 50
+  weight_decay: 0.05
+  grad_clip: 1.0
+  amp: none                  # bf16 + channels_last is faster on this CPU; see the bench
+  channels_last: false
+  device: cpu
+  val_every: 100
+  val_batch_size: 64
+  ckpt_every: 100
+  log_every: 10
+  best_metric: auc
+data:
+  root: data/luna_tiny       # `planet-nn generate --config configs/data/luna_tiny.yaml --out data/luna_tiny`
+  train_zone: train
+  val_zone: val
+  max_val_pairs: 400
+  pairs:
+    positive_fraction: 0.5   # thesis: 50% exact matches, 50% non-overlapping random squares
+    near_fraction: 0.0
+    lookalike_fraction: 0.0
+    pairs_per_location: 1
+  augment:
+    enabled: true

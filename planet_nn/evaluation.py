@@ -1,0 +1,393 @@
+"""``planet-nn evaluate``: the thesis's Best-N protocol (4.3.2.2) for a model and the baselines.
+
+For every region of the config (default: a 300 m sub-region and the whole test zone), the
+candidates are the 50 m windows every 5 m of the zone's orbital map; the queries are test
+locations whose true window lies in the region, each given as its top-down reprojection
+(v0). The model ranks all candidates through a map index (one query forward + one small
+product); SAD, SSD, NCC and random through OpenCV loops. Writes::
+
+    OUT/config.yaml          the resolved EvalConfig
+    OUT/results.json         metrics per region and method (see planet_nn.metrics.summarise)
+    OUT/best_n.png           Best N against d, shaded spread, one panel per region (fig. 4.10)
+    OUT/overlay_<region>.png query, truth and top N on the map for a few queries (fig. 4.9)
+    OUT/heatmap_<region>.png the first query's score map
+    OUT/index/<region>_model.npz  the map index (reused while model, map and grid match)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.config import load_config, save_config, to_dict
+from planet_nn.errors import DataError, InputError
+from planet_nn.fileio import write_json_atomic
+from planet_nn.search.config import EvalConfig, RegionConfig
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", required=True, help="evaluation YAML, e.g. configs/search/eval_tiny.yaml")
+    parser.add_argument("--checkpoint", help="training checkpoint (.pt) of the model to evaluate")
+    parser.add_argument("--onnx", help="folder of an exported ONNX model (instead of --checkpoint)")
+    parser.add_argument("--out", help="output folder (overrides the config's out)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "overrides", nargs="*", help="config overrides key=value, e.g. regions[0].num_queries=5"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = list(args.overrides)
+    if args.out:
+        overrides.append(f"out={args.out}")
+    cfg = load_config(EvalConfig, args.config, overrides)
+    if args.checkpoint and args.onnx:
+        raise InputError("give either --checkpoint or --onnx, not both")
+    scorer = None
+    if "model" in cfg.methods:
+        if args.checkpoint:
+            scorer = load_checkpoint_scorer(args.checkpoint)
+        elif args.onnx:
+            scorer = load_onnx_scorer(args.onnx)
+        else:
+            raise InputError(
+                "methods include 'model': pass --checkpoint CKPT or --onnx DIR, "
+                "or evaluate the baselines only with methods=[sad,ssd,ncc,random]"
+            )
+    evaluate(cfg, scorer=scorer, progress=not args.quiet)
+    return 0
+
+
+# ----------------------------------------------------------------------------- scorers
+
+
+def load_checkpoint_scorer(path: str | Path) -> Any:
+    """The model of a training checkpoint (M2's format, ``planet_nn.train.checkpoint``), in eval mode."""
+    from planet_nn.train.checkpoint import load_model_from_checkpoint
+
+    model, _ = load_model_from_checkpoint(path)
+    return model
+
+
+class _NumpyScorerAdapter:
+    """Presents a numpy-in/numpy-out scorer (the ONNX runtime) with the torch Siamese API."""
+
+    def __init__(self, inner: Any, fingerprint: str) -> None:
+        self.inner, self._fingerprint = inner, fingerprint
+        self.input_hw = tuple(getattr(inner, "input_hw", ()) or ())
+        self.in_channels = int(getattr(inner, "in_channels", 1))
+
+    def fingerprint(self) -> str:
+        return self._fingerprint
+
+    def _call(self, name: str, *arrays):
+        import torch
+
+        out = getattr(self.inner, name)(
+            *(a.detach().cpu().numpy() if hasattr(a, "detach") else a for a in arrays)
+        )
+        return torch.as_tensor(np.asarray(out))
+
+    def encode_query(self, q):
+        return self._call("encode_query", q)
+
+    def encode_map(self, m):
+        return self._call("encode_map", m)
+
+    def project_map(self, f):
+        return self._call("project_map", f)
+
+    def score_projected(self, fq, p):
+        return self._call("score_projected", fq, p)
+
+    def offset_projected(self, fq, p):
+        return self._call("offset_projected", fq, p)
+
+
+def load_onnx_scorer(folder: str | Path) -> Any:
+    """M1's ``planet_nn.runtime.onnx_scorer.OnnxScorer`` (numpy) behind the torch API."""
+    try:
+        from planet_nn.runtime.onnx_scorer import OnnxScorer
+    except ModuleNotFoundError:
+        raise InputError(
+            "--onnx needs planet_nn.runtime.onnx_scorer, which this build lacks; use --checkpoint"
+        ) from None
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"ONNX model folder {folder} does not exist")
+    inner = OnnxScorer(folder)
+    return _NumpyScorerAdapter(inner, inner.fingerprint())
+
+
+def _model_input_px(scorer: Any, default: int) -> int:
+    cfg = getattr(scorer, "cfg", None)
+    hw = tuple(getattr(cfg, "input_hw", ()) or getattr(scorer, "input_hw", ()) or ())
+    if hw and hw[0] != hw[1]:
+        raise InputError(f"v0 evaluation needs a square model input, the model takes {hw}")
+    if getattr(cfg, "in_channels", getattr(scorer, "in_channels", 1)) != 1:
+        raise InputError("v0 evaluation feeds one grey top-down image; this model takes 4 views (v1)")
+    return int(hw[0]) if hw else default
+
+
+# ----------------------------------------------------------------------------- protocol
+
+
+def zone_region(geo: Any, margin_m: float) -> tuple[float, float, float, float]:
+    """The zone proper: the orbital map's bounds less its margin."""
+    x0, y0, x1, y1 = geo.bounds
+    return (x0 + margin_m, y0 + margin_m, x1 - margin_m, y1 - margin_m)
+
+
+def region_bounds(zone_bounds: tuple[float, float, float, float], size_m: float | None):
+    """A square of ``size_m`` centred on the zone (the zone itself for None)."""
+    if size_m is None:
+        return zone_bounds
+    x0, y0, x1, y1 = zone_bounds
+    if size_m > min(x1 - x0, y1 - y0) + 1e-6:
+        raise InputError(
+            f"sub-region of {size_m:g} m does not fit the {x1 - x0:.0f} m x {y1 - y0:.0f} m zone; "
+            "lower regions[].size_m or use null for the whole zone"
+        )
+    cx, cy, h = (x0 + x1) / 2, (y0 + y1) / 2, size_m / 2
+    return (cx - h, cy - h, cx + h, cy + h)
+
+
+def select_queries(xy_m: np.ndarray, bounds, window_m: float, count: int, seed: int) -> np.ndarray:
+    """Up to ``count`` location numbers whose true window lies inside ``bounds``, seeded, sorted."""
+    x0, y0, x1, y1 = bounds
+    h = window_m / 2
+    inside = np.flatnonzero(
+        (xy_m[:, 0] - h >= x0) & (xy_m[:, 0] + h <= x1) & (xy_m[:, 1] - h >= y0) & (xy_m[:, 1] + h <= y1)
+    )
+    if len(inside) == 0:
+        raise DataError(
+            f"no test location's {window_m:g} m window lies in the region {bounds}; use a larger region"
+        )
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(inside, size=min(count, len(inside)), replace=False))
+
+
+def _dataset_margin(cfg: EvalConfig) -> float:
+    if cfg.zone_margin_m is not None:
+        return cfg.zone_margin_m
+    import yaml
+
+    path = Path(cfg.dataset) / "config.yaml"
+    data = yaml.safe_load(path.read_text()) if path.is_file() else {}
+    return float((data or {}).get("orbital_margin_m", 0.0))
+
+
+def evaluate(cfg: EvalConfig, scorer: Any = None, zone: Any = None, progress: bool = True) -> dict:
+    """Run the protocol and write the outputs; returns the results dict (also in results.json).
+
+    ``zone`` is a :class:`ZoneArrays`; by default the config's dataset zone is loaded.
+    """
+    if zone is None:
+        from planet_nn.data.shards import load_zone
+
+        zone = load_zone(cfg.dataset, cfg.zone)
+    if "model" in cfg.methods and scorer is None:
+        raise InputError("methods include 'model' but no model was given")
+    if abs(zone.square_m - cfg.grid.window_m) > 1e-6:
+        raise InputError(
+            f"the dataset's queries cover {zone.square_m:g} m but grid.window_m is "
+            f"{cfg.grid.window_m:g}; make them equal"
+        )
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, out / "config.yaml")
+    input_px = _model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
+    zone_bounds = zone_region(zone.orbital_geo, _dataset_margin(cfg))
+    results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
+    panels = []
+    for region in cfg.regions:
+        res, panel = _evaluate_region(cfg, region, zone, zone_bounds, scorer, input_px, out, progress)
+        results["regions"][region.name] = res
+        panels.append(panel)
+    from planet_nn.viz import plot_best_n
+
+    plot_best_n(panels, out / "best_n.png", title=f"Best N within distance d — zone {zone.zone}")
+    write_json_atomic(out / "results.json", results)
+    print(format_table(results))
+    print(f"wrote {out / 'results.json'} and figures in {out}")
+    return results
+
+
+def _evaluate_region(
+    cfg, region: RegionConfig, zone, zone_bounds, scorer, input_px: int, out: Path, progress: bool
+):
+    from tqdm import tqdm
+
+    from planet_nn.metrics import best_n_batch, summarise, top1_error
+    from planet_nn.search.baselines import opencv_scores
+    from planet_nn.search.grid import make_grid
+    from planet_nn.search.sliding import rank, select_top
+
+    bounds = region_bounds(zone_bounds, region.size_m)
+    grid = make_grid(zone.orbital_geo, cfg.grid.window_m, region.step_m or cfg.grid.step_m, bounds)
+    cand_xy = grid.xy_m
+    queries = select_queries(zone.xy_m, grid.region, cfg.grid.window_m, region.num_queries, cfg.seed)
+    truth = zone.xy_m[queries]
+    scores: dict[str, np.ndarray] = {}
+    seconds: dict[str, list[float]] = {}
+    if "model" in cfg.methods:
+        index = _model_index(cfg, region, zone, grid, scorer, input_px, out, progress)
+        scores["model"], seconds["model"] = _model_scores(
+            cfg, scorer, index, zone, queries, input_px, progress
+        )
+    for method in [m for m in cfg.methods if m != "model"]:
+        rows, times = [], []
+        for k, q in enumerate(tqdm(queries, desc=f"{region.name} {method}", disable=not progress)):
+            t0 = time.perf_counter()
+            rows.append(opencv_scores(method, zone.topdown[q], zone.orbital_map, grid, seed=cfg.seed + k))
+            times.append(time.perf_counter() - t0)
+        scores[method], seconds[method] = np.stack(rows), times
+    summary, curves = {}, {}
+    for method, s in scores.items():
+        best = best_n_batch(s, cand_xy, truth, cfg.distances_m)
+        summary[method] = summarise(
+            best, cfg.distances_m, len(grid), top1_error(s, cand_xy, truth), seconds[method]
+        )
+        curves[method] = summary[method]
+    x0, y0, x1, y1 = grid.region
+    res = {
+        "bounds_m": [float(v) for v in bounds],
+        "grid_shape": list(grid.shape),
+        "n_candidates": len(grid),
+        "query_ids": [int(zone.index[q]) for q in queries],
+        "methods": summary,
+    }
+    panel = {
+        "title": f"region {region.name}",
+        "region_length_m": x1 - x0,
+        "n_candidates": len(grid),
+        "curves": curves,
+    }
+    _figures(cfg, region, zone, grid, queries, scores, out)
+    # Keep what a reader needs to redo the ranking of the overlay queries.
+    shown = "model" if "model" in scores else next(iter(scores))
+    res["overlay_method"] = shown
+    res["overlay_top_xy_m"] = [
+        cand_xy[
+            select_top(rank(scores[shown][k]), cand_xy, cfg.overlay_top_n, cfg.search.nms_radius_m)
+        ].tolist()
+        for k in range(min(cfg.overlay_queries, len(queries)))
+    ]
+    return res, panel
+
+
+def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress):
+    from planet_nn.search.grid import orbital_candidates
+    from planet_nn.search.index import array_hash, build_index, load_or_build, make_fingerprint, scorer_hash
+
+    input_shape = (1, input_px, input_px)
+    fp = make_fingerprint(scorer_hash(scorer), array_hash(zone.orbital_map), grid.params(), input_shape)
+    index_dir = Path(cfg.index_dir) if cfg.index_dir else out / "index"
+    path = index_dir / f"{region.name}_model.npz"
+
+    def build():
+        t0 = time.perf_counter()
+        idx = build_index(
+            scorer,
+            orbital_candidates(zone.orbital_map, grid, input_px),
+            grid.xy_m,
+            fp,
+            meta={"grid": grid.params(), "zone": zone.zone},
+            batch_size=cfg.search.batch_size,
+            progress=progress,
+        )
+        idx.meta["build_seconds"] = time.perf_counter() - t0
+        return idx
+
+    index, built = load_or_build(path, fp, build)
+    print(f"map index {path}: {len(index)} candidates ({'built' if built else 'reused'})")
+    return index
+
+
+def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
+    from tqdm import tqdm
+
+    from planet_nn.search.grid import to_model_input
+    from planet_nn.search.sliding import sliding_search
+
+    rows, times = [], []
+    for q in tqdm(queries, desc="model queries", disable=not progress):
+        query = to_model_input(zone.topdown[q : q + 1], input_px)
+        r = sliding_search(scorer, query, index, top_n=1, chunk_rows=cfg.search.chunk_rows)
+        rows.append(r.all_scores)
+        times.append(r.seconds)
+    return np.stack(rows), times
+
+
+def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
+    from planet_nn.search.sliding import rank, select_top
+    from planet_nn.viz import plot_heatmap, plot_topn_overlay
+
+    shown = "model" if "model" in scores else next(iter(scores))
+    cand_xy = grid.xy_m
+    x0, y0, x1, y1 = grid.region
+    geo = zone.orbital_geo
+    i0, j0 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x0, y1)) + 0.5))
+    i1, j1 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x1, y0)) + 0.5))
+    map_crop = zone.orbital_map[max(i0, 0) : i1, max(j0, 0) : j1]
+    items = []
+    for k in range(min(cfg.overlay_queries, len(queries))):
+        q = queries[k]
+        top = select_top(rank(scores[shown][k]), cand_xy, cfg.overlay_top_n, cfg.search.nms_radius_m)
+        items.append(
+            {
+                "query": zone.topdown[q],
+                "truth_crop": zone.orbital[q],
+                "truth_xy_m": zone.xy_m[q],
+                "top_xy_m": cand_xy[top],
+                "label": int(zone.index[q]),
+            }
+        )
+    if items:
+        plot_topn_overlay(
+            items,
+            map_crop,
+            (x0, x1, y0, y1),
+            cfg.grid.window_m,
+            out / f"overlay_{region.name}.png",
+            title=f"{shown}: top {cfg.overlay_top_n} of {len(grid)} candidates, region {region.name}",
+        )
+    top = select_top(rank(scores[shown][0]), cand_xy, cfg.overlay_top_n, cfg.search.nms_radius_m)
+    plot_heatmap(
+        scores[shown][0].reshape(grid.shape),
+        grid.x_m,
+        grid.y_m,
+        out / f"heatmap_{region.name}.png",
+        truth_xy_m=zone.xy_m[queries[0]],
+        top_xy_m=cand_xy[top],
+        title=f"{shown} scores of location {int(zone.index[queries[0]])}, region {region.name}",
+    )
+
+
+def format_table(results: dict) -> str:
+    """A fixed-width table: one row per region and method."""
+    head = (
+        f"{'region':<8} {'method':<7} {'cands':>6} {'BestN@5m':>9} {'BestN@10m':>9} "
+        f"{'R@1 5m':>7} {'R@5 5m':>7} {'R@10 10m':>8} {'med err':>8} {'p95 err':>8} {'s/query':>8}"
+    )
+    lines = [head, "-" * len(head)]
+
+    def num(v, fmt):
+        return format(v, fmt) if v is not None else "-"
+
+    for rname, region in results["regions"].items():
+        for method, m in region["methods"].items():
+            d = m["distances_m"]
+            b5 = m["best_n_mean"][d.index(5.0)] if 5.0 in d else None
+            b10 = m["best_n_mean"][d.index(10.0)] if 10.0 in d else None
+            lines.append(
+                f"{rname:<8} {method:<7} {m['n_candidates']:>6} {num(b5, '9.1f')} {num(b10, '9.1f')} "
+                f"{num(m.get('recall@1_5m'), '7.2f')} {num(m.get('recall@5_5m'), '7.2f')} "
+                f"{num(m.get('recall@10_10m'), '8.2f')} {num(m['top1_error_median_m'], '8.1f')} "
+                f"{num(m['top1_error_p95_m'], '8.1f')} {num(m['seconds_per_query_mean'], '8.4f')}"
+            )
+    return "\n".join(lines)

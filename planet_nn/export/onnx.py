@@ -1,0 +1,345 @@
+"""Export a Siamese matcher to ONNX for the rover runtime: ``planet-nn export``.
+
+Three tensor-only graphs (never the training model with its dict inputs):
+
+- ``query_tower.onnx``: ``query`` (B, C, H, W) in [0, 1] -> ``f_query`` (B, Dq);
+- ``map_tower.onnx``: ``map`` (N, C, H, W) -> ``p_map`` (N, P) = project_map(encode_map(x)),
+  the vectors of the map index;
+- ``head.onnx``: ``f_query`` (1, Dq), ``p_map`` (N, P) -> ``score`` (N,) [, ``offset`` (N, 2) m].
+
+B and N are dynamic axes. Beside them: ``model_config.yaml`` (the ``model:`` section),
+``model_card.json`` (read by the runtime: input size, dims, files and their sha256, parity)
+and ``model_card.md`` for people. :func:`validate_onnx` re-runs random inputs through
+onnxruntime and eager torch and reports the largest differences, like timm's onnx_validate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from planet_nn.config import save_config, to_dict
+from planet_nn.errors import DataError
+from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
+
+CARD_FORMAT = 1
+FILES = ("query_tower.onnx", "map_tower.onnx", "head.onnx")
+
+
+class QueryTowerGraph(nn.Module):
+    """(B, C, H, W) query -> (B, Dq) features, without the eager input checks."""
+
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.tower = model.query_tower
+
+    def forward(self, query: torch.Tensor) -> torch.Tensor:
+        return self.tower(query)
+
+
+class MapTowerGraph(nn.Module):
+    """(N, C, H, W) map-side images -> (N, P) projected map-index vectors."""
+
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, map_images: torch.Tensor) -> torch.Tensor:
+        return self.model.project_map(self.model._map_side(map_images))
+
+
+class HeadGraph(nn.Module):
+    """(1, Dq) query features, (N, P) projected candidates -> (N,) scores [, (N, 2) offsets m].
+
+    The same arithmetic as ``score_projected`` / ``offset_projected`` without the Python
+    chunk loop (a traced loop would freeze N); the runtime feeds it ~2048 rows at a time.
+    """
+
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, f_query: torch.Tensor, p_map: torch.Tensor):
+        m, cfg = self.model, self.model.cfg
+        outputs = []
+        if m.contrastive:
+            e_q = F.normalize(m.embed_query(f_query), dim=1)  # (1, E)
+            outputs.append((p_map[:, : cfg.embed_dim] * e_q).sum(dim=1))
+        q_hidden = None
+        if hasattr(m, "fc1"):
+            q_hidden = F.linear(f_query, m.fc1.weight[:, : m.query_dim], m.fc1.bias)  # (1, head_dim)
+        if not m.contrastive:
+            hidden = F.relu(p_map + q_hidden)
+            w = m.fc2.weight[1] - m.fc2.weight[0]
+            b = m.fc2.bias[1] - m.fc2.bias[0]
+            outputs.append(hidden @ w + b)
+        if m.has_offset:
+            w_part = p_map[:, cfg.embed_dim :] if m.contrastive else p_map
+            hidden = F.relu(w_part + q_hidden)
+            outputs.append(m.fc_offset(hidden) * cfg.match_radius_m)
+        return tuple(outputs) if len(outputs) > 1 else outputs[0]
+
+
+def default_shapes(model: nn.Module) -> dict[str, tuple[int, ...]]:
+    """Example input shapes for export from the model's config (batch 2 to keep axes dynamic)."""
+    c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
+    return {
+        "query": (2, c, h, w),
+        "map": (2, c, h, w),
+        "f_query": (1, model.query_dim),
+        "p_map": (3, model.projected_dim),
+    }
+
+
+def export_onnx(
+    model: nn.Module,
+    out_dir: str | os.PathLike,
+    example_shapes: dict[str, tuple[int, ...]] | None = None,
+    opset: int = 17,
+    card: dict[str, Any] | None = None,
+) -> dict[str, Path]:
+    """Write the three graphs, the model config and the model card into ``out_dir``.
+
+    ``card`` adds fields to the model card (``trained_on``, ``metrics``, ``window_m``, ...).
+    Returns {"query_tower", "map_tower", "head", "config", "card_json", "card_md"} -> path.
+    Each file is written to a temporary name first, so a crash leaves no half graph.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    shapes = {**default_shapes(model), **(example_shapes or {})}
+    was_training = model.training
+    model.eval()
+    gen = torch.Generator().manual_seed(0)
+    rand = lambda shape: torch.rand(shape, generator=gen)  # noqa: E731
+    has_offset = bool(model.has_offset)
+    head_outputs = ["score", "offset"] if has_offset else ["score"]
+    query_axes = {"query": {0: "batch"}, "f_query": {0: "batch"}}
+    map_axes = {"map": {0: "n"}, "p_map": {0: "n"}}
+    head_axes = {"p_map": {0: "n"}, **{name: {0: "n"} for name in head_outputs}}
+    head_args = (torch.randn(shapes["f_query"], generator=gen), torch.randn(shapes["p_map"], generator=gen))
+    jobs = [
+        ("query_tower", QueryTowerGraph(model), (rand(shapes["query"]),), ["query"], ["f_query"], query_axes),
+        ("map_tower", MapTowerGraph(model), (rand(shapes["map"]),), ["map"], ["p_map"], map_axes),
+        ("head", HeadGraph(model), head_args, ["f_query", "p_map"], head_outputs, head_axes),
+    ]
+    paths: dict[str, Path] = {}
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # legacy-exporter deprecation notes are not actionable here
+            for name, module, args, in_names, out_names, axes in jobs:
+                path = out / f"{name}.onnx"
+                with atomic_open(path, "wb") as f:
+                    torch.onnx.export(
+                        module,
+                        args,
+                        f,
+                        input_names=in_names,
+                        output_names=out_names,
+                        dynamic_axes=axes,
+                        opset_version=opset,
+                        dynamo=False,
+                        do_constant_folding=True,
+                    )
+                paths[name] = path
+    finally:
+        model.train(was_training)
+    cfg = model.cfg
+    paths["config"] = save_config(cfg, out / "model_config.yaml")
+    card_data = {
+        "format": CARD_FORMAT,
+        "name": cfg.name,
+        "architecture": describe(model),
+        "objective": cfg.objective,
+        "has_offset": has_offset,
+        "input": {
+            "channels": cfg.in_channels,
+            "height": cfg.input_hw[0],
+            "width": cfg.input_hw[1],
+            "layout": "NCHW",
+            "dtype": "float32",
+            "range": [0.0, 1.0],
+        },
+        "query_dim": model.query_dim,
+        "projected_dim": model.projected_dim,
+        "window_m": 50.0,
+        "opset": opset,
+        "model": to_dict(cfg),
+        "files": {
+            f"{n}.onnx": {"sha256": sha256_file(paths[n])} for n in ("query_tower", "map_tower", "head")
+        },
+        "exported_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **(card or {}),
+    }
+    paths["card_json"] = write_json_atomic(out / "model_card.json", card_data)
+    paths["card_md"] = out / "model_card.md"
+    with atomic_open(paths["card_md"], "w") as f:
+        f.write(card_markdown(card_data))
+    return paths
+
+
+def describe(model: nn.Module) -> str:
+    """One line: class, backbone depth/width, towers, head."""
+    cfg = model.cfg
+    towers = "one shared tower" if cfg.shared_towers else "two towers"
+    head = (
+        f"concat -> Linear {cfg.head_dim} -> ReLU -> Dropout {cfg.dropout} -> 2 logits"
+        if cfg.objective == "classifier"
+        else f"cosine of {cfg.embed_dim}-d embeddings (InfoNCE, T={cfg.temperature})"
+    )
+    stem = f", learned stem {cfg.in_channels}->{cfg.stem_out_channels} ch" if model.has_offset else ""
+    offset = ", + (dx, dy) offset head" if model.has_offset else ""
+    return (
+        f"{type(model).__name__}: pre-activation ResNet-{cfg.depth} (width x{cfg.width}){stem}, "
+        f"{towers}; head {head}{offset}"
+    )
+
+
+def card_markdown(card: dict[str, Any]) -> str:
+    """The model card for people."""
+    inp = card["input"]
+    offset = " and offset (dx east, dy north), metres" if card["has_offset"] else ""
+    parity = json.dumps(card["parity"]) if card.get("parity") else "not checked"
+    lines = [
+        f"# Model card: {card['name']}",
+        "",
+        f"- Architecture: {card['architecture']}",
+        f"- Input: {inp['channels']} x {inp['height']} x {inp['width']} px per side, float32 in [0, 1], NCHW",
+        f"- Map window: {card['window_m']:g} m",
+        f"- Query features: {card['query_dim']}; map-index vector: {card['projected_dim']}",
+        f"- Outputs of head.onnx: score (higher = match){offset}",
+        f"- Trained on: {card.get('trained_on', 'not recorded')}",
+        f"- Metrics: {json.dumps(card.get('metrics')) if card.get('metrics') else 'not recorded'}",
+        f"- ONNX vs eager max abs diff: {parity}",
+        f"- Files: {', '.join(card['files'])} (opset {card['opset']}); config in model_config.yaml",
+        "",
+        "Run it with `planet-nn localise --model DIR --map MAP.png --query QUERY.png` (onnxruntime only).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def validate_onnx(
+    model: nn.Module, out_dir: str | os.PathLike, n_map: int = 5, seed: int = 0
+) -> dict[str, float]:
+    """Max abs differences onnxruntime vs eager on random inputs, and batched vs single.
+
+    Keys: ``query_tower``, ``map_tower``, ``score``, [``offset``], ``batched_vs_single``.
+    """
+    import onnxruntime as ort
+
+    out = Path(out_dir)
+    opts = ort.SessionOptions()
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    sess = {
+        n: ort.InferenceSession(str(out / f"{n}.onnx"), opts, providers=["CPUExecutionProvider"])
+        for n in ("query_tower", "map_tower", "head")
+    }
+    c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
+    rng = np.random.default_rng(seed)
+    query = rng.random((2, c, h, w), dtype=np.float32)
+    maps = rng.random((n_map, c, h, w), dtype=np.float32)
+    model.eval()
+    with torch.no_grad():
+        f_q = model.encode_query(torch.from_numpy(query)).numpy()
+        p_m = model.project_map(model.encode_map(torch.from_numpy(maps))).numpy()
+        ref_score = model.score_projected(torch.from_numpy(f_q[:1]), torch.from_numpy(p_m)).numpy()
+        ref_off = (
+            model.offset_projected(torch.from_numpy(f_q[:1]), torch.from_numpy(p_m)).numpy()
+            if model.has_offset
+            else None
+        )
+    o_fq = sess["query_tower"].run(None, {"query": query})[0]
+    o_pm = sess["map_tower"].run(None, {"map": maps})[0]
+    head = sess["head"].run(None, {"f_query": o_fq[:1], "p_map": o_pm})
+    single_pm = np.concatenate(
+        [sess["map_tower"].run(None, {"map": maps[i : i + 1]})[0] for i in range(n_map)]
+    )
+    single_fq = sess["query_tower"].run(None, {"query": query[1:2]})[0]
+    diffs = {
+        "query_tower": float(np.abs(o_fq - f_q).max()),
+        "map_tower": float(np.abs(o_pm - p_m).max()),
+        "score": float(np.abs(head[0] - ref_score).max()),
+        "batched_vs_single": float(max(np.abs(single_pm - o_pm).max(), np.abs(single_fq - o_fq[1:2]).max())),
+    }
+    if ref_off is not None:
+        diffs["offset"] = float(np.abs(head[1] - ref_off).max())
+    return diffs
+
+
+# ----------------------------------------------------------------------------- checkpoints
+
+
+def load_checkpoint_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str, Any]]:
+    """Model and raw checkpoint dict from a training checkpoint (weights_only=True).
+
+    Reads the format of ``planet_nn.train.checkpoint`` (``{"model": state_dict, "config":
+    {"model": {...}, ...}, "step": ...}``); ``pretrained`` is dropped (the checkpoint holds
+    the weights, the file may not exist here). A state dict of another architecture is a DataError naming the
+    first offending key.
+    """
+    from planet_nn.models.config import model_config_from_dict
+    from planet_nn.models.registry import build_model
+    from planet_nn.models.weights import load_state_dict_checked
+    from planet_nn.train.checkpoint import load_checkpoint
+
+    ckpt = load_checkpoint(path)  # format and keys checked; a DataError otherwise
+    if not isinstance(ckpt.get("model"), dict) or not isinstance(ckpt.get("config"), dict):
+        raise DataError(f"{path} is not a planet_nn training checkpoint (needs 'model' and 'config' dicts)")
+    config = ckpt["config"]
+    model_section = config.get("model", config)
+    cfg = model_config_from_dict(dict(model_section), source=f"{path} config")
+    cfg = dataclasses.replace(cfg, pretrained=None)  # the checkpoint holds the weights
+    model = build_model(cfg)
+    load_state_dict_checked(model, ckpt["model"], f"checkpoint {path}")
+    return model.eval(), ckpt
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
+    parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
+    parser.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17)")
+    parser.add_argument("--window-m", type=float, default=50.0, help="map window side in metres (model card)")
+    parser.add_argument("--no-verify", action="store_true", help="skip the onnxruntime vs eager check")
+
+
+def run(args: argparse.Namespace) -> int:
+    from planet_nn.errors import InputError
+
+    if not args.window_m > 0:
+        raise InputError(f"--window-m must be positive, got {args.window_m}")
+    model, ckpt = load_checkpoint_model(args.checkpoint)
+    data = ckpt["config"].get("data") if isinstance(ckpt["config"].get("data"), dict) else {}
+    card = {
+        "window_m": float(args.window_m),
+        "trained_on": data.get("root", "not recorded"),
+        "checkpoint": {
+            "path": str(args.checkpoint),
+            "step": ckpt.get("step"),
+            "version": ckpt.get("version"),
+        },
+        "metrics": {"best": ckpt.get("best"), "val": ckpt.get("val")},
+    }
+    paths = export_onnx(model, args.out, opset=args.opset, card=card)
+    result: dict[str, Any] = {"out": str(args.out), "files": sorted(p.name for p in paths.values())}
+    if not args.no_verify:
+        parity = validate_onnx(model, args.out)
+        result["max_abs_diff"] = parity
+        card_path = Path(args.out) / "model_card.json"
+        card_data = json.loads(card_path.read_text())
+        card_data["parity"] = parity
+        write_json_atomic(card_path, card_data)
+        with atomic_open(Path(args.out) / "model_card.md", "w") as f:
+            f.write(card_markdown(card_data))
+    print(json.dumps(result, default=str))
+    return 0

@@ -1,0 +1,263 @@
+"""The Siamese matchers: ``MatchNet`` (v0, thesis 4.3.1.3) and ``MatchOffsetNet`` (v1, 4.4.1.3).
+
+Both have a query tower and a map tower (one shared backbone or two) giving pooled
+features ``f_q`` (B, Dq) and ``f_m`` (B, Dm), and one of two heads:
+
+- ``classifier`` (thesis): ``concat(f_q, f_m) -> Linear(head_dim) -> ReLU -> Dropout ->
+  Linear(2)`` match logits, cross-entropy. The first layer splits into
+  ``W_q f_q + W_m f_m + b``; ``project_map`` returns ``W_m f_m`` (N, head_dim), the vector
+  stored in the map index, and ``score_projected`` finishes the head for one query.
+- ``contrastive``: L2-normalised embeddings of each side, InfoNCE over in-batch and hard
+  negatives, score = cosine similarity; ``project_map`` returns the map embedding.
+
+``MatchOffsetNet`` takes the 4 rover views stacked as channels (B, 4, H, W) on both sides,
+passes them through a learned stem to the backbone, and also predicts the offset (dx east,
+dy north) in metres from candidate to rover from the head's hidden layer (in the
+contrastive variant the projected map vector is ``[embedding, W_m f_m]`` so the offset
+still factorises).
+
+The factorised score equals ``match_score(forward(q, m))`` in eval mode (dropout off).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from planet_nn.errors import InputError
+from planet_nn.models.config import ModelConfig
+from planet_nn.models.losses import classifier_loss, info_nce_loss, offset_loss
+from planet_nn.models.resnet_v2 import ResNetV2
+
+SCORE_CHUNK_ROWS = 2048  # rows per chunk in score_projected: keeps temporaries in cache
+
+
+class ViewStem(nn.Module):
+    """Learned stem of v1: (B, 4, H, W) stacked views -> (B, C_out, H/s, W/s) backbone input."""
+
+    def __init__(self, in_chs: int, hidden_chs: int, out_chs: int, stride: int) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_chs, hidden_chs, 3, stride, 1, bias=False)
+        self.norm1 = nn.BatchNorm2d(hidden_chs)
+        self.conv2 = nn.Conv2d(hidden_chs, hidden_chs, 3, 1, 1, bias=False)
+        self.norm2 = nn.BatchNorm2d(hidden_chs)
+        self.proj = nn.Conv2d(hidden_chs, out_chs, 1)
+        self.act = nn.ReLU(inplace=True)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.act(self.norm1(self.conv1(x)))
+        x = self.act(self.norm2(self.conv2(x)))
+        return self.proj(x)
+
+
+class Tower(nn.Module):
+    """Standardise -> (grey to RGB | learned stem) -> ResNetV2 -> (B, D) pooled features."""
+
+    def __init__(self, cfg: ModelConfig, use_stem: bool) -> None:
+        super().__init__()
+        self.mean, self.std = cfg.input_mean, cfg.input_std
+        self.grey_to_rgb = cfg.grey_to_rgb and not use_stem
+        self.stem = (
+            ViewStem(cfg.in_channels, cfg.stem_channels, cfg.stem_out_channels, cfg.stem_stride)
+            if use_stem
+            else None
+        )
+        self.backbone = ResNetV2(cfg.depth, cfg.width, cfg.backbone_in_channels)
+        self.num_features = self.backbone.num_features
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
+        x = (x - self.mean) / self.std
+        if self.grey_to_rgb:
+            x = x.expand(-1, 3, -1, -1)
+        if self.stem is not None:
+            x = self.stem(x)
+        return self.backbone.forward_features(x)
+
+
+class SiameseMatcher(nn.Module):
+    """Common part of MatchNet and MatchOffsetNet; ``has_offset`` selects the offset output."""
+
+    has_offset = False
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        use_stem = self.has_offset
+        self.query_tower = Tower(cfg, use_stem)
+        self.map_tower = None if cfg.shared_towers else Tower(cfg, use_stem)
+        self.query_dim = self.query_tower.num_features  # Dq
+        self.map_dim = self.query_tower.num_features  # Dm (same backbone config on both sides)
+        self.contrastive = cfg.objective == "contrastive"
+        need_hidden = (not self.contrastive) or self.has_offset
+        if need_hidden:
+            self.fc1 = nn.Linear(self.query_dim + self.map_dim, cfg.head_dim)
+            self.drop = nn.Dropout(cfg.dropout)
+        if not self.contrastive:
+            self.fc2 = nn.Linear(cfg.head_dim, 2)
+        else:
+            self.embed_query = nn.Linear(self.query_dim, cfg.embed_dim)
+            self.embed_map = nn.Linear(self.map_dim, cfg.embed_dim)
+        if self.has_offset:
+            self.fc_offset = nn.Linear(cfg.head_dim, 2)
+        if cfg.freeze_backbone:
+            for tower in self._towers():
+                tower.backbone.requires_grad_(False)
+
+    # ------------------------------------------------------------------ towers
+
+    def _towers(self) -> list[Tower]:
+        return [self.query_tower] if self.map_tower is None else [self.query_tower, self.map_tower]
+
+    @property
+    def _map_side(self) -> Tower:
+        return self.query_tower if self.map_tower is None else self.map_tower
+
+    @property
+    def projected_dim(self) -> int:
+        """P, the length of one map-index vector from ``project_map``."""
+        if not self.contrastive:
+            return self.cfg.head_dim
+        return self.cfg.embed_dim + (self.cfg.head_dim if self.has_offset else 0)
+
+    def train(self, mode: bool = True) -> SiameseMatcher:
+        super().train(mode)
+        if self.cfg.freeze_backbone:  # a frozen extractor keeps its BatchNorm statistics
+            for tower in self._towers():
+                tower.backbone.eval()
+        return self
+
+    def check_input(self, x: torch.Tensor, side: str) -> None:
+        """InputError unless x is a finite float (B, C, H, W) of the configured size."""
+        c, (h, w) = self.cfg.in_channels, self.cfg.input_hw
+        if not isinstance(x, torch.Tensor):
+            raise InputError(f"{side} image must be a torch.Tensor, got {type(x).__name__}")
+        if x.ndim != 4 or x.shape[1] != c or tuple(x.shape[2:]) != (h, w):
+            raise InputError(
+                f"{side} image has shape {tuple(x.shape)}; the model expects (B, {c}, {h}, {w}) "
+                f"(model.in_channels={c}, model.input_hw=[{h}, {w}]); resize or restack the input"
+            )
+        if not x.is_floating_point():
+            raise InputError(f"{side} image must be float in [0, 1], got dtype {x.dtype}")
+        if not bool(torch.isfinite(x).all()):
+            raise InputError(f"{side} image contains NaN or infinite values; check the renderer/loader")
+
+    def encode_query(self, query: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) query in [0, 1] -> (B, Dq) features."""
+        self.check_input(query, "query")
+        return self.query_tower(query)
+
+    def encode_map(self, candidates: torch.Tensor) -> torch.Tensor:
+        """(N, C, H, W) map-side images in [0, 1] -> (N, Dm) features."""
+        self.check_input(candidates, "map")
+        return self._map_side(candidates)
+
+    # ------------------------------------------------------------------ head, plain form
+
+    def forward(self, query: torch.Tensor, map: torch.Tensor) -> dict[str, torch.Tensor]:  # noqa: A002
+        """Score (B,) query/map pairs: ``logits`` (B, 2) or ``score`` (B,) [+ ``offset`` (B, 2) m]."""
+        if query.shape[0] != map.shape[0]:
+            raise InputError(f"query batch {query.shape[0]} and map batch {map.shape[0]} differ")
+        f_q, f_m = self.encode_query(query), self.encode_map(map)
+        return self.head(f_q, f_m)
+
+    def head(self, f_q: torch.Tensor, f_m: torch.Tensor) -> dict[str, torch.Tensor]:
+        """(B, Dq), (B, Dm) features -> the outputs dict of ``forward``."""
+        out: dict[str, torch.Tensor] = {}
+        hidden = None
+        if hasattr(self, "fc1"):
+            hidden = self.drop(F.relu(self.fc1(torch.cat([f_q, f_m], dim=1))))  # (B, head_dim)
+        if self.contrastive:
+            e_q = F.normalize(self.embed_query(f_q), dim=1)
+            e_m = F.normalize(self.embed_map(f_m), dim=1)
+            out["embed_query"], out["embed_map"] = e_q, e_m
+            out["score"] = (e_q * e_m).sum(dim=1)
+        else:
+            out["logits"] = self.fc2(hidden)
+        if self.has_offset:
+            out["offset"] = self.fc_offset(hidden) * self.cfg.match_radius_m
+        return out
+
+    def match_score(self, outputs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B,) higher = more likely a match: logit difference or cosine similarity."""
+        if "logits" in outputs:
+            logits = outputs["logits"]
+            return logits[:, 1] - logits[:, 0]
+        return outputs["score"]
+
+    def loss(
+        self, outputs: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """Training loss and float metrics; batch holds ``label`` (B,) and ``offset_m`` (B, 2)."""
+        label = batch["label"]
+        if self.contrastive:
+            loss, metrics = info_nce_loss(
+                outputs["embed_query"], outputs["embed_map"], label, self.cfg.temperature
+            )
+        else:
+            loss, metrics = classifier_loss(outputs["logits"], label)
+        if self.has_offset:
+            off, off_metrics = offset_loss(
+                outputs["offset"], batch["offset_m"], label, self.cfg.match_radius_m
+            )
+            loss = loss + self.cfg.offset_loss_weight * off
+            metrics.update(off_metrics)
+        metrics["loss"] = float(loss.detach())
+        return loss, metrics
+
+    # ------------------------------------------------------------------ factorised form
+
+    def project_map(self, f_map: torch.Tensor) -> torch.Tensor:
+        """(N, Dm) map features -> (N, P) map-index vectors (see ``projected_dim``)."""
+        parts = []
+        if self.contrastive:
+            parts.append(F.normalize(self.embed_map(f_map), dim=1))
+        if hasattr(self, "fc1"):
+            parts.append(f_map @ self.fc1.weight[:, self.query_dim :].T)  # W_m f_m, no bias
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
+
+    def _query_parts(self, f_query: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """(1, Dq) -> (query embedding (E,) or None, W_q f_q + b (head_dim,) or None)."""
+        f_query = f_query.reshape(1, -1)
+        e_q = F.normalize(self.embed_query(f_query), dim=1)[0] if self.contrastive else None
+        q_hidden = None
+        if hasattr(self, "fc1"):
+            q_hidden = (f_query @ self.fc1.weight[:, : self.query_dim].T + self.fc1.bias)[0]
+        return e_q, q_hidden
+
+    def score_projected(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
+        """(1, Dq) or (Dq,) query features, (N, P) projected candidates -> (N,) match scores."""
+        e_q, q_hidden = self._query_parts(f_query)
+        if self.contrastive:
+            return p_map[:, : self.cfg.embed_dim] @ e_q
+        w = self.fc2.weight[1] - self.fc2.weight[0]  # logit difference = w . h + b
+        b = self.fc2.bias[1] - self.fc2.bias[0]
+        out = torch.empty(p_map.shape[0], dtype=p_map.dtype, device=p_map.device)
+        for i in range(0, p_map.shape[0], SCORE_CHUNK_ROWS):
+            hidden = F.relu(p_map[i : i + SCORE_CHUNK_ROWS] + q_hidden)
+            out[i : i + SCORE_CHUNK_ROWS] = hidden @ w + b
+        return out
+
+    def offset_projected(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
+        """(1, Dq), (N, P) -> (N, 2) offsets (dx east, dy north) in metres, candidate -> rover."""
+        if not self.has_offset:
+            raise InputError(f"{type(self).__name__} predicts no offset; use a matchoffsetnet model")
+        _, q_hidden = self._query_parts(f_query)
+        w_part = p_map[:, self.cfg.embed_dim :] if self.contrastive else p_map
+        out = torch.empty(p_map.shape[0], 2, dtype=p_map.dtype, device=p_map.device)
+        for i in range(0, p_map.shape[0], SCORE_CHUNK_ROWS):
+            hidden = F.relu(w_part[i : i + SCORE_CHUNK_ROWS] + q_hidden)
+            out[i : i + SCORE_CHUNK_ROWS] = self.fc_offset(hidden) * self.cfg.match_radius_m
+        return out
+
+
+class MatchNet(SiameseMatcher):
+    """v0 (PLaNNet): grey top-down reprojection vs orbital crop, (B, 1, S, S) each side."""
+
+    has_offset = False
+
+
+class MatchOffsetNet(SiameseMatcher):
+    """v1: 4 stacked rover views vs 4 twin-world views, (B, 4, H, W); logits + offset (m)."""
+
+    has_offset = True

@@ -1,0 +1,168 @@
+"""Photometry of the lunar regolith: lunar-Lambert reflectance, surface normals, cast shadows.
+
+Everything here is plain torch and runs on any device. Angles are radians, heights metres.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+
+from planet_nn.config import require
+from planet_nn.render.sun import SunConfig
+
+# McEwen (1996), "A precise lunar photometric function", LPSC XXVII, p. 841: the lunar-Lambert
+# limb-darkening weight as a cubic in the phase angle g (degrees),
+# L(g) = 1 - 0.019 g + 2.42e-4 g^2 - 1.46e-6 g^3 (as used by USGS ISIS "LunarLambertMcEwen").
+_MCEWEN_L_COEFFS_DEG = (1.0, -0.019, 2.42e-4, -1.46e-6)
+
+
+def mcewen_L(phase_rad: torch.Tensor | float) -> torch.Tensor:
+    """McEwen's L(g) for phase angle ``g`` in radians, clamped to [0, 1]."""
+    g = torch.rad2deg(torch.as_tensor(phase_rad, dtype=torch.float32))
+    a0, a1, a2, a3 = _MCEWEN_L_COEFFS_DEG
+    return (a0 + g * (a1 + g * (a2 + g * a3))).clamp(0.0, 1.0)
+
+
+def lunar_lambert(
+    cos_i: torch.Tensor,
+    cos_e: torch.Tensor,
+    phase_rad: torch.Tensor | float,
+    L: torch.Tensor | float | None = None,
+) -> torch.Tensor:
+    """Lunar-Lambert reflectance factor ``2 L cos_i / (cos_i + cos_e) + (1 - L) cos_i``.
+
+    ``cos_i``, ``cos_e``: cosines of incidence and emission (any broadcastable shapes);
+    ``phase_rad``: phase angle g; ``L``: None uses McEwen's L(g), 1 gives Lommel-Seeliger
+    (times 2), 0 gives Lambert. Zero where the sun is behind the surface (cos_i <= 0) or the
+    observer is (cos_e <= 0).
+    """
+    cos_i = torch.as_tensor(cos_i)
+    cos_e = torch.as_tensor(cos_e, dtype=cos_i.dtype, device=cos_i.device)
+    if L is None:
+        L = mcewen_L(phase_rad).to(cos_i.device)
+    L = torch.as_tensor(L, dtype=cos_i.dtype, device=cos_i.device)
+    ci = cos_i.clamp(min=0.0)
+    ce = cos_e.clamp(min=0.0)
+    ls = 2.0 * ci / (ci + ce).clamp(min=1e-6)
+    r = L * ls + (1.0 - L) * ci
+    return torch.where((cos_i > 0) & (cos_e > 0), r, torch.zeros_like(r))
+
+
+@dataclasses.dataclass
+class PhotometryConfig:
+    """Which reflectance law shades the terrain."""
+
+    law: Literal["lunar_lambert", "lambert", "lommel_seeliger"] = "lunar_lambert"  # reflectance law
+    lunar_lambert_L: float | None = None  # fixed L for lunar_lambert; null = McEwen's L(g)
+    gain: float = 1.0  # brightness scale applied after the law (exposure of the renderer)
+
+    def __post_init__(self) -> None:
+        require(
+            self.lunar_lambert_L is None or 0.0 <= self.lunar_lambert_L <= 1.0,
+            f"photometry.lunar_lambert_L must be in [0, 1] or null, got {self.lunar_lambert_L}",
+        )
+        require(self.gain > 0, f"photometry.gain must be positive, got {self.gain}")
+
+
+def reflectance(
+    cos_i: torch.Tensor, cos_e: torch.Tensor, phase_rad: torch.Tensor | float, cfg: PhotometryConfig
+) -> torch.Tensor:
+    """Reflectance factor under ``cfg.law`` (times ``cfg.gain``); zero where unlit or unseen."""
+    if cfg.law == "lambert":
+        L = 0.0
+    elif cfg.law == "lommel_seeliger":
+        L = 1.0
+    else:
+        L = cfg.lunar_lambert_L
+    return cfg.gain * lunar_lambert(cos_i, cos_e, phase_rad, L)
+
+
+def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
+    """Unit normals of a north-up height grid.
+
+    ``height_m``: (..., H, W) metres, row i grows south, column j east.
+    Returns (..., 3, H, W) in world axes (x east, y north, z up); central differences inside,
+    one-sided at the borders.
+    """
+    lead = height_m.shape[:-2]
+    h = height_m.reshape(-1, 1, *height_m.shape[-2:])
+    hp = F.pad(h, (1, 1, 1, 1), mode="replicate")
+    # Replicate padding makes the border difference one-sided with half the span; rescale.
+    dzdx = (hp[..., 1:-1, 2:] - hp[..., 1:-1, :-2]) / (2.0 * res_m)
+    dzdy = (hp[..., :-2, 1:-1] - hp[..., 2:, 1:-1]) / (2.0 * res_m)  # north is row - 1
+    W = h.shape[-1]
+    Hh = h.shape[-2]
+    if W > 1:
+        dzdx[..., 0] *= 2.0
+        dzdx[..., -1] *= 2.0
+    if Hh > 1:
+        dzdy[..., 0, :] *= 2.0
+        dzdy[..., -1, :] *= 2.0
+    n = torch.cat([-dzdx, -dzdy, torch.ones_like(dzdx)], dim=1)  # (N, 3, H, W)
+    n = n / n.norm(dim=1, keepdim=True)
+    return n.reshape(*lead, 3, *height_m.shape[-2:])
+
+
+def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample: int = 2) -> torch.Tensor:
+    """Cast-shadow factor of a height grid under a distant sun: 1 lit, 0 in shadow.
+
+    ``height_m``: (H, W) or (B, H, W) metres. Returns the same shape, float in [0, 1].
+    ``oversample``: canvas samples per grid pixel along the light, so the ridge that casts a
+    shadow is found within 1/oversample pixel of the bilinear surface's true ridge.
+
+    Method: resample the grid onto a canvas rotated so the light travels along canvas rows;
+    along each row ``g = h + s tan(el)`` (``s`` the distance travelled by the light) and a
+    point is shadowed by how far its ``g`` lies below the running maximum (torch.cummax) of
+    the points nearer the sun. That depth is sampled back onto the grid and turned into a
+    lit fraction with a one-pixel ramp, which anti-aliases the shadow edge. Exact for any
+    azimuth up to the one-pixel resampling. Terrain outside the grid casts no shadow: give a
+    halo of (relief / tan(el)) around a tile to include it.
+    """
+    squeeze = height_m.dim() == 2
+    h = height_m[None] if squeeze else height_m
+    B, H, W = h.shape
+    dev, dt = h.device, torch.float32
+    h = h.to(dt)
+    tan_el = math.tan(math.radians(sun.elevation_deg))
+    az = math.radians(sun.azimuth_deg)
+    # Horizontal light-travel direction u (away from the sun) and its normal v, in grid pixel
+    # axes (column j east, row i south).
+    u_j, u_i = -math.sin(az), math.cos(az)
+    v_j, v_i = -u_i, u_j
+    # Canvas: rows along v (one grid pixel apart), columns along u (1/k pixel apart). Sizes
+    # keep the parity of the grid so an axis-aligned canvas samples the grid's own pixels.
+    k = max(int(oversample), 1)
+    n_u = int(math.ceil(W * abs(u_j) + H * abs(u_i) - 1e-6)) + 2
+    n_v = int(math.ceil(W * abs(v_j) + H * abs(v_i) - 1e-6)) + 2
+    cj, ci = (W - 1) / 2.0, (H - 1) / 2.0
+    su = torch.arange(k * n_u, device=dev, dtype=dt) / k - (n_u - 1) / 2.0  # (k n_u,) px along u
+    sv = torch.arange(n_v, device=dev, dtype=dt) - (n_v - 1) / 2.0  # (n_v,) px along v
+    jj = cj + su[None, :] * u_j + sv[:, None] * v_j  # (n_v, k n_u) grid column of each sample
+    ii = ci + su[None, :] * u_i + sv[:, None] * v_i
+    grid = torch.stack([(2 * jj + 1) / W - 1, (2 * ii + 1) / H - 1], dim=-1)[None].expand(B, -1, -1, -1)
+    rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)[:, 0]
+    inside = (jj >= -0.5) & (jj <= W - 0.5) & (ii >= -0.5) & (ii <= H - 0.5)
+    slope = res_m * tan_el  # metres the sun ray drops per pixel travelled
+    g = torch.where(inside[None], rot + su * slope, torch.full_like(rot, -torch.inf))
+    ray_top = torch.cummax(g, dim=-1).values  # (B, n_v, k n_u) highest sun ray so far
+    ray_top = torch.where(torch.isfinite(ray_top), ray_top, torch.full_like(ray_top, -1e30))
+    # Each grid pixel: the running maximum at its canvas position (monotone along u, so it
+    # interpolates well) against its own exact g.
+    gj = torch.arange(W, device=dev, dtype=dt)[None, :] - cj
+    gi = torch.arange(H, device=dev, dtype=dt)[:, None] - ci
+    pu = gj * u_j + gi * u_i  # (H, W) pixels along u
+    pv = gj * v_j + gi * v_i
+    cu = (pu + (n_u - 1) / 2.0) * k  # canvas column index
+    cv = pv + (n_v - 1) / 2.0
+    back = torch.stack([(2 * cu + 1) / (k * n_u) - 1, (2 * cv + 1) / n_v - 1], dim=-1)
+    top = F.grid_sample(ray_top[:, None], back[None].expand(B, -1, -1, -1), mode="bilinear",
+                        padding_mode="border", align_corners=False)[:, 0]
+    depth = top - (h + pu * slope)  # (B, H, W) metres below the highest sun ray
+    # Behind an edge the depth falls by `slope` per pixel: a half-pixel soft edge.
+    lit = (1.0 - 2.0 * depth / max(slope, 1e-12)).clamp(0.0, 1.0)
+    return lit[0] if squeeze else lit

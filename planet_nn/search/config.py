@@ -1,0 +1,125 @@
+"""Configs of the search room: candidate grid, sliding-window search, hybrid search, evaluation.
+
+Every field has a default and a comment; ranges are checked in ``__post_init__``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from planet_nn.config import require
+
+METHODS = ("model", "sad", "ssd", "ncc", "random")
+
+
+@dataclasses.dataclass
+class GridConfig:
+    """A regular grid of square candidate windows over a map region."""
+
+    window_m: float = 50.0  # side of one candidate window, metres (thesis: 50 m)
+    step_m: float = 5.0  # distance between neighbouring window centres, metres (thesis: 5 m)
+
+    def __post_init__(self) -> None:
+        require(self.window_m > 0, f"grid.window_m must be positive, got {self.window_m}")
+        require(self.step_m > 0, f"grid.step_m must be positive (e.g. 5), got {self.step_m}")
+
+
+@dataclasses.dataclass
+class SlidingConfig:
+    """Sliding-window search over a map index."""
+
+    top_n: int = 100  # number of places returned per query
+    nms_radius_m: float = 0.0  # returned places are at least this far apart; 0 = no suppression
+    chunk_rows: int = 2048  # candidates scored per chunk (DESIGN.md: ~2048 avoids big temporaries)
+    batch_size: int = 32  # candidate windows per forward when building an index
+
+    def __post_init__(self) -> None:
+        require(self.top_n >= 1, f"search.top_n must be at least 1, got {self.top_n}")
+        require(self.nms_radius_m >= 0, f"search.nms_radius_m must be >= 0, got {self.nms_radius_m}")
+        require(self.chunk_rows >= 1, f"search.chunk_rows must be at least 1, got {self.chunk_rows}")
+        require(self.batch_size >= 1, f"search.batch_size must be at least 1, got {self.batch_size}")
+
+
+@dataclasses.dataclass
+class HybridConfig:
+    """Hybrid search for v1 (thesis 4.4.1.4): uniform sampling, then proximity search."""
+
+    density_step_m: float = 20.0  # spacing d of the uniform first-pass candidates, metres
+    top_n: int = 5  # first-pass candidates refined by proximity search
+    ring_m: float = 2.0  # spacing of the extra candidates rendered around each predicted point
+    ring_points: int = 4  # extra candidates per step (0, 4 or 8 around the predicted point)
+    max_iterations: int = 8  # proximity steps per refined candidate at most
+    min_improvement: float = 1e-4  # stop when the best score grows by less than this
+    max_offset_m: float = 30.0  # predicted offsets are clipped to this length, metres
+
+    def __post_init__(self) -> None:
+        require(self.density_step_m > 0, f"hybrid.density_step_m must be positive, got {self.density_step_m}")
+        require(self.top_n >= 1, f"hybrid.top_n must be at least 1, got {self.top_n}")
+        require(self.ring_m > 0, f"hybrid.ring_m must be positive, got {self.ring_m}")
+        require(
+            self.ring_points in (0, 4, 8), f"hybrid.ring_points must be 0, 4 or 8, got {self.ring_points}"
+        )
+        require(self.max_iterations >= 1, f"hybrid.max_iterations must be >= 1, got {self.max_iterations}")
+        require(self.min_improvement >= 0, f"hybrid.min_improvement must be >= 0, got {self.min_improvement}")
+        require(self.max_offset_m > 0, f"hybrid.max_offset_m must be positive, got {self.max_offset_m}")
+
+
+@dataclasses.dataclass
+class RegionConfig:
+    """One search region of an evaluation."""
+
+    name: str = "sub300"  # label used in tables, JSON keys and file names
+    size_m: float | None = 300.0  # side of a square region centred on the zone; null = whole map
+    step_m: float | None = None  # grid step for this region; null = grid.step_m
+    num_queries: int = 50  # test locations evaluated in this region (thesis: 50 and 300)
+
+    def __post_init__(self) -> None:
+        require(
+            bool(self.name) and self.name.isidentifier(), f"region name must be a word, got {self.name!r}"
+        )
+        require(self.size_m is None or self.size_m > 0, f"region {self.name}: size_m must be positive")
+        require(self.step_m is None or self.step_m > 0, f"region {self.name}: step_m must be positive")
+        require(self.num_queries >= 1, f"region {self.name}: num_queries must be at least 1")
+
+
+@dataclasses.dataclass
+class EvalConfig:
+    """``planet-nn evaluate``: Best-N evaluation of a model against classical baselines."""
+
+    dataset: str = "DATA"  # dataset root written by `planet-nn generate`
+    zone: str = "test"  # zone of the dataset to evaluate on
+    out: str = "runs/eval"  # output folder (JSON, PNG figures, resolved config)
+    methods: list[str] = dataclasses.field(
+        default_factory=lambda: list(METHODS)
+    )  # model, sad, ssd, ncc, random
+    grid: GridConfig = dataclasses.field(default_factory=GridConfig)  # candidate windows
+    search: SlidingConfig = dataclasses.field(default_factory=SlidingConfig)  # sliding-window search
+    regions: list[RegionConfig] = dataclasses.field(
+        default_factory=lambda: [RegionConfig(), RegionConfig(name="zone", size_m=None, num_queries=300)]
+    )  # thesis: a 300 m sub-region and the whole zone
+    distances_m: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0]
+    )  # d values of the Best-N curve, metres
+    input_px: int = 224  # side of the model's input image; candidate windows are resized to it
+    overlay_queries: int = 3  # queries drawn in the top-N overlay figure (thesis fig. 4.9)
+    overlay_top_n: int = 10  # squares drawn per query in the overlay
+    seed: int = 0  # query selection and the random baseline
+    index_dir: str | None = None  # where map indexes are cached; null = <out>/index
+    zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
+
+    def __post_init__(self) -> None:
+        for m in self.methods:
+            require(m in METHODS, f"unknown method {m!r} in methods; choose from {list(METHODS)}")
+        require(len(self.methods) > 0, "methods must name at least one of " + ", ".join(METHODS))
+        require(len(self.regions) > 0, "regions must hold at least one region")
+        names = [r.name for r in self.regions]
+        require(len(set(names)) == len(names), f"region names must be unique, got {names}")
+        require(all(d >= 0 for d in self.distances_m), "distances_m must be >= 0")
+        require(
+            5.0 in self.distances_m and 10.0 in self.distances_m,
+            f"distances_m must include 5 and 10 (recall radii), got {self.distances_m}",
+        )
+        require(self.input_px >= 16, f"input_px must be at least 16, got {self.input_px}")
+        require(self.overlay_queries >= 0, "overlay_queries must be >= 0")
+        require(self.overlay_top_n >= 1, "overlay_top_n must be at least 1")
+        require(self.zone_margin_m is None or self.zone_margin_m >= 0, "zone_margin_m must be >= 0")

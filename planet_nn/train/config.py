@@ -1,0 +1,107 @@
+"""The run config of ``planet-nn train``: ``seed``, ``model:``, ``train:`` and ``data:`` sections.
+
+``model:`` is :class:`planet_nn.models.config.ModelConfig`; ``train:`` is :class:`TrainConfig`
+(optimiser, schedule, precision, validation, checkpoints); ``data:`` is
+:class:`TrainDataConfig` (dataset folder, zones, pair sampling, augmentation).
+``train.batch_size`` is the *global* batch: it is split over ranks and then over
+``grad_accum_steps`` micro-batches, so one config means the same arithmetic on any number of
+processes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+from planet_nn.config import require
+from planet_nn.data.augment import AugmentConfig
+from planet_nn.data.pairs import PairConfig
+from planet_nn.models.config import ModelConfig
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    """Optimisation, precision, validation and checkpointing (the ``train:`` section)."""
+
+    steps: int = 2000  # optimiser steps in the whole run
+    batch_size: int = 32  # global batch: pairs per optimiser step over all ranks together
+    grad_accum_steps: int = 1  # micro-batches per rank per step (each rank's batch split strided)
+    lr: float = 1e-3  # peak learning rate of AdamW
+    min_lr: float = 1e-5  # learning rate at the end of the cosine decay
+    warmup_steps: int = 100  # linear warm-up steps before the cosine decay
+    weight_decay: float = 0.05  # AdamW decoupled weight decay (not on biases and norm layers)
+    betas: tuple[float, float] = (0.9, 0.999)  # AdamW betas
+    grad_clip: float = 1.0  # clip the global gradient norm to this (0 = no clipping)
+    amp: Literal["none", "bf16", "fp16"] = "none"  # autocast precision; fp16 (with GradScaler) CUDA only
+    channels_last: bool = False  # channels_last memory format (with bf16 on CPU: 3-4x faster here)
+    device: str = "auto"  # "cpu", "cuda" or "auto" (cuda when available); torchrun ranks use their GPU
+    threads: int = 0  # torch CPU threads per process (0 = leave torch's default)
+    sync_batchnorm: bool = False  # CUDA multi-GPU only: batch-norm statistics over all ranks
+    val_every: int = 200  # validate every this many steps (and after the last step)
+    val_batch_size: int = 64  # pairs per validation batch
+    ckpt_every: int = 200  # write last.pt every this many steps (and after the last step)
+    log_every: int = 10  # write a training record to metrics.jsonl every this many steps
+    best_metric: Literal["auc", "loss", "acc"] = "auc"  # validation metric that selects best.pt
+    progress: bool = True  # show a tqdm progress bar (rank 0)
+
+    def __post_init__(self) -> None:
+        require(self.steps >= 1, f"train.steps must be >= 1, got {self.steps}")
+        require(self.batch_size >= 1, f"train.batch_size must be >= 1, got {self.batch_size}")
+        require(self.grad_accum_steps >= 1, "train.grad_accum_steps must be >= 1")
+        require(self.lr > 0, f"train.lr must be positive, got {self.lr}")
+        require(0 <= self.min_lr <= self.lr, "train.min_lr must be in [0, train.lr]")
+        require(self.warmup_steps >= 0, "train.warmup_steps must be >= 0")
+        require(self.weight_decay >= 0, "train.weight_decay must be >= 0")
+        require(all(0 <= b < 1 for b in self.betas), "train.betas must be in [0, 1)")
+        require(self.grad_clip >= 0, "train.grad_clip must be >= 0")
+        require(self.device in ("cpu", "cuda", "auto"), f"train.device must be cpu, cuda or auto, got {self.device!r}")
+        require(self.threads >= 0, "train.threads must be >= 0")
+        for name in ("val_every", "val_batch_size", "ckpt_every", "log_every"):
+            require(getattr(self, name) >= 1, f"train.{name} must be >= 1")
+
+
+@dataclasses.dataclass
+class TrainDataConfig:
+    """Where the pairs come from (the ``data:`` section)."""
+
+    root: str = "data/luna_tiny"  # dataset folder written by `planet-nn generate`
+    train_zone: str = "train"  # zone whose locations are trained on
+    val_zone: str = "val"  # zone whose locations are validated on
+    verify: bool = True  # check every shard's sha256 when loading
+    max_train_pairs: int | None = None  # use only the first N pairs of each epoch (null = all)
+    max_val_pairs: int | None = 1024  # validate on the first N pairs of the fixed val table (null = all)
+    num_workers: int = 0  # DataLoader worker processes per rank
+    pairs: PairConfig = dataclasses.field(default_factory=PairConfig)  # pair sampling
+    augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
+    synthetic: bool = False  # ignore root and train on synthetic zones (tests, benchmarks, smoke runs)
+    synthetic_locations: int = 256  # locations per synthetic zone
+
+    def __post_init__(self) -> None:
+        require(bool(self.root), "data.root must name the dataset folder")
+        require(self.num_workers >= 0, "data.num_workers must be >= 0")
+        require(self.max_train_pairs is None or self.max_train_pairs >= 1, "data.max_train_pairs must be >= 1")
+        require(self.max_val_pairs is None or self.max_val_pairs >= 1, "data.max_val_pairs must be >= 1")
+        require(self.synthetic_locations >= 2, "data.synthetic_locations must be >= 2")
+
+
+@dataclasses.dataclass
+class RunConfig:
+    """A whole training run: what ``configs/model/*.yaml`` hold."""
+
+    seed: int = 0  # seed of model init, pair sampling, augmentation, data order and dropout
+    model: ModelConfig = dataclasses.field(default_factory=ModelConfig)  # the network
+    train: TrainConfig = dataclasses.field(default_factory=TrainConfig)  # the optimisation
+    data: TrainDataConfig = dataclasses.field(default_factory=TrainDataConfig)  # the pairs
+
+    def __post_init__(self) -> None:
+        want = 1 if self.mode == "v0" else 4
+        require(
+            self.model.in_channels == want,
+            f"model.in_channels must be {want} for {self.model.name} ({self.mode} pairs give "
+            f"{'one grey top-down image' if want == 1 else '4 stacked views'} per side), got {self.model.in_channels}",
+        )
+
+    @property
+    def mode(self) -> str:
+        """Pair mode the model trains on: "v0" (MatchNet) or "v1" (MatchOffsetNet)."""
+        return "v1" if self.model.name == "matchoffsetnet" else "v0"

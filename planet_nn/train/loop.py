@@ -1,0 +1,333 @@
+"""The plain training loop and the ``planet-nn train`` command.
+
+One readable loop (nanoGPT style): AdamW, the learning rate from a pure function of the
+step, gradient clipping, autocast passed in as a context, validation every N steps (loss,
+accuracy, ROC AUC), metrics to ``metrics.jsonl``, a tqdm bar, ``last.pt`` and ``best.pt``
+written atomically, ``--resume`` that refuses a changed config, and DDP under ``torchrun``.
+
+Reproducibility: model init is seeded by ``seed``; pair tables, augmentation and data order
+are functions of ``(seed, epoch, index)``; torch's global generator (dropout) is reseeded at
+every micro-batch from ``(seed, step, micro-batch id)``. A resumed run therefore logs exactly
+the losses an unstopped run logs, and an N-rank run does exactly the arithmetic of a
+1-process run with ``grad_accum_steps = N`` (rank r's batch is the strided slice r::N of the
+global batch, and so is micro-batch r; batch-norm statistics are per micro-batch in both).
+
+Run folder: ``config.yaml`` (resolved), ``metrics.jsonl``, ``last.pt``, ``best.pt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+import planet_nn
+from planet_nn.config import load_config, require, save_config, to_dict
+from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
+from planet_nn.data.zone_arrays import ZoneArrays
+from planet_nn.errors import ConfigError, DataError
+from planet_nn.train import checkpoint as ckpt_io
+from planet_nn.train.config import RunConfig
+from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
+from planet_nn.train.metrics_log import MetricsLog, accuracy, roc_auc
+from planet_nn.train.schedule import lr_at
+
+# ----------------------------------------------------------------------------- command line
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", required=True, help="run config YAML, e.g. configs/model/v0_tiny.yaml")
+    parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
+    parser.add_argument(
+        "--stop-at-step", type=int, default=None, help="stop this process after step N (resumable later)"
+    )
+    parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=50")
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_config(RunConfig, args.config, args.overrides)
+    out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
+    path = train(cfg, out, resume=args.resume, stop_at_step=args.stop_at_step)
+    if int(os.environ.get("RANK", "0")) == 0:
+        print(path)
+    return 0
+
+
+# ----------------------------------------------------------------------------- pieces
+
+
+def autocast_context(device: torch.device, amp: str) -> contextlib.AbstractContextManager:
+    """The autocast context for ``amp`` ("none", "bf16", "fp16") on ``device``."""
+    if amp == "none":
+        return contextlib.nullcontext()
+    if amp == "fp16" and device.type != "cuda":
+        raise ConfigError("train.amp=fp16 needs CUDA (it relies on GradScaler); use bf16 on the CPU")
+    dtype = torch.bfloat16 if amp == "bf16" else torch.float16
+    return torch.autocast(device_type=device.type, dtype=dtype)
+
+
+def micro_seed(seed: int, step: int, micro_id: int) -> int:
+    """Seed of torch's global generator (dropout) for one micro-batch."""
+    return int(np.random.SeedSequence([int(seed), int(step), int(micro_id), 9]).generate_state(1)[0])
+
+
+def make_optimizer(model: torch.nn.Module, cfg: RunConfig) -> torch.optim.AdamW:
+    """AdamW; weight decay on weight matrices and conv kernels only (not biases, norms)."""
+    decay, no_decay = [], []
+    for p in model.parameters():
+        if p.requires_grad:
+            (decay if p.ndim >= 2 else no_decay).append(p)
+    groups = [
+        {"params": decay, "weight_decay": cfg.train.weight_decay},
+        {"params": no_decay, "weight_decay": 0.0},
+    ]
+    return torch.optim.AdamW(groups, lr=cfg.train.lr, betas=tuple(cfg.train.betas))
+
+
+def _to_device(batch: dict[str, torch.Tensor], device: torch.device, channels_last: bool) -> dict:
+    out = {}
+    for k, v in batch.items():
+        v = v.to(device, non_blocking=True)
+        if channels_last and v.ndim == 4:
+            v = v.contiguous(memory_format=torch.channels_last)
+        out[k] = v
+    return out
+
+
+def load_zones(cfg: RunConfig) -> tuple[ZoneArrays, ZoneArrays]:
+    """(train zone, val zone) from ``data.root`` (or synthetic ones with ``data.synthetic``)."""
+    d = cfg.data
+    if d.synthetic:
+        h, w = cfg.model.input_hw
+        kw = dict(n_locations=d.synthetic_locations, square_px=max(h, w), view_hw=(h, w))
+        return (
+            synthetic_zone(d.train_zone, seed=cfg.seed, **kw),
+            synthetic_zone(d.val_zone, seed=cfg.seed + 1, **kw),
+        )
+    root = Path(d.root)
+    if not root.is_dir():
+        raise DataError(
+            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
+            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
+        )
+    from planet_nn.data.shards import load_zone
+
+    return load_zone(root, d.train_zone, verify=d.verify), load_zone(root, d.val_zone, verify=d.verify)
+
+
+@torch.no_grad()
+def evaluate(model: torch.nn.Module, loader, device: torch.device, amp_ctx, channels_last: bool) -> dict:
+    """Validation loss, accuracy (score > 0) and ROC AUC of ``model`` (unwrapped) over ``loader``."""
+    was_training = model.training
+    model.eval()
+    scores, labels, sums, n = [], [], {}, 0
+    for batch in loader:
+        b = _to_device(batch, device, channels_last)
+        with amp_ctx:
+            out = model(b["query"], b["map"])
+        _, metrics = model.loss({k: v.float() for k, v in out.items()}, b)
+        bs = len(b["label"])
+        for k, v in metrics.items():
+            sums[k] = sums.get(k, 0.0) + v * bs
+        n += bs
+        scores.append(model.match_score(out).float().cpu().numpy())
+        labels.append(b["label"].cpu().numpy())
+    model.train(was_training)
+    s, y = np.concatenate(scores), np.concatenate(labels)
+    result = {k: v / max(n, 1) for k, v in sums.items()}
+    result.update(acc=accuracy(s, y), auc=roc_auc(s, y), pairs=int(n))
+    return result
+
+
+def _better(metric: str, value: float, best: float | None) -> bool:
+    if value is None or not math.isfinite(value):
+        return False
+    if best is None:
+        return True
+    return value < best if metric == "loss" else value > best
+
+
+# ----------------------------------------------------------------------------- the loop
+
+
+def train(
+    cfg: RunConfig,
+    out_dir: str | Path,
+    resume: bool = False,
+    *,
+    zones: tuple[ZoneArrays, ZoneArrays] | None = None,
+    stop_at_step: int | None = None,
+) -> Path:
+    """Train ``cfg`` into ``out_dir``; return the path of ``best.pt`` (``last.pt`` if no best).
+
+    ``zones`` = (train, val) ZoneArrays replaces loading ``data.root`` (tests, notebooks).
+    ``stop_at_step`` ends this process after that step with a checkpoint, as a pre-emption
+    would; ``resume=True`` continues it.
+    """
+    info = init_distributed(cfg.train.device)
+    try:
+        return _train(cfg, Path(out_dir), resume, zones, stop_at_step, info)
+    finally:
+        shutdown(info)
+
+
+def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
+    t = cfg.train
+    device = info.device
+    last_path, best_path = out / "last.pt", out / "best.pt"
+    cfg_dict = to_dict(cfg)
+    require(
+        t.batch_size % (info.world_size * t.grad_accum_steps) == 0,
+        f"train.batch_size ({t.batch_size}) must be divisible by world size x grad_accum_steps "
+        f"({info.world_size} x {t.grad_accum_steps})",
+    )
+    if t.threads:
+        torch.set_num_threads(t.threads)
+
+    state = None
+    if resume:
+        state = ckpt_io.load_checkpoint(last_path)
+        ckpt_io.check_same_config(state["config"], cfg_dict, str(last_path))
+    elif last_path.exists():
+        raise ConfigError(f"{out} already holds a run (last.pt); pass --resume to continue it or choose another --out")
+
+    train_zone, val_zone = zones if zones is not None else load_zones(cfg)
+    from planet_nn.models.registry import build_model
+
+    torch.manual_seed(cfg.seed)
+    model = build_model(cfg.model).to(device)
+    if t.channels_last:
+        model = model.to(memory_format=torch.channels_last)
+    if state is not None:
+        ckpt_io.load_model_state(model, state["model"], str(last_path))
+    core = model
+    if info.distributed:
+        if t.sync_batchnorm and device.type == "cuda":
+            model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
+            core = model
+        ids = [device.index] if device.type == "cuda" else None
+        model = torch.nn.parallel.DistributedDataParallel(core, device_ids=ids)
+
+    optimizer = make_optimizer(core, cfg)
+    scaler = torch.amp.GradScaler("cuda") if t.amp == "fp16" else None
+    amp_ctx = autocast_context(device, t.amp)
+    if state is not None:
+        optimizer.load_state_dict(state["optimizer"])
+        if scaler is not None and state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
+        torch.set_rng_state(state["rng"]["torch"])
+
+    hw = tuple(cfg.model.input_hw)
+    train_ds = PairDataset(train_zone, cfg.mode, cfg.data.pairs, hw, seed=cfg.seed, augment=cfg.data.augment,
+                           max_pairs=cfg.data.max_train_pairs)  # fmt: skip
+    val_pairs = dataclasses.replace(cfg.data.pairs, fixed=True)
+    val_ds = PairDataset(val_zone, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs)
+    per_rank = t.batch_size // info.world_size
+    loader = make_loader(train_ds, per_rank, shuffle=True, seed=cfg.seed, rank=info.rank,
+                         world_size=info.world_size, num_workers=cfg.data.num_workers)  # fmt: skip
+    val_loader = make_loader(val_ds, t.val_batch_size, shuffle=False, seed=cfg.seed, drop_last=False,
+                             num_workers=cfg.data.num_workers)  # fmt: skip
+    steps_per_epoch = (len(train_ds) // info.world_size) // per_rank
+    if steps_per_epoch == 0:
+        raise ConfigError(
+            f"zone {train_zone.zone!r} gives {len(train_ds)} training pairs, fewer than one global batch "
+            f"of {t.batch_size}; lower train.batch_size or raise data.pairs.pairs_per_location"
+        )
+
+    step = int(state["step"]) if state is not None else 0
+    best = dict(state["best"]) if state is not None else {"metric": t.best_metric, "value": None, "step": 0}
+    last_val: dict[str, float] = dict(state.get("val", {})) if state is not None else {}
+    if info.is_main:
+        out.mkdir(parents=True, exist_ok=True)
+        ckpt_io.clean_stale_tmp(out)
+        save_config(cfg, out / "config.yaml")
+    log = MetricsLog(out / "metrics.jsonl", enabled=info.is_main, keep_until_step=step if resume else None)
+
+    def snapshot() -> dict[str, Any]:
+        return {
+            "version": planet_nn.__version__,
+            "config": cfg_dict,
+            "model": ckpt_io.cpu_state_dict(core),
+            "optimizer": optimizer.state_dict(),
+            "schedule": {"step": step, "base_lr": t.lr, "min_lr": t.min_lr,
+                         "warmup_steps": t.warmup_steps, "total_steps": t.steps},  # fmt: skip
+            "scaler": scaler.state_dict() if scaler is not None else {},
+            "step": step,
+            "best": dict(best),
+            "val": dict(last_val),
+            "rng": {"torch": torch.get_rng_state(),
+                    "cuda": torch.cuda.get_rng_state_all() if device.type == "cuda" else []},  # fmt: skip
+        }
+
+    bar = tqdm(total=t.steps, initial=step, disable=not (info.is_main and t.progress), desc="train", unit="step")
+    accum = t.grad_accum_steps
+    end = t.steps if stop_at_step is None else min(t.steps, stop_at_step)
+    model.train()
+    tic = time.perf_counter()
+    while step < end:
+        epoch, within = divmod(step, steps_per_epoch)
+        set_loader_epoch(loader, epoch, start_batch=within)
+        for batch in loader:
+            lr = lr_at(step, t.lr, t.warmup_steps, t.steps, t.min_lr)
+            for group in optimizer.param_groups:
+                group["lr"] = lr
+            optimizer.zero_grad(set_to_none=True)
+            sums: dict[str, float] = {}
+            for m in range(accum):
+                micro = {k: v[m::accum] for k, v in batch.items()}
+                b = _to_device(micro, device, t.channels_last)
+                torch.manual_seed(micro_seed(cfg.seed, step, info.rank * accum + m))
+                sync = model.no_sync() if info.distributed and m < accum - 1 else contextlib.nullcontext()
+                with sync:
+                    with amp_ctx:
+                        outputs = model(b["query"], b["map"])
+                    loss, metrics = core.loss({k: v.float() for k, v in outputs.items()}, b)
+                    loss = loss / accum
+                    (scaler.scale(loss) if scaler is not None else loss).backward()
+                for k, v in metrics.items():
+                    sums[k] = sums.get(k, 0.0) + v / accum
+            if scaler is not None:
+                scaler.unscale_(optimizer)
+            grad_norm = float("nan")
+            if t.grad_clip > 0:
+                grad_norm = float(torch.nn.utils.clip_grad_norm_(core.parameters(), t.grad_clip))
+            if scaler is not None:
+                scaler.step(optimizer)
+                scaler.update()
+            else:
+                optimizer.step()
+            step += 1
+            bar.update(1)
+
+            if step % t.log_every == 0 or step == t.steps:
+                record = mean_over_ranks(sums, info)
+                if info.is_main:
+                    pairs_s = t.batch_size * t.log_every / max(time.perf_counter() - tic, 1e-9)
+                    log.write({"step": step, "split": "train", "lr": lr, "grad_norm": grad_norm, **record,
+                               "pairs_per_s": pairs_s})  # fmt: skip
+                    bar.set_postfix(loss=f"{record.get('loss', float('nan')):.4f}")
+                tic = time.perf_counter()
+
+            validate = step % t.val_every == 0 or step == t.steps
+            if validate and info.is_main:
+                last_val = evaluate(core, val_loader, device, amp_ctx, t.channels_last)
+                log.write({"step": step, "split": "val", **last_val})
+                if _better(t.best_metric, last_val.get(t.best_metric), best["value"]):
+                    best = {"metric": t.best_metric, "value": float(last_val[t.best_metric]), "step": step}
+                    ckpt_io.save_checkpoint(best_path, snapshot())
+            if info.is_main and (step % t.ckpt_every == 0 or step == end or validate):
+                ckpt_io.save_checkpoint(last_path, snapshot())
+            if step >= end:
+                break
+    bar.close()
+    return best_path if best_path.exists() else last_path

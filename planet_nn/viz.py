@@ -1,0 +1,155 @@
+"""Figures of the evaluation (matplotlib, Agg backend, no global pyplot state).
+
+- :func:`plot_best_n`: Best N against d with shaded spread, one panel per region (thesis
+  fig. 4.10), axes in metres and ranks plus % of region length and % of candidates;
+- :func:`plot_topn_overlay`: query, its true orbital crop and the map with the truth and
+  the top-N squares (thesis fig. 4.9);
+- :func:`plot_heatmap`: a query's score map over the candidate grid.
+
+Each writes a PNG atomically and returns its path.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from planet_nn.fileio import write_bytes_atomic
+
+COLOURS = {
+    "model": "tab:blue",
+    "sad": "tab:orange",
+    "ssd": "tab:green",
+    "ncc": "tab:purple",
+    "random": "tab:gray",
+}
+
+
+def _save(fig: Figure, path: str | os.PathLike, dpi: int = 110) -> Path:
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return write_bytes_atomic(path, buf.getvalue())
+
+
+def plot_best_n(
+    panels: Sequence[dict], path: str | os.PathLike, title: str = "Best N within distance d"
+) -> Path:
+    """One panel per region; each panel is a dict with
+
+    ``title``, ``region_length_m``, ``n_candidates`` and ``curves``: method -> dict with
+    ``distances_m`` (D,), ``best_n_mean`` (D,), ``best_n_std`` (D,) (None where undefined).
+    """
+    fig = Figure(figsize=(7.5, 4.4 * len(panels)), layout="constrained")
+    for p, panel in enumerate(panels):
+        ax = fig.add_subplot(len(panels), 1, p + 1)
+        length, n_cand = float(panel["region_length_m"]), float(panel["n_candidates"])
+        for name, c in panel["curves"].items():
+            d = np.asarray(c["distances_m"], np.float64)
+            m = np.array([np.nan if v is None else v for v in c["best_n_mean"]], np.float64)
+            s = np.array([np.nan if v is None else v for v in c["best_n_std"]], np.float64)
+            colour = COLOURS.get(name)
+            ax.plot(d, m, "-o", ms=3, color=colour, label=name)
+            ax.fill_between(d, np.maximum(m - s, 1), m + s, color=colour, alpha=0.18, linewidth=0)
+        ax.set_xlabel("distance d from the true location (m)")
+        ax.set_ylabel("Best N (rank of best candidate within d)")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.set_title(f"{panel['title']}  ({int(n_cand)} candidates, {length:g} m region)")
+        top = ax.secondary_xaxis(
+            "top", functions=(lambda x, L=length: 100 * x / L, lambda q, L=length: q * L / 100)
+        )
+        top.set_xlabel("d (% of region length)")
+        right = ax.secondary_yaxis(
+            "right", functions=(lambda y, n=n_cand: 100 * y / n, lambda q, n=n_cand: q * n / 100)
+        )
+        right.set_ylabel("Best N (% of candidates)")
+        ax.legend(loc="upper right", fontsize=8, title="method (mean, shaded = 1 std)", title_fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_topn_overlay(
+    items: Sequence[dict],
+    map_image: np.ndarray,
+    extent_m: tuple[float, float, float, float],
+    window_m: float,
+    path: str | os.PathLike,
+    title: str = "Top-N matches",
+) -> Path:
+    """One row per query: the query, its true orbital crop, the map region with squares.
+
+    ``map_image`` (H, W) covers ``extent_m`` = (x_min, x_max, y_min, y_max); each item holds
+    ``query`` (h, w), ``truth_crop`` (h, w), ``truth_xy_m`` (2,), ``top_xy_m`` (n, 2), ``label``.
+    """
+    fig = Figure(figsize=(12, 3.9 * len(items)), layout="constrained")
+    h = window_m / 2
+    for r, it in enumerate(items):
+        ax_q, ax_t, ax_m = (fig.add_subplot(len(items), 3, 3 * r + k + 1) for k in range(3))
+        ax_q.imshow(it["query"], cmap="gray", extent=(-h, h, -h, h))
+        ax_q.set_title(f"query {it.get('label', r)}: top-down (50 m)" if window_m == 50 else "query")
+        ax_t.imshow(it["truth_crop"], cmap="gray", extent=(-h, h, -h, h))
+        ax_t.set_title("true orbital crop")
+        for ax in (ax_q, ax_t):
+            ax.set_xlabel("m east")
+            ax.set_ylabel("m north")
+        ax_m.imshow(map_image, cmap="gray", extent=extent_m)
+        tx, ty = it["truth_xy_m"]
+        ax_m.add_patch(Rectangle((tx - h, ty - h), window_m, window_m, fc="0.55", ec="0.9", lw=2, alpha=0.75, label="truth"))
+        for k, (x, y) in enumerate(np.asarray(it["top_xy_m"])):
+            ax_m.add_patch(
+                Rectangle(
+                    (x - h, y - h),
+                    window_m,
+                    window_m,
+                    fill=False,
+                    ec="white",
+                    lw=1.2,
+                    label="top N" if k == 0 else None,
+                )
+            )
+            ax_m.text(x - h + 1, y + h - 1, str(k + 1), color="yellow", fontsize=7, va="top")
+        ax_m.set_xlim(extent_m[0], extent_m[1])
+        ax_m.set_ylim(extent_m[2], extent_m[3])
+        ax_m.set_xlabel("x east (m)")
+        ax_m.set_ylabel("y north (m)")
+        ax_m.set_title(f"map: truth (grey) and top {len(it['top_xy_m'])} (white)")
+        ax_m.legend(loc="lower right", fontsize=7)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_heatmap(
+    score_map: np.ndarray,
+    x_m: np.ndarray,
+    y_m: np.ndarray,
+    path: str | os.PathLike,
+    truth_xy_m: Sequence[float] | None = None,
+    top_xy_m: np.ndarray | None = None,
+    title: str = "score map",
+) -> Path:
+    """(rows, cols) scores over centres ``x_m`` (cols,) and ``y_m`` (rows, north to south)."""
+    fig = Figure(figsize=(6, 5), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    step_x = (x_m[1] - x_m[0]) if len(x_m) > 1 else 1.0
+    step_y = (y_m[0] - y_m[1]) if len(y_m) > 1 else 1.0
+    extent = (x_m[0] - step_x / 2, x_m[-1] + step_x / 2, y_m[-1] - step_y / 2, y_m[0] + step_y / 2)
+    im = ax.imshow(score_map, extent=extent, cmap="viridis", origin="upper")
+    fig.colorbar(im, ax=ax, label="score (higher = better match)")
+    if top_xy_m is not None and len(top_xy_m):
+        ax.plot(np.asarray(top_xy_m)[:, 0], np.asarray(top_xy_m)[:, 1], "w+", ms=6, label="top N")
+    if truth_xy_m is not None:
+        ax.plot([truth_xy_m[0]], [truth_xy_m[1]], "rx", ms=9, mew=2, label="truth")
+    ax.set_xlabel("candidate centre x east (m)")
+    ax.set_ylabel("candidate centre y north (m)")
+    ax.set_title(title)
+    if truth_xy_m is not None or top_xy_m is not None:
+        ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, path)

@@ -1,0 +1,69 @@
+"""Seeded multi-octave value noise, a pure function of world coordinates.
+
+The lattice values come from an integer hash of (seed, octave, lattice i, lattice j), so the
+noise at a point does not depend on the window or tile it is evaluated in: tiles stitch
+seamlessly and any window can be produced on its own.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from planet_nn.world.config import NoiseConfig
+
+_MASK32 = 0xFFFFFFFF
+
+
+def hash_uniform(seed: int, salt: int, i: torch.Tensor, j: torch.Tensor) -> torch.Tensor:
+    """Uniform [-1, 1) float32 from integer lattice coordinates (int64 tensors of any shape)."""
+    h = (i * 0x27D4EB2D) ^ (j * 0x165667B1) ^ ((seed * 0x9E3779B1 + salt * 0x85EBCA77) & _MASK32)
+    h = h & _MASK32
+    # murmur3 finaliser on 32 bits (int64 arithmetic, masked).
+    h = h ^ (h >> 16)
+    h = (h * 0x85EBCA6B) & _MASK32
+    h = h ^ (h >> 13)
+    h = (h * 0xC2B2AE35) & _MASK32
+    h = h ^ (h >> 16)
+    return (h.to(torch.float32) / 2147483648.0) - 1.0
+
+
+def value_noise(x: torch.Tensor, y: torch.Tensor, wavelength_m: float, seed: int, salt: int) -> torch.Tensor:
+    """One octave of smooth value noise in [-1, 1] at world points ``x``, ``y`` (same shape)."""
+    u = x.to(torch.float64) / wavelength_m
+    v = y.to(torch.float64) / wavelength_m
+    i0 = torch.floor(u)
+    j0 = torch.floor(v)
+    fu = (u - i0).to(torch.float32)
+    fv = (v - j0).to(torch.float32)
+    i0 = i0.to(torch.int64)
+    j0 = j0.to(torch.int64)
+    # Quintic fade: continuous slope and curvature across lattice cells (no creases in shading).
+    su = fu * fu * fu * (fu * (fu * 6 - 15) + 10)
+    sv = fv * fv * fv * (fv * (fv * 6 - 15) + 10)
+    a = hash_uniform(seed, salt, i0, j0)
+    b = hash_uniform(seed, salt, i0 + 1, j0)
+    c = hash_uniform(seed, salt, i0, j0 + 1)
+    d = hash_uniform(seed, salt, i0 + 1, j0 + 1)
+    return torch.lerp(torch.lerp(a, b, su), torch.lerp(c, d, su), sv)
+
+
+def fbm(
+    x: torch.Tensor, y: torch.Tensor, cfg: NoiseConfig, seed: int, salt: int, min_wavelength_m: float = 0.0
+) -> torch.Tensor:
+    """Sum of octaves from ``cfg.wavelength_max_m`` down to ``cfg.wavelength_min_m``, metres.
+
+    Octaves shorter than ``min_wavelength_m`` are skipped (they would alias on a coarse grid).
+    """
+    out = torch.zeros(x.shape, dtype=torch.float32, device=x.device)
+    if cfg.amplitude_m == 0:
+        return out
+    n = int(math.floor(math.log2(cfg.wavelength_max_m / cfg.wavelength_min_m) + 1e-9)) + 1
+    for k in range(n):
+        lam = cfg.wavelength_max_m / 2**k
+        if lam < min_wavelength_m:
+            break
+        amp = cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)
+        out += amp * value_noise(x, y, lam, seed, salt * 64 + k)
+    return out

@@ -1,0 +1,219 @@
+"""The procedural lunar world: height and albedo at any window and resolution.
+
+Height = regional relief (value-noise fBm) + regolith micro-relief (fBm, only octaves the
+grid can hold) + craters + rocks. Every term is a function of world coordinates only, so
+any window at a given resolution has the same values as the same pixels of a larger one
+and tiles stitch seamlessly. Features too small for a grid are left out of it (craters
+under 2.5 px, rocks under 2 px, noise octaves under 2 px): the orbital image cannot resolve
+what the rover's near field shows.
+
+Rover terrain: each layer (near, far) is cut from fixed tiles of the world's pixel lattice
+at that layer's resolution; tiles are generated once and kept in an LRU cache, so repeated
+calls around a zone cost a tile assembly, not a terrain evaluation.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from planet_nn.errors import InputError
+from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.world.config import WorldConfig
+from planet_nn.world.craters import CraterArrays, crater_profile, craters_near
+from planet_nn.world.noise import fbm
+from planet_nn.world.raster import Raster, RasterStack
+from planet_nn.world.rocks import RockArrays, rock_profile, rocks_near
+from planet_nn.world.zones import Zone, make_zones
+
+_SALT_RELIEF, _SALT_MICRO, _SALT_ALBEDO = 11, 12, 13
+_STAMP_CHUNK = 1 << 22  # elements per stamping batch (memory bound)
+
+
+class World:
+    """A seeded lunar world of ``cfg.size_m`` squared: x east in [0, size], y north in [0, size]."""
+
+    def __init__(self, cfg: WorldConfig) -> None:
+        self.cfg = cfg
+        self.seed = int(cfg.seed)
+        self.bounds = (0.0, 0.0, float(cfg.size_m), float(cfg.size_m))
+        self.zones: dict[str, Zone] = make_zones(cfg.zones)
+        self._tiles: collections.OrderedDict = collections.OrderedDict()
+
+    # ------------------------------------------------------------------ windows
+
+    def check_inside(self, bounds: tuple[float, float, float, float]) -> None:
+        """InputError unless ``bounds`` (x_min, y_min, x_max, y_max) lies in the world."""
+        x0, y0, x1, y1 = bounds
+        W = self.cfg.size_m
+        eps = 1e-6 * max(1.0, W)
+        if x0 < -eps or y0 < -eps or x1 > W + eps or y1 > W + eps:
+            raise InputError(
+                f"window x in [{x0:.2f}, {x1:.2f}], y in [{y0:.2f}, {y1:.2f}] m leaves the world "
+                f"[0, {W:g}] x [0, {W:g}] m; ask for a window inside it"
+            )
+
+    def raster(self, geo: MapGeo, device: str | torch.device = "cpu", progress: bool = False) -> Raster:
+        """Height and albedo of ``geo``'s pixels; generated in tiles of ``cfg.tile_px``."""
+        self.check_inside(geo.bounds)
+        H, W, tp = geo.height_px, geo.width_px, self.cfg.tile_px
+        height = torch.empty(H, W, dtype=torch.float32)
+        albedo = torch.empty(H, W, dtype=torch.float32)
+        tiles = [(i, j) for i in range(0, H, tp) for j in range(0, W, tp)]
+        for i, j in tqdm(tiles, desc="terrain tiles", disable=not progress or len(tiles) < 2, leave=False):
+            sub = geo.sub(i, j, min(tp, H - i), min(tp, W - j))
+            h, a = self.evaluate(sub)
+            height[i : i + sub.height_px, j : j + sub.width_px] = h
+            albedo[i : i + sub.height_px, j : j + sub.width_px] = a
+        return Raster(height.to(device), albedo.to(device), geo)
+
+    def evaluate(self, geo: MapGeo) -> tuple[torch.Tensor, torch.Tensor]:
+        """(height_m, albedo), each (H, W) float32 on the CPU, for one window (no bounds check)."""
+        cfg, res = self.cfg, geo.res_m
+        jj = torch.arange(geo.width_px, dtype=torch.float64)
+        ii = torch.arange(geo.height_px, dtype=torch.float64)
+        x = (geo.x_min_m + (jj + 0.5) * res)[None, :].expand(geo.height_px, -1)
+        y = (geo.y_max_m - (ii + 0.5) * res)[:, None].expand(-1, geo.width_px)
+        min_wl = 2.0 * res
+        height = fbm(x, y, cfg.relief, self.seed, _SALT_RELIEF, min_wl)
+        height += fbm(x, y, cfg.micro, self.seed, _SALT_MICRO, min_wl)
+        alb_noise_cfg = type(cfg.relief)(
+            amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
+        )
+        alb_rel = 1.0 + cfg.albedo.variation * fbm(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
+        bright = torch.zeros_like(height)
+
+        b = geo.bounds
+        craters = craters_near(b, cfg.craters, self.seed, self.crater_min_d(res), cfg.craters.ejecta_extent)
+        _stamp(height, bright, geo, craters.x, craters.y, craters.D / 2 * cfg.craters.ejecta_extent,
+               lambda xn, i: crater_profile(xn, _col(craters.D, i), _col(craters.freshness, i), cfg.craters),
+               craters.D / 2)
+        rocks = self.rocks_in(b, res, craters)
+        _stamp(height, bright, geo, rocks.x, rocks.y, rocks.D / 2,
+               lambda xn, i: rock_profile(xn, _col(rocks.D, i), cfg.rocks), rocks.D / 2)
+        albedo = (cfg.albedo.base * alb_rel * (1.0 + bright)).clamp(0.005, 1.0)
+        return height, albedo.to(torch.float32)
+
+    def crater_min_d(self, res_m: float) -> float:
+        """Smallest crater drawn on a grid of ``res_m``: 2.5 px, and never below d_min_fine_m."""
+        return max(self.cfg.craters.d_min_fine_m, 2.5 * res_m)
+
+    def craters_in(self, bounds: tuple[float, float, float, float], res_m: float) -> CraterArrays:
+        """Craters a grid of ``res_m`` shows whose reach touches ``bounds``."""
+        c = self.cfg.craters
+        return craters_near(bounds, c, self.seed, self.crater_min_d(res_m), c.ejecta_extent)
+
+    def rocks_in(
+        self, bounds: tuple[float, float, float, float], res_m: float, craters: CraterArrays | None = None
+    ) -> RockArrays:
+        """Rocks at least 2 px wide on a grid of ``res_m`` touching ``bounds``."""
+        if craters is None:
+            craters = self.craters_in(bounds, res_m)
+        d_lo = max(self.cfg.rocks.d_min_m, 2.0 * res_m)
+        return rocks_near(bounds, self.cfg.rocks, self.seed, d_lo, craters)
+
+    # ------------------------------------------------------------------ rover layers
+
+    def rover_terrain(self, x_m: float, y_m: float, device: str | torch.device = "cpu") -> RasterStack:
+        """Near-field and far-field rasters around a rover at (x_m, y_m), finest first.
+
+        Near: at least ``rover.near_half_m`` around the rover at ``rover.near_res_m``; far: out
+        to ``rover.far_half_m`` at ``rover.far_res_m``; both clamped to the world.
+        """
+        W = self.cfg.size_m
+        if not (0.0 <= x_m <= W and 0.0 <= y_m <= W):
+            raise InputError(f"rover position ({x_m:.2f}, {y_m:.2f}) m is outside the world [0, {W:g}] m squared")
+        rc = self.cfg.rover
+        near = self._layer(x_m, y_m, rc.near_half_m, rc.near_res_m, rc.tile_m)
+        far = self._layer(x_m, y_m, rc.far_half_m, rc.far_res_m, 8 * rc.tile_m)
+        return RasterStack([near.to(device), far.to(device)])
+
+    def _layer(self, x: float, y: float, half: float, res: float, tile_m: float) -> Raster:
+        n_world = int(math.floor(self.cfg.size_m / res + 1e-6))  # world pixels per side at res
+        tp = max(16, int(round(tile_m / res)))
+        j0 = max(0, int(math.floor((x - half) / res)))
+        j1 = min(n_world, int(math.ceil((x + half) / res)))
+        i0 = max(0, int(math.floor((self.cfg.size_m - (y + half)) / res)))
+        i1 = min(n_world, int(math.ceil((self.cfg.size_m - (y - half)) / res)))
+        height = torch.empty(i1 - i0, j1 - j0, dtype=torch.float32)
+        albedo = torch.empty_like(height)
+        for ti in range(i0 // tp, (i1 - 1) // tp + 1):
+            for tj in range(j0 // tp, (j1 - 1) // tp + 1):
+                th, ta = self._tile(res, tp, ti, tj, n_world)
+                a0, b0 = max(i0, ti * tp), max(j0, tj * tp)
+                a1, b1 = min(i1, ti * tp + th.shape[0]), min(j1, tj * tp + th.shape[1])
+                height[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = th[a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp]
+                albedo[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = ta[a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp]
+        geo = MapGeo(x_min_m=j0 * res, y_max_m=self.cfg.size_m - i0 * res, res_m=res, width_px=j1 - j0, height_px=i1 - i0)
+        return Raster(height, albedo, geo)
+
+    def _tile(self, res: float, tp: int, ti: int, tj: int, n_world: int) -> tuple[torch.Tensor, torch.Tensor]:
+        key = (res, tp, ti, tj)
+        if key in self._tiles:
+            self._tiles.move_to_end(key)
+            return self._tiles[key]
+        geo = MapGeo(
+            x_min_m=tj * tp * res,
+            y_max_m=self.cfg.size_m - ti * tp * res,
+            res_m=res,
+            width_px=min(tp, n_world - tj * tp),
+            height_px=min(tp, n_world - ti * tp),
+        )
+        value = self.evaluate(geo)
+        self._tiles[key] = value
+        # Two layers share the cache; keep cache_tiles of each.
+        while len(self._tiles) > 2 * self.cfg.rover.cache_tiles:
+            self._tiles.popitem(last=False)
+        return value
+
+    def max_relief_m(self) -> float:
+        """A bound on height differences that can cast shadows (sizes the orbital tile halo)."""
+        c = self.cfg
+        return 2.0 * (c.relief.amplitude_m + c.micro.amplitude_m) + (c.craters.depth_ratio_fresh + 0.1) * c.craters.d_max_m
+
+
+def _col(values: np.ndarray, idx: torch.Tensor) -> torch.Tensor:
+    """Per-feature values for a batch ``idx`` as a (N, 1, 1) float32 tensor."""
+    return torch.from_numpy(values).to(torch.float32)[idx][:, None, None]
+
+
+def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> None:
+    """Add features to ``height`` and ``bright`` (H, W) in place.
+
+    ``cx``, ``cy``, ``reach_m``, ``radius_m``: (N,) numpy arrays, metres. ``profile(xn, idx)``
+    returns (height, albedo change) for normalised radii ``xn`` (n, P, P) of features ``idx``.
+    Features are grouped by patch size so each group is one batched evaluation.
+    """
+    if len(cx) == 0:
+        return
+    res, H, W = geo.res_m, geo.height_px, geo.width_px
+    half_px = np.ceil(reach_m / res).astype(np.int64) + 1
+    # Bucket the patch half-sizes to powers of two: few distinct batch shapes.
+    bucket = (2 ** np.ceil(np.log2(np.maximum(half_px, 1)))).astype(np.int64)
+    ic_all = np.floor((geo.y_max_m - cy) / res).astype(np.int64)
+    jc_all = np.floor((cx - geo.x_min_m) / res).astype(np.int64)
+    h_flat, b_flat = height.view(-1), bright.view(-1)
+    for hp in np.unique(bucket):
+        sel_all = np.nonzero(bucket == hp)[0]
+        P = int(2 * hp + 1)
+        step = max(1, _STAMP_CHUNK // (P * P))
+        off = torch.arange(-hp, hp + 1, dtype=torch.int64)
+        for s in range(0, len(sel_all), step):
+            sel = torch.from_numpy(sel_all[s : s + step])
+            ii = torch.from_numpy(ic_all)[sel][:, None, None] + off[None, :, None]  # (n, P, 1)
+            jj = torch.from_numpy(jc_all)[sel][:, None, None] + off[None, None, :]  # (n, 1, P)
+            px = geo.x_min_m + (jj.to(torch.float64) + 0.5) * res
+            py = geo.y_max_m - (ii.to(torch.float64) + 0.5) * res
+            dx = px - torch.from_numpy(cx)[sel][:, None, None]
+            dy = py - torch.from_numpy(cy)[sel][:, None, None]
+            rad = torch.from_numpy(radius_m)[sel][:, None, None]
+            xn = (torch.sqrt(dx * dx + dy * dy) / rad).to(torch.float32)  # (n, P, P)
+            dh, da = profile(xn, sel)
+            valid = (ii >= 0) & (ii < H) & (jj >= 0) & (jj < W)  # (n, P, P)
+            flat = (ii * W + jj).expand_as(valid)[valid]
+            h_flat.index_add_(0, flat, dh.expand_as(valid)[valid])
+            b_flat.index_add_(0, flat, da.expand_as(valid)[valid])

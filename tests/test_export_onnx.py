@@ -1,0 +1,100 @@
+"""ONNX export: exported graphs vs eager torch, batched vs single, the export command."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from planet_nn.config import to_dict
+from planet_nn.export.onnx import export_onnx, validate_onnx
+from planet_nn.models.config import preset
+from planet_nn.models.registry import build_model
+from planet_nn.runtime.onnx_scorer import OnnxScorer
+from planet_nn.train.checkpoint import save_checkpoint
+
+CASES = [(p, o) for p in ("v0_tiny", "v1_tiny") for o in ("classifier", "contrastive")]
+
+
+def tiny(preset_name: str, objective: str = "classifier", **kw):
+    kw.setdefault("input_hw", [64, 64] if preset_name == "v0_tiny" else [48, 80])
+    torch.manual_seed(0)
+    return build_model(preset(preset_name, objective=objective, **kw)).eval()
+
+
+@pytest.mark.parametrize(("preset_name", "objective"), CASES)
+def test_exported_graphs_match_eager(tmp_path, preset_name, objective):
+    model = tiny(preset_name, objective)
+    paths = export_onnx(model, tmp_path)
+    assert all(p.is_file() for p in paths.values())
+    diffs = validate_onnx(model, tmp_path)
+    print(preset_name, objective, diffs)
+    assert diffs["query_tower"] < 1e-4 and diffs["map_tower"] < 1e-4 and diffs["score"] < 1e-4
+    assert diffs["batched_vs_single"] < 1e-5
+    if model.has_offset:
+        assert diffs["offset"] < 1e-4
+    card = json.loads((tmp_path / "model_card.json").read_text())
+    assert card["name"] == model.cfg.name and card["projected_dim"] == model.projected_dim
+    assert (tmp_path / "model_config.yaml").is_file() and "Architecture" in (
+        tmp_path / "model_card.md"
+    ).read_text()
+
+
+def test_runtime_scorer_ranks_like_the_plain_forward(tmp_path):
+    """OnnxScorer's factorised scores equal the eager model's forward on every pair."""
+    model = tiny("v0_tiny")
+    export_onnx(model, tmp_path)
+    scorer = OnnxScorer(tmp_path)
+    rng = np.random.default_rng(1)
+    query = rng.random((1, 1, 64, 64), dtype=np.float32)
+    maps = rng.random((9, 1, 64, 64), dtype=np.float32)
+    with torch.no_grad():
+        plain = model.match_score(
+            model(torch.from_numpy(query).expand(9, -1, -1, -1), torch.from_numpy(maps))
+        )
+    got = scorer.score_projected(scorer.encode_query(query), scorer.project_map(scorer.encode_map(maps)))
+    np.testing.assert_allclose(got, plain.numpy(), rtol=1e-4, atol=1e-4)
+    assert list(np.argsort(-got)) == list(np.argsort(-plain.numpy()))
+
+
+def write_checkpoint(path, model, step=3):
+    config = {"seed": 0, "model": to_dict(model.cfg), "train": {}, "data": {"root": "data/luna_tiny"}}
+    best = {"metric": "auc", "value": 0.75, "step": step}
+    state = {"config": config, "model": model.state_dict(), "step": step, "best": best, "val": {"auc": 0.75}}
+    save_checkpoint(path, state)
+
+
+def cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "planet_nn.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_export_command_end_to_end(tmp_path):
+    model = tiny("v0_tiny")
+    write_checkpoint(tmp_path / "best.pt", model)
+    res = cli("export", "--checkpoint", tmp_path / "best.pt", "--out", tmp_path / "onnx")
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout.strip().splitlines()[-1])
+    assert max(report["max_abs_diff"].values()) < 1e-4
+    card = json.loads((tmp_path / "onnx" / "model_card.json").read_text())
+    assert card["trained_on"] == "data/luna_tiny" and card["metrics"]["best"]["value"] == 0.75
+    assert card["parity"] == report["max_abs_diff"]
+
+
+def test_export_refuses_a_checkpoint_of_another_architecture(tmp_path):
+    model = tiny("v0_tiny")
+    other = tiny("v0_tiny", depth=34)
+    config = {"seed": 0, "model": to_dict(model.cfg), "train": {}, "data": {}}
+    save_checkpoint(tmp_path / "mixed.pt", {"config": config, "model": other.state_dict(), "step": 1})
+    res = cli("export", "--checkpoint", tmp_path / "mixed.pt", "--out", tmp_path / "onnx")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "key 'query_tower.backbone.stages.0.blocks.2" in lines[0]
+    (tmp_path / "junk.pt").write_bytes(b"\x00" * 100)
+    res = cli("export", "--checkpoint", tmp_path / "junk.pt", "--out", tmp_path / "onnx")
+    assert res.returncode == 2 and res.stderr.startswith("error: ") and "Traceback" not in res.stderr

@@ -1,0 +1,214 @@
+"""MatchNet / MatchOffsetNet: forward, gradients, batching, factorised score, bad input."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from planet_nn.errors import ConfigError, DataError, InputError
+from planet_nn.models.config import ModelConfig, preset
+from planet_nn.models.registry import MODEL_BUILDERS, build_model
+from planet_nn.models.weights import load_state_dict_checked
+
+# every registered model x both objectives, at tiny sizes
+CASES = [(name, objective) for name in sorted(MODEL_BUILDERS) for objective in ("classifier", "contrastive")]
+
+
+def tiny_config(name: str, objective: str = "classifier", **kw) -> ModelConfig:
+    base = "v0_tiny" if name == "matchnet" else "v1_tiny"
+    kw.setdefault("input_hw", [64, 64] if name == "matchnet" else [48, 80])
+    return preset(base, objective=objective, **kw)
+
+
+def tiny_batch(cfg: ModelConfig, b: int = 4, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    h, w = cfg.input_hw
+    return {
+        "query": torch.rand(b, cfg.in_channels, h, w, generator=g),
+        "map": torch.rand(b, cfg.in_channels, h, w, generator=g),
+        "label": torch.tensor([1, 0] * (b // 2)),
+        "offset_m": torch.randn(b, 2, generator=g) * 3,
+    }
+
+
+@pytest.mark.parametrize(("name", "objective"), CASES)
+class TestEveryModel:
+    def test_forward_finite_and_shapes(self, name, objective):
+        cfg = tiny_config(name, objective)
+        torch.manual_seed(0)
+        model = build_model(cfg)
+        batch = tiny_batch(cfg)
+        out = model(batch["query"], batch["map"])
+        key = "logits" if objective == "classifier" else "score"
+        assert out[key].shape == ((4, 2) if key == "logits" else (4,))
+        assert ("offset" in out) == (name == "matchoffsetnet")
+        if "offset" in out:
+            assert out["offset"].shape == (4, 2)
+        for v in out.values():
+            assert torch.isfinite(v).all()
+        assert model.match_score(out).shape == (4,)
+
+    def test_every_parameter_gets_a_gradient(self, name, objective):
+        cfg = tiny_config(name, objective)
+        torch.manual_seed(0)
+        model = build_model(cfg).train()
+        batch = tiny_batch(cfg)
+        loss, metrics = model.loss(model(batch["query"], batch["map"]), batch)
+        assert torch.isfinite(loss) and metrics["loss"] == pytest.approx(float(loss.detach()))
+        loss.backward()
+        no_grad = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+        assert no_grad == []
+
+    def test_batch_of_4_equals_4_singles(self, name, objective):
+        cfg = tiny_config(name, objective)
+        torch.manual_seed(0)
+        model = build_model(cfg).eval()
+        batch = tiny_batch(cfg)
+        with torch.no_grad():
+            full = model(batch["query"], batch["map"])
+            singles = [model(batch["query"][i : i + 1], batch["map"][i : i + 1]) for i in range(4)]
+        for key, value in full.items():
+            stacked = torch.cat([s[key] for s in singles])
+            torch.testing.assert_close(value, stacked, rtol=1e-4, atol=1e-5)
+
+    def test_factorised_score_equals_plain_forward(self, name, objective):
+        cfg = tiny_config(name, objective)
+        torch.manual_seed(0)
+        model = build_model(cfg).eval()
+        batch = tiny_batch(cfg, b=6)
+        with torch.no_grad():
+            query = batch["query"][:1]
+            plain = model(query.expand(6, -1, -1, -1), batch["map"])
+            f_q = model.encode_query(query)
+            p_m = model.project_map(model.encode_map(batch["map"]))
+            assert p_m.shape == (6, model.projected_dim)
+            torch.testing.assert_close(
+                model.score_projected(f_q, p_m), model.match_score(plain), rtol=1e-4, atol=1e-5
+            )
+            torch.testing.assert_close(
+                model.score_projected(f_q[0], p_m), model.match_score(plain), rtol=1e-4, atol=1e-5
+            )
+            if model.has_offset:
+                torch.testing.assert_close(
+                    model.offset_projected(f_q, p_m), plain["offset"], rtol=1e-4, atol=1e-5
+                )
+            else:
+                with pytest.raises(InputError, match="no offset"):
+                    model.offset_projected(f_q, p_m)
+
+
+def test_score_projected_chunks_match_one_shot(monkeypatch):
+    import planet_nn.models.siamese as siamese
+
+    cfg = tiny_config("matchnet")
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    f_q, p_m = torch.randn(1, model.query_dim), torch.randn(10, model.projected_dim)
+    with torch.no_grad():
+        one = model.score_projected(f_q, p_m)
+        monkeypatch.setattr(siamese, "SCORE_CHUNK_ROWS", 3)
+        chunked = model.score_projected(f_q, p_m)
+    torch.testing.assert_close(one, chunked)
+
+
+def test_shared_towers_have_one_backbone_and_fewer_parameters():
+    separate = build_model(tiny_config("matchnet"))
+    shared = build_model(tiny_config("matchnet", shared_towers=True))
+    assert shared.map_tower is None and separate.map_tower is not None
+    n = lambda m: sum(p.numel() for p in m.parameters())  # noqa: E731
+    assert n(shared) < n(separate)
+
+
+def test_channels_last_gives_the_same_scores():
+    cfg = tiny_config("matchnet")
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    batch = tiny_batch(cfg)
+    with torch.no_grad():
+        ref = model.match_score(model(batch["query"], batch["map"]))
+        model = model.to(memory_format=torch.channels_last)
+        q = batch["query"].to(memory_format=torch.channels_last)
+        m = batch["map"].to(memory_format=torch.channels_last)
+        got = model.match_score(model(q, m))
+    torch.testing.assert_close(got, ref, rtol=1e-4, atol=1e-4)
+
+
+def test_freeze_backbone_keeps_extractor_fixed_and_trains_the_rest():
+    cfg = tiny_config("matchoffsetnet", freeze_backbone=True)
+    model = build_model(cfg).train()
+    assert not model.query_tower.backbone.training  # BatchNorm statistics frozen too
+    batch = tiny_batch(cfg)
+    loss, _ = model.loss(model(batch["query"], batch["map"]), batch)
+    loss.backward()
+    for name, p in model.named_parameters():
+        if ".backbone." in name:
+            assert p.grad is None, name
+        else:
+            assert p.grad is not None, name
+
+
+def test_grey_to_rgb_builds_a_three_channel_backbone():
+    cfg = tiny_config("matchnet", grey_to_rgb=True)
+    model = build_model(cfg).eval()
+    assert model.query_tower.backbone.stem.conv.weight.shape[1] == 3
+    batch = tiny_batch(cfg)
+    assert torch.isfinite(model.match_score(model(batch["query"], batch["map"]))).all()
+
+
+def test_contrastive_loss_uses_in_batch_negatives():
+    cfg = tiny_config("matchnet", "contrastive")
+    model = build_model(cfg)
+    e = torch.nn.functional.normalize(torch.randn(4, cfg.embed_dim), dim=1)
+    label = torch.tensor([1, 1, 0, 0])
+    perfect, m1 = model.loss({"embed_query": e, "embed_map": e, "score": (e * e).sum(1)}, {"label": label})
+    shuffled, _ = model.loss(
+        {"embed_query": e, "embed_map": e.roll(1, 0), "score": e[:, 0]}, {"label": label}
+    )
+    assert m1["acc"] == 1.0 and float(perfect) < float(shuffled)
+
+
+class TestBadInput:
+    def setup_method(self):
+        self.cfg = tiny_config("matchnet")
+        self.model = build_model(self.cfg).eval()
+
+    def test_wrong_size(self):
+        with pytest.raises(InputError, match=r"query image has shape \(2, 1, 50, 64\).*\(B, 1, 64, 64\)"):
+            self.model.encode_query(torch.rand(2, 1, 50, 64))
+
+    def test_wrong_channels(self):
+        with pytest.raises(InputError, match="map image has shape"):
+            self.model.encode_map(torch.rand(2, 3, 64, 64))
+
+    def test_nan(self):
+        x = torch.rand(1, 1, 64, 64)
+        x[0, 0, 3, 3] = float("nan")
+        with pytest.raises(InputError, match="NaN"):
+            self.model(x, torch.rand(1, 1, 64, 64))
+
+    def test_integer_image(self):
+        with pytest.raises(InputError, match="float"):
+            self.model.encode_query(torch.zeros(1, 1, 64, 64, dtype=torch.uint8))
+
+    def test_unknown_model_name(self):
+        with pytest.raises(ConfigError, match=r"'resnet_matcher' is unknown.*matchnet.*matchoffsetnet"):
+            build_model(ModelConfig(name="resnet_matcher"))
+
+    def test_out_of_range_config(self):
+        with pytest.raises(ConfigError, match="depth"):
+            ModelConfig(depth=20)
+        with pytest.raises(ConfigError, match="grey_to_rgb"):
+            ModelConfig(pretrained="w.pt")
+
+    def test_checkpoint_of_another_architecture_names_the_first_key(self):
+        other = build_model(tiny_config("matchnet", depth=34)).state_dict()
+        with pytest.raises(
+            DataError, match=r"key 'query_tower\.backbone\.stages\.0\.blocks\.2\.norm1\.weight'"
+        ):
+            load_state_dict_checked(self.model, other, "ckpt.pt")
+        wider = build_model(tiny_config("matchnet", width=0.5)).state_dict()
+        with pytest.raises(DataError, match=r"'query_tower\.backbone\.stem\.conv\.weight' has shape"):
+            load_state_dict_checked(self.model, wider, "ckpt.pt")
+        same = build_model(self.cfg).state_dict()
+        load_state_dict_checked(self.model, same, "ckpt.pt")
+        torch.testing.assert_close(self.model.state_dict()["fc2.weight"], same["fc2.weight"])

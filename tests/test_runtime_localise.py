@@ -1,0 +1,156 @@
+"""The rover runtime: no torch, OnnxScorer, and `planet-nn localise` end to end (onnxruntime)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from planet_nn.export.onnx import export_onnx
+from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.models.config import preset
+from planet_nn.models.registry import build_model
+
+RES_M, SIZE_PX = 0.5, 240  # a 120 m x 120 m synthetic map; 50 m windows are 100 px
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    """An exported tiny v0 model and a smooth random orbital map with its sidecar."""
+    root = tmp_path_factory.mktemp("rt")
+    torch.manual_seed(0)
+    model = build_model(preset("v0_tiny", input_hw=[64, 64])).eval()
+    export_onnx(model, root / "model")
+    rng = np.random.default_rng(0)
+    image = cv2.GaussianBlur(rng.random((SIZE_PX, SIZE_PX)).astype(np.float32), (0, 0), 3)
+    image = cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    cv2.imwrite(str(root / "map.png"), image)
+    geo = MapGeo(x_min_m=1000.0, y_max_m=2000.0, res_m=RES_M, width_px=SIZE_PX, height_px=SIZE_PX)
+    geo.save(root / "map.json")
+    # the query: the exact 50 m window centred at (1045, 1935) m, at 1000 px like a reprojection
+    crop = geo.crop(image, 1045.0, 1935.0, 50.0)
+    cv2.imwrite(str(root / "query.png"), cv2.resize(crop, (200, 200), interpolation=cv2.INTER_LINEAR))
+    return {"root": root, "model": model, "image": image, "geo": geo}
+
+
+def localise_cmd(root, *extra, check_torch=False):
+    args = [
+        "localise",
+        "--model",
+        str(root / "model"),
+        "--map",
+        str(root / "map.png"),
+        "--query",
+        str(root / "query.png"),
+        "--out",
+        str(root / "out"),
+        *map(str, extra),
+    ]
+    code = (
+        "import sys; from planet_nn.cli import main; rc = main(sys.argv[1:]); "
+        "print('TORCH_IMPORTED', 'torch' in sys.modules); sys.exit(rc)"
+    )
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
+
+
+def test_runtime_modules_never_import_torch():
+    code = (
+        "import sys; import planet_nn.runtime.onnx_scorer, planet_nn.runtime.localise, "
+        "planet_nn.runtime.index_io; bad = [m for m in ('torch', 'kornia') if m in sys.modules]; print(bad)"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
+
+
+def test_localise_end_to_end_and_cached_index(world):
+    root = world["root"]
+    res = localise_cmd(root, "--top", 3, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    assert "TORCH_IMPORTED False" in res.stdout
+    out = json.loads((root / "out" / "localise.json").read_text())
+    assert out["candidates"] == 64 and out["grid_shape"] == [8, 8] and out["index_built"]
+    assert [t["rank"] for t in out["top"]] == [1, 2, 3]
+    scores = [t["score"] for t in out["top"]]
+    assert scores == sorted(scores, reverse=True)
+    # the same ranking as the eager torch model's plain forward over every (query, window) pair
+    model, image, geo = world["model"], world["image"], world["geo"]
+    grey = image.astype(np.float32) / 255.0  # the runtime resizes float images in [0, 1]
+    query = cv2.imread(str(root / "query.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    query = cv2.resize(query, (64, 64), interpolation=cv2.INTER_AREA)
+    xs = 1025.0 + 10 * np.arange(8)
+    ys = 2000.0 - 25.0 - 10 * np.arange(8)
+    centres = [(x, y) for y in ys for x in xs]
+    windows = np.stack(
+        [cv2.resize(geo.crop(grey, x, y, 50.0), (64, 64), interpolation=cv2.INTER_AREA) for x, y in centres]
+    )
+    with torch.no_grad():
+        q = torch.from_numpy(query)[None, None].expand(64, -1, -1, -1)
+        plain = model.match_score(model(q, torch.from_numpy(windows)[:, None])).numpy()
+    best = np.argsort(-plain)[:3]
+    assert [(t["x_m"], t["y_m"]) for t in out["top"]] == [centres[i] for i in best]
+    np.testing.assert_allclose(scores, plain[best], rtol=1e-4, atol=1e-4)
+    # a second run reuses the index and prints the same answer
+    res2 = localise_cmd(root, "--top", 3, "--step-m", 10)
+    assert res2.returncode == 0, res2.stderr
+    out2 = json.loads((root / "out" / "localise.json").read_text())
+    assert not out2["index_built"] and out2["top"] == out["top"]
+
+
+def test_corrupt_index_is_refused(world, tmp_path):
+    root = world["root"]
+    res = localise_cmd(root, "--step-m", 20)
+    assert res.returncode == 0, res.stderr
+    index = json.loads((root / "out" / "localise.json").read_text())["index"]
+    with open(index, "r+b") as f:
+        f.seek(0)
+        f.write(b"garbage!")
+    res = localise_cmd(root, "--step-m", 20)
+    assert res.returncode == 2 and "corrupt" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("setup", "extra", "message"),
+    [
+        ("nonsquare_query", [], "must be the square top-down"),
+        ("small_map", [], "smaller than one 50 m window"),
+        (None, ["--step-m", 0], "--step-m must be positive"),
+        (None, ["--step-m", -5], "--step-m must be positive"),
+        ("no_sidecar", [], "sidecar"),
+        (None, ["--top", 0], "--top must be >= 1"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(world, tmp_path, setup, extra, message):
+    src = world["root"]
+    root = tmp_path
+    (root / "model").symlink_to(src / "model")
+    image, geo = world["image"], world["geo"]
+    query = cv2.imread(str(src / "query.png"), cv2.IMREAD_GRAYSCALE)
+    if setup == "nonsquare_query":
+        query = query[:, :150]
+    if setup == "small_map":
+        image, geo = image[:80, :80], geo.sub(0, 0, 80, 80)
+    cv2.imwrite(str(root / "query.png"), query)
+    cv2.imwrite(str(root / "map.png"), image)
+    if setup != "no_sidecar":
+        geo.save(root / "map.json")
+    res = localise_cmd(root, *extra)
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], res.stderr
+    assert not (root / "out" / "localise.json").exists()
+
+
+def test_v1_model_is_refused_by_the_runtime(tmp_path):
+    torch.manual_seed(0)
+    export_onnx(build_model(preset("v1_tiny", input_hw=[48, 80])), tmp_path / "model")
+    cv2.imwrite(str(tmp_path / "map.png"), np.zeros((240, 240), np.uint8))
+    MapGeo(0.0, 120.0, 0.5, 240, 240).save(tmp_path / "map.json")
+    cv2.imwrite(str(tmp_path / "query.png"), np.zeros((64, 64), np.uint8))
+    res = localise_cmd(tmp_path)
+    assert res.returncode == 2 and "v1" in res.stderr

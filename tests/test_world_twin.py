@@ -1,0 +1,115 @@
+"""The twin world: orbital DEM + orbital texture, from the synthetic world and from real data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.world import twin
+
+REPO = Path(__file__).resolve().parents[1]
+PIT = REPO.parent / "shared" / "realdata" / "lroc_tranquillitatis_pit"
+PIT_DEM = PIT / "NAC_DTM_TRANQPIT1_E080N0330_257x257+7903+1406.png"
+PIT_ORTHO = PIT / "NAC_DTM_TRANQPIT1_M152662021_50CM_1024x1024+31613+5622.png"
+needs_pit = pytest.mark.skipif(
+    not (PIT_DEM.is_file() and PIT_ORTHO.is_file()),
+    reason=f"the real LROC pit pair is not at {PIT} (../shared/realdata absent in this checkout)",
+)
+
+
+# ----------------------------------------------------------------------------- products
+
+
+def test_snapped_geo_aligns_to_the_pixel_grid():
+    geo = twin.snapped_geo((-10.3, 5.2, 40.9, 60.0), 1.0)
+    assert (geo.x_min_m, geo.y_max_m, geo.width_px, geo.height_px) == (-10.0, 60.0, 50, 54)
+    assert geo.x_max_m <= 40.9 and geo.y_min_m >= 5.2
+
+
+def test_dem_on_grid_is_exact_on_a_plane():
+    dem_geo = MapGeo(0.0, 100.0, 1.0, 100, 100)
+    jj, ii = np.meshgrid(np.arange(100), np.arange(100))
+    x, y = dem_geo.ij_to_xy(ii, jj)
+    plane = torch.tensor(0.3 * x - 0.1 * y + 2.0, dtype=torch.float32)
+    fine = MapGeo(20.0, 80.0, 0.25, 160, 160)
+    up = twin.dem_on_grid(plane, dem_geo, fine)
+    fj, fi = np.meshgrid(np.arange(160), np.arange(160))
+    fx, fy = fine.ij_to_xy(fi, fj)
+    np.testing.assert_allclose(up.numpy(), 0.3 * fx - 0.1 * fy + 2.0, atol=1e-4)
+
+
+def test_texture_to_unit_uses_the_dtype_range():
+    assert float(twin.texture_to_unit(np.array([[255]], np.uint8))) == 1.0
+    assert float(twin.texture_to_unit(np.array([[4095 * 16]], np.uint16))) == pytest.approx(65520 / 65535)
+
+
+def test_twin_raster_layers_and_baked_shading():
+    dem_geo = MapGeo(-50.0, 50.0, 1.0, 100, 100)
+    near_geo = MapGeo(-10.0, 10.0, 0.25, 80, 80)
+    products = twin.TwinProducts(
+        dem_m=np.full((100, 100), 7.0, np.float32),
+        dem_geo=dem_geo,
+        near_texture=np.full((80, 80), 200, np.uint8),
+        near_geo=near_geo,
+        far_texture=np.full((100, 100), 100, np.uint8),
+        far_geo=dem_geo,
+    )
+    stack = twin.twin_raster(products)
+    assert stack.shading_baked
+    x = torch.tensor([0.0, 30.0])
+    y = torch.tensor([0.0, -30.0])
+    np.testing.assert_allclose(stack.albedo_at(x, y).numpy(), [200 / 255, 100 / 255], rtol=1e-6)
+    np.testing.assert_allclose(stack.height_at(x, y).numpy(), [7.0, 7.0])
+
+
+# ----------------------------------------------------------------------------- real pair
+
+
+@needs_pit
+def test_real_dem_is_filled_and_smoothed():
+    height, nodata, res_m = twin.read_real_dem(PIT_DEM, 119.0, smooth_sigma_m=3.0, footprint_m=514.0)
+    assert res_m == pytest.approx(2.0, abs=0.01)
+    assert height.shape == (257, 257) and nodata.sum() > 2000  # the pit interior was zeroed
+    pit = nodata & (np.arange(257)[None, :] < 200)
+    # filled: no pixel anywhere near the 0 m no-data value, the pit lies within the rim's range
+    assert height.min() > 80.0 and height.max() <= 119.0
+    rim = height[~nodata]
+    assert np.percentile(rim, 1) - 10 < height[pit].mean() < rim.max()
+    # terraces gone: the raw 8-bit DEM has many exactly flat neighbours, the smoothed one none
+    import cv2
+
+    raw = cv2.imread(str(PIT_DEM), cv2.IMREAD_UNCHANGED).astype(np.float32) * (119.0 / 255.0)
+    away = ~cv2.dilate(nodata.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    pairs = away[:, 1:] & away[:, :-1]
+
+    def flat_fraction(h):
+        return float((np.abs(np.diff(h, axis=1))[pairs] < 1e-4).mean())
+
+    assert flat_fraction(raw) > 0.5 and flat_fraction(height) < 0.05
+
+
+@needs_pit
+def test_twin_from_real_pair():
+    r = twin.twin_from_real(PIT_DEM, 119.0, PIT_ORTHO, footprint_m=514.0)
+    assert r.shading_baked
+    assert r.geo.width_px == r.geo.height_px == 1024
+    assert r.geo.bounds == pytest.approx((-257.0, -257.0, 257.0, 257.0))
+    assert 0.0 <= float(r.albedo.min()) and float(r.albedo.max()) <= 1.0
+    # the texture is the orthoimage itself, north up
+    import cv2
+
+    ortho = cv2.imread(str(PIT_ORTHO), cv2.IMREAD_UNCHANGED)
+    i, j = 300, 700
+    x, y = r.geo.ij_to_xy(i, j)
+    a = float(r.albedo_at(torch.tensor([x]), torch.tensor([y]))[0])
+    assert a == pytest.approx(ortho[i, j] / 255.0, abs=1e-5)
+    # the pit is dark in the texture (its shadowed interior), and its DEM was filled
+    pit_x, pit_y = -257 + 2 * 133, 257 - 2 * 86  # centre of the zeroed DEM block
+    xs = torch.linspace(pit_x - 15, pit_x + 15, 31)
+    pit_alb = float(r.albedo_at(xs, torch.full_like(xs, pit_y)).mean())
+    assert pit_alb < 0.5 * float(r.albedo.mean())
+    assert float(r.height_at(xs, torch.full_like(xs, pit_y)).min()) > 80.0
