@@ -86,5 +86,7 @@ def test_phase_correlation_offset_points_to_the_query():
     q = to_model_input(geo.crop(image, 50.0, 50.0, 40.0)[None], 80)
     cand_xy = np.array([[55.0, 50.0], [50.0, 44.0], [46.5, 53.0]])
     cands = to_model_input(np.stack([geo.crop(image, x, y, 40.0) for x, y in cand_xy]), 80)
-    off = scorer.offset_projected(scorer.encode_query(q), scorer.project_map(scorer.encode_map(cands))).numpy()
+    off = scorer.offset_projected(
+        scorer.encode_query(q), scorer.project_map(scorer.encode_map(cands))
+    ).numpy()
     np.testing.assert_allclose(off, np.array([50.0, 50.0]) - cand_xy, atol=0.3)

@@ -84,7 +84,9 @@ def test_stale_or_foreign_index_refused(setup, tmp_path):
     other = build_model(preset("v0_tiny"))  # other weights
     assert scorer_hash(other) != scorer_hash(model)
     fp_other_model = make_fingerprint(scorer_hash(other), array_hash(image), grid.params(), (1, 64, 64))
-    fp_other_map = make_fingerprint(scorer_hash(model), array_hash(image[::-1].copy()), grid.params(), (1, 64, 64))
+    fp_other_map = make_fingerprint(
+        scorer_hash(model), array_hash(image[::-1].copy()), grid.params(), (1, 64, 64)
+    )
     for wrong in (fp_other_model, fp_other_map):
         with pytest.raises(DataError, match="another model, map or grid"):
             load_or_build(path, wrong, lambda: index)

@@ -168,8 +168,9 @@ class SiameseMatcher(nn.Module):
         if hasattr(self, "fc1"):
             hidden = self.drop(F.relu(self.fc1(torch.cat([f_q, f_m], dim=1))))  # (B, head_dim)
         if self.contrastive:
-            e_q = F.normalize(self.embed_query(f_q), dim=1)
-            e_m = F.normalize(self.embed_map(f_m), dim=1)
+            # normalised in float32: under bf16 autocast a cosine / 0.07 would lose ~0.1 logit
+            e_q = F.normalize(self.embed_query(f_q).float(), dim=1)
+            e_m = F.normalize(self.embed_map(f_m).float(), dim=1)
             out["embed_query"], out["embed_map"] = e_q, e_m
             out["score"] = (e_q * e_m).sum(dim=1)
         else:
@@ -211,7 +212,7 @@ class SiameseMatcher(nn.Module):
         """(N, Dm) map features -> (N, P) map-index vectors (see ``projected_dim``)."""
         parts = []
         if self.contrastive:
-            parts.append(F.normalize(self.embed_map(f_map), dim=1))
+            parts.append(F.normalize(self.embed_map(f_map).float(), dim=1).to(f_map.dtype))
         if hasattr(self, "fc1"):
             parts.append(f_map @ self.fc1.weight[:, self.query_dim :].T)  # W_m f_m, no bias
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
@@ -219,7 +220,11 @@ class SiameseMatcher(nn.Module):
     def _query_parts(self, f_query: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """(1, Dq) -> (query embedding (E,) or None, W_q f_q + b (head_dim,) or None)."""
         f_query = f_query.reshape(1, -1)
-        e_q = F.normalize(self.embed_query(f_query), dim=1)[0] if self.contrastive else None
+        e_q = (
+            F.normalize(self.embed_query(f_query).float(), dim=1)[0].to(f_query.dtype)
+            if self.contrastive
+            else None
+        )
         q_hidden = None
         if hasattr(self, "fc1"):
             q_hidden = (f_query @ self.fc1.weight[:, : self.query_dim].T + self.fc1.bias)[0]

@@ -317,14 +317,14 @@ def _render_chunk(
         if terrain.shading_baked:
             image = albedo
         else:
-            n = f[1:4]
-            n = n / n.norm(dim=0, keepdim=True).clamp_min(1e-6)
-            s = torch.tensor(sun.direction(), dtype=torch.float32, device=device).reshape(3, 1, 1, 1, 1)
-            view = -torch.stack([dx, dy, dz])  # towards the camera
-            view = view / view.norm(dim=0, keepdim=True).clamp_min(1e-9)
-            cos_i = (n * s).sum(0)
-            cos_e = (n * view).sum(0)
-            phase = torch.acos((view * s).sum(0).clamp(-1.0, 1.0))
+            # Explicit sums: reductions over a leading stacked dim are slow on CPU.
+            nx, ny, nz = f[1], f[2], f[3]
+            inv_n = torch.rsqrt((nx * nx + ny * ny + nz * nz).clamp_min(1e-12))
+            inv_d = torch.rsqrt((dx * dx + dy * dy + dz * dz).clamp_min(1e-12))
+            sx, sy, sz = sun.direction()
+            cos_i = (nx * sx + ny * sy + nz * sz) * inv_n
+            cos_e = -(nx * dx + ny * dy + nz * dz) * (inv_n * inv_d)  # towards the camera
+            phase = torch.acos((-(dx * sx + dy * sy + dz * sz) * inv_d).clamp(-1.0, 1.0))
             direct = reflectance(cos_i, cos_e, phase, cfg.photometry) * f[4]
             image = cfg.exposure * albedo * (direct + cfg.ambient)
         image = torch.where(sky, torch.zeros_like(image), image).clamp(0.0, 1.0)

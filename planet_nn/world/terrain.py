@@ -200,6 +200,9 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
     for hp in np.unique(bucket):
         sel_all = np.nonzero(bucket == hp)[0]
         P = int(2 * hp + 1)
+        if P * P >= H * W:
+            _stamp_full(height, bright, geo, cx, cy, radius_m, profile, sel_all)
+            continue
         step = max(1, _STAMP_CHUNK // (P * P))
         off = torch.arange(-hp, hp + 1, dtype=torch.int64)
         for s in range(0, len(sel_all), step):
@@ -217,3 +220,17 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             flat = (ii * W + jj).expand_as(valid)[valid]
             h_flat.index_add_(0, flat, dh.expand_as(valid)[valid])
             b_flat.index_add_(0, flat, da.expand_as(valid)[valid])
+
+
+def _stamp_full(height, bright, geo: MapGeo, cx, cy, radius_m, profile, sel_all: np.ndarray) -> None:
+    """Features wider than the window: evaluated on the whole window, one at a time."""
+    res = geo.res_m
+    px = geo.x_min_m + (torch.arange(geo.width_px, dtype=torch.float64) + 0.5) * res  # (W,)
+    py = geo.y_max_m - (torch.arange(geo.height_px, dtype=torch.float64) + 0.5) * res  # (H,)
+    for k in sel_all:
+        dx = (px - float(cx[k]))[None, :]
+        dy = (py - float(cy[k]))[:, None]
+        xn = (torch.sqrt(dx * dx + dy * dy) / float(radius_m[k])).to(torch.float32)[None]  # (1, H, W)
+        dh, da = profile(xn, torch.tensor([int(k)]))
+        height += dh[0]
+        bright += da[0]

@@ -1,0 +1,103 @@
+"""The evaluation protocol end to end on an in-memory zone (a tiny MatchNet and every baseline)."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from planet_nn.config import from_dict
+from planet_nn.data.zone_arrays import ZoneArrays
+from planet_nn.errors import DataError, InputError
+from planet_nn.evaluation import evaluate, region_bounds, select_queries
+from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.models.config import preset
+from planet_nn.models.registry import build_model
+from planet_nn.search.config import EvalConfig
+
+
+def texture(n: int, seed: int) -> np.ndarray:
+    g = torch.Generator().manual_seed(seed)
+    tex = torch.zeros(1, 1, n, n)
+    for s in (4, 16, 64):
+        tex += F.interpolate(torch.rand(1, 1, s, s, generator=g), size=(n, n), mode="bicubic") / s**0.3
+    tex = (tex - tex.min()) / (tex.max() - tex.min())
+    return (tex[0, 0].numpy() * 255).round().astype(np.uint8)
+
+
+def make_zone(n_loc: int = 8, side_px: int = 64) -> ZoneArrays:
+    """A 150 m zone inside a 250 m map (50 m margin) at 1 m/px; queries = noisy true crops."""
+    geo = MapGeo(x_min_m=0.0, y_max_m=250.0, res_m=1.0, width_px=250, height_px=250)
+    image = texture(250, 0)
+    rng = np.random.default_rng(1)
+    xy = rng.uniform(75.0, 175.0, size=(n_loc, 2))
+    crops = [cv2.resize(geo.crop(image, x, y, 50.0), (side_px, side_px)) for x, y in xy]
+    orbital = np.stack(crops)
+    topdown = np.clip(orbital + rng.normal(0.0, 4.0, orbital.shape), 0, 255).astype(np.uint8)
+    z = np.zeros((n_loc, 4, 8, 8), np.uint8)
+    return ZoneArrays(
+        zone="test", index=np.arange(100, 100 + n_loc), xy_m=xy, z_m=np.zeros(n_loc), yaw_rad=np.zeros(n_loc),
+        views=z, topdown=topdown, orbital=orbital, twin_views=z, orbital_map=image, orbital_geo=geo, square_m=50.0,
+    )  # fmt: skip
+
+
+def config(tmp_path, **extra) -> EvalConfig:
+    d = {
+        "out": str(tmp_path / "eval"),
+        "zone_margin_m": 50.0,
+        "regions": [{"name": "sub", "size_m": 100.0, "num_queries": 4}, {"name": "zone", "size_m": None, "num_queries": 6}],
+        "grid": {"window_m": 50.0, "step_m": 10.0},
+        "overlay_queries": 1,
+        **extra,
+    }  # fmt: skip
+    return from_dict(EvalConfig, d)
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return build_model(preset("v0_tiny")).eval()
+
+
+def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
+    cfg = config(tmp_path)
+    res = evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    out = tmp_path / "eval"
+    for name in ("config.yaml", "results.json", "best_n.png", "overlay_sub.png", "heatmap_zone.png"):
+        assert (out / name).stat().st_size > 0, name
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["regions"]["sub"]["n_candidates"] == 36 and saved["regions"]["zone"]["n_candidates"] == 121
+    for region in ("sub", "zone"):
+        methods = saved["regions"][region]["methods"]
+        assert sorted(methods) == ["model", "ncc", "random", "sad", "ssd"]
+        for name in ("sad", "ssd", "ncc"):  # the queries are noisy true crops: classical methods nail them
+            assert methods[name]["recall@1_5m"] == 1.0 and methods[name]["top1_error_median_m"] < 7.1
+        assert methods["model"]["seconds_per_query_mean"] > 0
+    table = capsys.readouterr().out
+    assert "BestN@5m" in table and "random" in table
+    assert res["regions"]["zone"]["query_ids"] == saved["regions"]["zone"]["query_ids"]
+    # Second run: the map indexes are reused, and the numbers are the same.
+    again = evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    assert "reused" in capsys.readouterr().out
+    assert (
+        again["regions"]["zone"]["methods"]["model"]["best_n_mean"]
+        == saved["regions"]["zone"]["methods"]["model"]["best_n_mean"]
+    )
+
+
+def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model):
+    cfg = config(tmp_path, methods=["model"])
+    evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    other = build_model(preset("v0_tiny")).eval()
+    with pytest.raises(DataError, match="another model"):
+        evaluate(cfg, scorer=other, zone=make_zone(), progress=False)
+    with pytest.raises(InputError, match="cover"):
+        zone = make_zone()
+        zone.square_m = 40.0
+        evaluate(config(tmp_path, methods=["ncc"]), zone=zone, progress=False)
+    with pytest.raises(InputError, match="does not fit"):
+        region_bounds((0.0, 0.0, 100.0, 100.0), 300.0)
+    with pytest.raises(DataError, match="no test location"):
+        select_queries(np.array([[10.0, 10.0]]), (0.0, 0.0, 100.0, 100.0), 50.0, 5, 0)
