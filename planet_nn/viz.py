@@ -102,7 +102,10 @@ def plot_topn_overlay(
             ax.set_ylabel("m north")
         ax_m.imshow(map_image, cmap="gray", extent=extent_m)
         tx, ty = it["truth_xy_m"]
-        ax_m.add_patch(Rectangle((tx - h, ty - h), window_m, window_m, fc="0.55", ec="0.9", lw=2, alpha=0.75, label="truth"))
+        truth = Rectangle(
+            (tx - h, ty - h), window_m, window_m, fc="0.55", ec="0.9", lw=2, alpha=0.75, label="truth"
+        )
+        ax_m.add_patch(truth)
         for k, (x, y) in enumerate(np.asarray(it["top_xy_m"])):
             ax_m.add_patch(
                 Rectangle(

@@ -11,6 +11,14 @@ from planet_nn.data.datasets import PairDataset, ShardSampler, make_loader, set_
 from planet_nn.data.pairs import PairConfig, orbital_square
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # 2 threads on 2 shared, busy cores are far slower than 1
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="module")
 def zone():
     return synthetic_zone("train", n_locations=40, square_px=64, view_hw=(36, 64), seed=1)
@@ -77,7 +85,9 @@ class TestAugment:
         # an edge stays where it was: photometric only (heading is known, no rotations)
         x = torch.zeros(1, 32, 32) + 0.2
         x[:, :, 16:] = 0.8
-        y = photometric(x, AugmentConfig(blur_probability=0.0, noise_std=0.0), torch.Generator().manual_seed(1))
+        y = photometric(
+            x, AugmentConfig(blur_probability=0.0, noise_std=0.0), torch.Generator().manual_seed(1)
+        )
         assert float(y[:, :, :16].mean()) < float(y[:, :, 16:].mean())
 
 

@@ -28,7 +28,10 @@ def zone():
 
 
 def tables_equal(a, b) -> bool:
-    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("query", "label", "cand_row", "cand_xy_m", "kind"))
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        for f in ("query", "label", "cand_row", "cand_xy_m", "kind")
+    )
 
 
 class TestV0:
@@ -98,8 +101,13 @@ class TestV0:
 
 class TestV1:
     def test_offsets_labels_and_nearest_candidates(self, zone):
-        cfg = PairConfig(v1_offset_sigma_m=5.0, v1_far_fraction=0.2, v1_far_min_m=60.0, match_radius_m=5.0,
-                         pairs_per_location=5)  # fmt: skip
+        cfg = PairConfig(
+            v1_offset_sigma_m=5.0,
+            v1_far_fraction=0.2,
+            v1_far_min_m=60.0,
+            match_radius_m=5.0,
+            pairs_per_location=5,
+        )
         t = sample_pairs(zone, "v1", cfg, seed=0)
         rover = zone.xy_m[t.query]
         np.testing.assert_allclose(t.offset_m, rover - zone.xy_m[t.cand_row], atol=1e-4)

@@ -212,3 +212,13 @@ class TestBadInput:
         same = build_model(self.cfg).state_dict()
         load_state_dict_checked(self.model, same, "ckpt.pt")
         torch.testing.assert_close(self.model.state_dict()["fc2.weight"], same["fc2.weight"])
+
+
+def test_freeze_backbone_helper_on_a_built_model():
+    from planet_nn.models.weights import freeze_backbone
+
+    model = build_model(tiny_config("matchnet"))
+    n = freeze_backbone(model)
+    assert n == sum(p.numel() for t in (model.query_tower, model.map_tower) for p in t.backbone.parameters())
+    model.train()
+    assert model.backbone_frozen and not model.map_tower.backbone.training and model.fc1.training

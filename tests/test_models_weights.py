@@ -51,14 +51,19 @@ def torchvision_resnet50_state_dict(seed: int = 0) -> dict[str, torch.Tensor]:
 
 
 @pytest.fixture(scope="module")
-def torchvision_file(tmp_path_factory):
+def torchvision_sd():
+    return torchvision_resnet50_state_dict()
+
+
+@pytest.fixture(scope="module")
+def torchvision_file(tmp_path_factory, torchvision_sd):
     path = tmp_path_factory.mktemp("w") / "resnet50_torchvision.pth"
-    torch.save({"state_dict": torchvision_resnet50_state_dict()}, path)
+    torch.save({"state_dict": torchvision_sd}, path)
     return path
 
 
-def test_torchvision_layout_maps_by_name_and_reports_unused(torchvision_file):
-    sd = torchvision_resnet50_state_dict()
+def test_torchvision_layout_maps_by_name_and_reports_unused(torchvision_file, torchvision_sd):
+    sd = torchvision_sd
     backbone = ResNetV2(50, 1.0, 3)
     report = load_backbone_weights(backbone, torchvision_file)
     own = backbone.state_dict()
@@ -115,10 +120,10 @@ def test_foreign_or_missing_files_are_data_errors(tmp_path):
         load_backbone_weights(ResNetV2(18, 0.25, 3), other)
 
 
-def test_build_model_loads_pretrained_into_both_towers(torchvision_file):
+def test_build_model_loads_pretrained_into_both_towers(torchvision_file, torchvision_sd):
     cfg = preset("v0_tiny", depth=50, width=1.0, grey_to_rgb=True, pretrained=str(torchvision_file))
     model = build_model(cfg)
-    w = torchvision_resnet50_state_dict()["conv1.weight"]
+    w = torchvision_sd["conv1.weight"]
     torch.testing.assert_close(model.query_tower.backbone.stem.conv.weight, w)
     torch.testing.assert_close(model.map_tower.backbone.stem.conv.weight, w)
     assert model.pretrained_report.missing == []

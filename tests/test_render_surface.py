@@ -108,10 +108,10 @@ def test_box_lands_where_projection_says():
     _, v_bottom = project((0.0, 7.5, 0.5))  # lowest point counted as "on the box" (z > 0.5)
     assert abs(int(rows.min()) - math.ceil(v_top)) <= 1
     assert abs(int(rows.max()) - math.floor(v_bottom)) <= 1
-    _, v_mid = project((0.0, 7.5, 0.5))
+    _, v_mid = project((0.0, 7.5, 0.75))
     cols = on_box[round(v_mid)].nonzero()[:, 0]
-    u_left, _ = project((-1.0, 7.5, 0.5))
-    u_right, _ = project((1.0, 7.5, 0.5))
+    u_left, _ = project((-1.0, 7.5, 0.75))
+    u_right, _ = project((1.0, 7.5, 0.75))
     assert abs(int(cols.min()) - math.ceil(u_left)) <= 1
     assert abs(int(cols.max()) - math.floor(u_right)) <= 1
     # Occlusion: no pixel sees the ground right behind the box.
@@ -120,7 +120,8 @@ def test_box_lands_where_projection_says():
     assert not bool(behind.any())
     # The front face is seen at its true distance.
     face = on_box & (xyz[1] < 7.52)
-    assert bool(face.any()) and float((xyz[1][face] - 7.5).abs().max()) < 0.03
+    # within the sweep's sample spacing along the ray (2% of the distance here)
+    assert bool(face.any()) and float((xyz[1][face] - 7.5).abs().max()) < 0.1
 
 
 def test_box_casts_its_shadow():

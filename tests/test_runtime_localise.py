@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -154,3 +155,78 @@ def test_v1_model_is_refused_by_the_runtime(tmp_path):
     cv2.imwrite(str(tmp_path / "query.png"), np.zeros((64, 64), np.uint8))
     res = localise_cmd(tmp_path)
     assert res.returncode == 2 and "v1" in res.stderr
+
+
+def test_v1_views_against_prerendered_candidates(tmp_path):
+    torch.manual_seed(0)
+    model = build_model(preset("v1_tiny", input_hw=[48, 80])).eval()
+    export_onnx(model, tmp_path / "model")
+    rng = np.random.default_rng(3)
+    views = (rng.random((12, 4, 48, 80)) * 255).astype(np.uint8)
+    xy = np.stack([np.arange(12) * 5.0, np.arange(12) * -2.0], axis=1)
+    np.savez(tmp_path / "cands.npz", views=views, xy_m=xy)
+    for k in range(4):
+        cv2.imwrite(str(tmp_path / f"view{k}.png"), views[7, k])
+    view_args = [str(tmp_path / f"view{k}.png") for k in range(4)]
+    code = (
+        "import sys; from planet_nn.cli import main; rc = main(sys.argv[1:]); "
+        "print('T', 'torch' in sys.modules); sys.exit(rc)"
+    )
+    base = [
+        sys.executable,
+        "-c",
+        code,
+        "localise",
+        "--model",
+        str(tmp_path / "model"),
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    res = subprocess.run(
+        [*base, "--views", *view_args, "--candidates", str(tmp_path / "cands.npz"), "--top", "4"],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "T False" in res.stdout
+    out = json.loads((tmp_path / "out" / "localise.json").read_text())
+    with torch.no_grad():
+        q = torch.from_numpy(views[7:8].astype(np.float32) / 255).expand(12, -1, -1, -1)
+        plain = model(q, torch.from_numpy(views.astype(np.float32) / 255))
+    best = np.argsort(-model.match_score(plain).numpy())[:4]
+    assert [(t["x_m"], t["y_m"]) for t in out["top"]] == [tuple(xy[i]) for i in best]
+    for t, i in zip(out["top"], best, strict=True):
+        np.testing.assert_allclose([t["dx_m"], t["dy_m"]], plain["offset"][i].numpy(), rtol=1e-4, atol=1e-4)
+        assert t["est_x_m"] == pytest.approx(t["x_m"] + t["dx_m"])
+    # a view of the wrong size, or --views without --candidates: exit 2, one line
+    cv2.imwrite(str(tmp_path / "view0.png"), views[7, 0, :, :60])
+    res = subprocess.run(
+        [*base, "--views", *view_args, "--candidates", str(tmp_path / "cands.npz")],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 2 and "the model expects 80 x 48 px views" in res.stderr
+    res = subprocess.run([*base, "--views", *view_args], capture_output=True, text=True)
+    assert res.returncode == 2 and "--candidates" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_onnx_scorer_checks_inputs_and_files(world, tmp_path):
+    from planet_nn.errors import DataError, InputError
+    from planet_nn.runtime.onnx_scorer import OnnxScorer
+
+    scorer = OnnxScorer(world["root"] / "model")
+    with pytest.raises(InputError, match=r"shape \(1, 1, 32, 64\).*\(B, 1, 64, 64\)"):
+        scorer.encode_query(np.zeros((1, 1, 32, 64), np.float32))
+    bad = np.zeros((1, 1, 64, 64), np.float32)
+    bad[0, 0, 1, 1] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        scorer.encode_map(bad)
+    with pytest.raises(InputError, match="predicts no offset"):
+        scorer.offset_projected(np.zeros(scorer.query_dim), np.zeros((2, scorer.projected_dim)))
+    with pytest.raises(InputError, match="rebuild the index"):
+        scorer.score_projected(np.zeros(scorer.query_dim), np.zeros((2, scorer.projected_dim + 1)))
+    shutil.copytree(world["root"] / "model", tmp_path / "model")
+    with open(tmp_path / "model" / "head.onnx", "ab") as f:
+        f.write(b"\x00")
+    with pytest.raises(DataError, match="sha256"):
+        OnnxScorer(tmp_path / "model")

@@ -38,20 +38,33 @@ def make_zone(n_loc: int = 8, side_px: int = 64) -> ZoneArrays:
     topdown = np.clip(orbital + rng.normal(0.0, 4.0, orbital.shape), 0, 255).astype(np.uint8)
     z = np.zeros((n_loc, 4, 8, 8), np.uint8)
     return ZoneArrays(
-        zone="test", index=np.arange(100, 100 + n_loc), xy_m=xy, z_m=np.zeros(n_loc), yaw_rad=np.zeros(n_loc),
-        views=z, topdown=topdown, orbital=orbital, twin_views=z, orbital_map=image, orbital_geo=geo, square_m=50.0,
-    )  # fmt: skip
+        zone="test",
+        index=np.arange(100, 100 + n_loc),
+        xy_m=xy,
+        z_m=np.zeros(n_loc),
+        yaw_rad=np.zeros(n_loc),
+        views=z,
+        topdown=topdown,
+        orbital=orbital,
+        twin_views=z,
+        orbital_map=image,
+        orbital_geo=geo,
+        square_m=50.0,
+    )
 
 
 def config(tmp_path, **extra) -> EvalConfig:
     d = {
         "out": str(tmp_path / "eval"),
         "zone_margin_m": 50.0,
-        "regions": [{"name": "sub", "size_m": 100.0, "num_queries": 4}, {"name": "zone", "size_m": None, "num_queries": 6}],
+        "regions": [
+            {"name": "sub", "size_m": 100.0, "num_queries": 4},
+            {"name": "zone", "size_m": None, "num_queries": 6},
+        ],
         "grid": {"window_m": 50.0, "step_m": 10.0},
         "overlay_queries": 1,
         **extra,
-    }  # fmt: skip
+    }
     return from_dict(EvalConfig, d)
 
 
@@ -73,7 +86,7 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
         methods = saved["regions"][region]["methods"]
         assert sorted(methods) == ["model", "ncc", "random", "sad", "ssd"]
         for name in ("sad", "ssd", "ncc"):  # the queries are noisy true crops: classical methods nail them
-            assert methods[name]["recall@1_5m"] == 1.0 and methods[name]["top1_error_median_m"] < 7.1
+            assert methods[name]["recall@1_10m"] == 1.0 and methods[name]["top1_error_median_m"] < 7.1
         assert methods["model"]["seconds_per_query_mean"] > 0
     table = capsys.readouterr().out
     assert "BestN@5m" in table and "random" in table

@@ -9,7 +9,7 @@ from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer
 from planet_nn.search.grid import make_grid, orbital_candidates, to_model_input
 from planet_nn.search.index import build_index
-from planet_nn.search.sliding import score_all, score_map_image, select_top, sliding_search
+from planet_nn.search.sliding import rank, score_all, score_map_image, select_top, sliding_search, top_order
 
 
 @pytest.fixture(scope="module")
@@ -70,3 +70,10 @@ def test_nan_query_refused(ncc_index):
     scorer, _, _, _, index = ncc_index
     with pytest.raises(InputError, match="NaN"):
         sliding_search(scorer, torch.full((1, 1, 40, 40), float("nan")), index)
+
+
+def test_top_order_equals_full_ranking_with_ties():
+    rng = np.random.default_rng(0)
+    scores = rng.integers(0, 20, 500).astype(np.float32)  # many exact ties
+    for k in (1, 7, 100, 499, 500, 900):
+        assert np.array_equal(top_order(scores, k), rank(scores)[:k])

@@ -17,12 +17,40 @@ from planet_nn.train.loop import autocast_context, evaluate, train
 from planet_nn.train.metrics_log import MetricsLog, read_jsonl, roc_auc
 from planet_nn.train.schedule import lr_at
 
-TINY_MODEL = {"name": "matchnet", "depth": 18, "width": 0.25, "in_channels": 1, "input_hw": [64, 64], "head_dim": 64}
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    # 2 torch threads on 2 shared, busy cores run ~100x slower than 1 (threads wait on each other)
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+TINY_MODEL = {
+    "name": "matchnet",
+    "depth": 18,
+    "width": 0.25,
+    "in_channels": 1,
+    "input_hw": [64, 64],
+    "head_dim": 64,
+}
 
 
 def tiny_cfg(**train) -> RunConfig:
-    t = {"steps": 10, "batch_size": 8, "lr": 2e-3, "warmup_steps": 3, "val_every": 4, "ckpt_every": 3,
-         "log_every": 1, "progress": False, "device": "cpu", **train}  # fmt: skip
+    t = {
+        "steps": 10,
+        "batch_size": 8,
+        "lr": 2e-3,
+        "warmup_steps": 3,
+        "val_every": 4,
+        "ckpt_every": 3,
+        "log_every": 1,
+        "progress": False,
+        "device": "cpu",
+        "threads": 1,
+        **train,
+    }
     return from_dict(RunConfig, {"seed": 1, "model": TINY_MODEL, "train": t, "data": {"max_val_pairs": 16}})
 
 
@@ -41,10 +69,24 @@ def test_tiny_v0_overfits_64_pairs(tmp_path):
         {
             "seed": 0,
             "model": TINY_MODEL,
-            "train": {"steps": 60, "batch_size": 32, "lr": 3e-3, "warmup_steps": 10, "val_every": 1000,
-                      "ckpt_every": 1000, "progress": False, "device": "cpu", "best_metric": "loss"},  # fmt: skip
-            "data": {"max_train_pairs": 64, "max_val_pairs": 64, "pairs": {"fixed": True, "pairs_per_location": 2},
-                     "augment": {"enabled": False}},  # fmt: skip
+            "train": {
+                "steps": 60,
+                "batch_size": 32,
+                "lr": 3e-3,
+                "warmup_steps": 10,
+                "val_every": 1000,
+                "ckpt_every": 1000,
+                "progress": False,
+                "device": "cpu",
+                "best_metric": "loss",
+                "threads": 1,
+            },
+            "data": {
+                "max_train_pairs": 64,
+                "max_val_pairs": 64,
+                "pairs": {"fixed": True, "pairs_per_location": 2},
+                "augment": {"enabled": False},
+            },
         },
     )
     zone = synthetic_zone("train", n_locations=32, seed=0)
@@ -53,8 +95,13 @@ def test_tiny_v0_overfits_64_pairs(tmp_path):
     pairs = PairDataset(zone, "v0", cfg.data.pairs, (64, 64), seed=cfg.seed, max_pairs=64)
     assert len(pairs) == 64 and 0 < pairs.table.label.sum() < 64
     cpu = torch.device("cpu")
-    result = evaluate(model, make_loader(pairs, 64, shuffle=False, seed=0, drop_last=False), cpu,
-                      autocast_context(cpu, "none"), False)  # fmt: skip
+    result = evaluate(
+        model,
+        make_loader(pairs, 64, shuffle=False, seed=0, drop_last=False),
+        cpu,
+        autocast_context(cpu, "none"),
+        False,
+    )
     assert result["acc"] == 1.0 and result["auc"] == 1.0
 
 
@@ -114,7 +161,9 @@ class TestAuc:
         s = rng.integers(0, 5, 60).astype(float)  # many ties
         y = rng.integers(0, 2, 60)
         pos, neg = s[y == 1], s[y == 0]
-        want = ((pos[:, None] > neg[None]).sum() + 0.5 * (pos[:, None] == neg[None]).sum()) / (len(pos) * len(neg))
+        want = ((pos[:, None] > neg[None]).sum() + 0.5 * (pos[:, None] == neg[None]).sum()) / (
+            len(pos) * len(neg)
+        )
         assert roc_auc(s, y) == pytest.approx(want)
 
     def test_perfect_reversed_and_undefined(self):

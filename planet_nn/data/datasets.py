@@ -129,8 +129,16 @@ class ShardSampler(Sampler[int]):
     takes positions ``r, r + world_size, ...`` and yields them from ``start``.
     """
 
-    def __init__(self, n: int, *, rank: int = 0, world_size: int = 1, shuffle: bool = True, seed: int = 0,
-                 drop_last: bool = True) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n: int,
+        *,
+        rank: int = 0,
+        world_size: int = 1,
+        shuffle: bool = True,
+        seed: int = 0,
+        drop_last: bool = True,
+    ) -> None:
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} is outside world size {world_size}")
         self.n, self.rank, self.world_size = n, rank, world_size
@@ -178,8 +186,9 @@ def make_loader(
     ``batch_size`` is per rank (global batch = batch_size x world_size). The loader has its
     own generator, so iterating it never draws from torch's global random state.
     """
-    sampler = ShardSampler(len(dataset), rank=rank, world_size=world_size, shuffle=shuffle, seed=seed,
-                           drop_last=drop_last)  # fmt: skip
+    sampler = ShardSampler(
+        len(dataset), rank=rank, world_size=world_size, shuffle=shuffle, seed=seed, drop_last=drop_last
+    )
     return DataLoader(
         dataset,
         batch_size=batch_size,

@@ -378,8 +378,10 @@ class LunaPipeline:
         from planet_nn.render.orbital import render_orbital
 
         w = self.world_cfg
-        image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry)
-        return np.asarray(image)
+        image = np.asarray(render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False))
+        if image.dtype != np.uint8:  # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays)
+            image = np.round(image.astype(np.float32) * (255.0 / (2**w.orbital.bits - 1))).astype(np.uint8)
+        return image
 
     def ensure_zone_files(self, root: Path, zone: str, digest: str) -> None:
         """Write DATA/zones/<zone>_* unless present and stamped with this config's hash."""
@@ -614,7 +616,7 @@ class _RenderAPI:
         pos = torch.tensor([[x, y]], dtype=torch.float64)
         out = render_views(terrain, pos, self.rig, sun, self.rover_cfg, generator=g, heading_rad=yaw)
         views = out["image"]  # (1, V, H, W) in [0, 1], artefacts applied
-        topdown = reproject_to_ground(views, self.rig, self.reproject_cfg)  # (1, S, S)
+        topdown = reproject_to_ground(views, self.rig, self.reproject_cfg, heading_rad=yaw)  # (1, S, S)
         z = float(terrain.height_at(pos[:, 0].float(), pos[:, 1].float())[0])
         return _to_uint8(views[0]), _to_uint8(topdown[0]), z
 

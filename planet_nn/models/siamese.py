@@ -29,6 +29,7 @@ from planet_nn.errors import InputError
 from planet_nn.models.config import ModelConfig
 from planet_nn.models.losses import classifier_loss, info_nce_loss, offset_loss
 from planet_nn.models.resnet_v2 import ResNetV2
+from planet_nn.models.weights import freeze_backbone
 
 SCORE_CHUNK_ROWS = 2048  # rows per chunk in score_projected: keeps temporaries in cache
 
@@ -100,9 +101,9 @@ class SiameseMatcher(nn.Module):
             self.embed_map = nn.Linear(self.map_dim, cfg.embed_dim)
         if self.has_offset:
             self.fc_offset = nn.Linear(cfg.head_dim, 2)
+        self.backbone_frozen = False
         if cfg.freeze_backbone:
-            for tower in self._towers():
-                tower.backbone.requires_grad_(False)
+            freeze_backbone(self)
 
     # ------------------------------------------------------------------ towers
 
@@ -122,7 +123,7 @@ class SiameseMatcher(nn.Module):
 
     def train(self, mode: bool = True) -> SiameseMatcher:
         super().train(mode)
-        if self.cfg.freeze_backbone:  # a frozen extractor keeps its BatchNorm statistics
+        if self.backbone_frozen:  # a frozen extractor keeps its BatchNorm statistics
             for tower in self._towers():
                 tower.backbone.eval()
         return self

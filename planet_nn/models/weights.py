@@ -191,3 +191,19 @@ def load_backbone_weights(
         unused=[k for k in keys if k not in used_src],
         missing=[k for k in own if k not in new_state],
     )
+
+
+def freeze_backbone(model: nn.Module) -> int:
+    """Freeze every tower's backbone of a Siamese model (thesis: a fixed extractor).
+
+    Sets ``requires_grad=False`` on the backbone parameters and keeps their BatchNorm layers
+    in eval mode from now on (the model's ``train()`` honours ``model.backbone_frozen``).
+    Stems and heads stay trainable. Returns the number of frozen parameters.
+    """
+    count = 0
+    for tower in model._towers():
+        tower.backbone.requires_grad_(False)
+        tower.backbone.eval()
+        count += sum(p.numel() for p in tower.backbone.parameters())
+    model.backbone_frozen = True
+    return count

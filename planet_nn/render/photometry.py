@@ -9,11 +9,16 @@ import dataclasses
 import math
 from typing import Literal
 
-import torch
-import torch.nn.functional as F
+from typing import TYPE_CHECKING
 
 from planet_nn.config import require
 from planet_nn.render.sun import SunConfig
+
+if TYPE_CHECKING:
+    import torch
+
+# torch is imported inside the functions: PhotometryConfig is part of every world config,
+# and the CLI must reject a bad config in a fraction of a second, before torch loads.
 
 # McEwen (1996), "A precise lunar photometric function", LPSC XXVII, p. 841: the lunar-Lambert
 # limb-darkening weight as a cubic in the phase angle g (degrees),
@@ -23,6 +28,8 @@ _MCEWEN_L_COEFFS_DEG = (1.0, -0.019, 2.42e-4, -1.46e-6)
 
 def mcewen_L(phase_rad: torch.Tensor | float) -> torch.Tensor:
     """McEwen's L(g) for phase angle ``g`` in radians, clamped to [0, 1]."""
+    import torch
+
     g = torch.rad2deg(torch.as_tensor(phase_rad, dtype=torch.float32))
     a0, a1, a2, a3 = _MCEWEN_L_COEFFS_DEG
     return (a0 + g * (a1 + g * (a2 + g * a3))).clamp(0.0, 1.0)
@@ -41,6 +48,8 @@ def lunar_lambert(
     (times 2), 0 gives Lambert. Zero where the sun is behind the surface (cos_i <= 0) or the
     observer is (cos_e <= 0).
     """
+    import torch
+
     cos_i = torch.as_tensor(cos_i)
     cos_e = torch.as_tensor(cos_e, dtype=cos_i.dtype, device=cos_i.device)
     if L is None:
@@ -89,6 +98,9 @@ def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
     Returns (..., 3, H, W) in world axes (x east, y north, z up); central differences inside,
     one-sided at the borders.
     """
+    import torch
+    import torch.nn.functional as F
+
     lead = height_m.shape[:-2]
     h = height_m.reshape(-1, 1, *height_m.shape[-2:])
     hp = F.pad(h, (1, 1, 1, 1), mode="replicate")
@@ -123,6 +135,9 @@ def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample
     azimuth up to the one-pixel resampling. Terrain outside the grid casts no shadow: give a
     halo of (relief / tan(el)) around a tile to include it.
     """
+    import torch
+    import torch.nn.functional as F
+
     squeeze = height_m.dim() == 2
     h = height_m[None] if squeeze else height_m
     B, H, W = h.shape

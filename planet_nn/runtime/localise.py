@@ -9,8 +9,11 @@
    model input), score every candidate through ``head.onnx``, print the top N as
    (x, y, score) in map metres and write ``OUT/localise.json``.
 
-v1 (MatchOffsetNet) models are refused: their map side is views rendered in the twin
-world, and the renderer is torch code that does not run here.
+v1 (MatchOffsetNet): the map side is views rendered in the twin world, and the renderer is
+torch code that does not run here, so the candidates come pre-rendered (thesis 4.4.1.4:
+"a dataset of uniformly distributed locations should be rendered beforehand") in an
+``.npz`` with ``views`` (N, 4, H, W) and ``xy_m`` (N, 2); ``--views`` gives the rover's 4
+images and each of the top N also reports the predicted offset and candidate + offset.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ import argparse
 import hashlib
 import json
 import time
+import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -104,24 +109,59 @@ def query_input(image: np.ndarray, size_hw: tuple[int, int], path: str) -> np.nd
 
 
 def index_fingerprint(scorer: OnnxScorer, image: np.ndarray, grid: dict[str, Any]) -> str:
-    """sha256 over (model graphs, map pixels, grid, input shape)."""
+    """sha256 over (model graphs, map pixels or candidate views, grid, input shape)."""
     h = hashlib.sha256(f"v{INDEX_FORMAT}|{scorer.fingerprint()}|{image.dtype}|{image.shape}".encode())
     h.update(np.ascontiguousarray(image).tobytes())
     h.update(json.dumps({**grid, "input": [scorer.in_channels, *scorer.input_hw]}, sort_keys=True).encode())
     return h.hexdigest()
 
 
-def build_map_index(
-    scorer: OnnxScorer, image: np.ndarray, geo: MapGeo, xy_m: np.ndarray, window_m: float, batch: int = 64
+def build_index(
+    scorer: OnnxScorer, n: int, inputs: Callable[[int, int], np.ndarray], batch: int
 ) -> np.ndarray:
-    """(N, P) projected map vectors of every window, in batches, with a progress bar."""
+    """(n, P) projected map vectors; ``inputs(start, stop)`` gives (k, C, H, W) model inputs."""
     from tqdm import tqdm  # pure-python progress bar (no torch)
 
     chunks = []
-    for b0 in tqdm(range(0, len(xy_m), batch), desc="map index", unit="batch"):
-        windows = map_windows(image, geo, xy_m[b0 : b0 + batch], window_m, scorer.input_hw)
-        chunks.append(scorer.project_map(scorer.encode_map(windows)))
+    for b0 in tqdm(range(0, n, batch), desc="map index", unit="batch"):
+        chunks.append(scorer.project_map(scorer.encode_map(inputs(b0, min(b0 + batch, n)))))
     return np.ascontiguousarray(np.concatenate(chunks), dtype=np.float32)
+
+
+def cached_index(
+    out: Path, fingerprint: str, xy_m: np.ndarray, meta: dict[str, Any], build: Callable[[], np.ndarray]
+) -> tuple[np.ndarray, Path, bool, float]:
+    """(proj, path, built_now, seconds): the index at OUT/index_<fp>.npz, built and saved if absent."""
+    index_path = out / f"index_{fingerprint[:16]}.npz"
+    t0 = time.perf_counter()
+    if index_path.exists():
+        proj, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
+        return proj, index_path, False, time.perf_counter() - t0
+    proj = build()
+    n = len(proj)
+    meta = {"format": INDEX_FORMAT, "part": [0, 1], "start": 0, "stop": n, "total": n, **meta}
+    save_index_npz(index_path, proj, xy_m, fingerprint, meta)
+    return proj, index_path, True, time.perf_counter() - t0
+
+
+def rank(
+    scorer: OnnxScorer, query: np.ndarray, proj: np.ndarray, xy_m: np.ndarray, top: int
+) -> dict[str, Any]:
+    """Encode the query, score every candidate, the top N (with offsets for v1 models)."""
+    t0 = time.perf_counter()
+    f_q = scorer.encode_query(query)
+    scores = scorer.score_projected(f_q, proj)
+    offsets = scorer.offset_projected(f_q, proj) if scorer.has_offset else None
+    t_query = time.perf_counter() - t0
+    best = np.argsort(-scores, kind="stable")[: min(top, len(scores))]
+    rows = []
+    for r, i in enumerate(best):
+        row = {"rank": r + 1, "x_m": float(xy_m[i, 0]), "y_m": float(xy_m[i, 1]), "score": float(scores[i])}
+        if offsets is not None:  # candidate + predicted offset = the rover's estimated position
+            dx, dy = float(offsets[i, 0]), float(offsets[i, 1])
+            row.update({"dx_m": dx, "dy_m": dy, "est_x_m": row["x_m"] + dx, "est_y_m": row["y_m"] + dy})
+        rows.append(row)
+    return {"candidates": int(len(scores)), "query_seconds": round(t_query, 4), "top": rows}
 
 
 def localise(
@@ -136,7 +176,7 @@ def localise(
     threads: int = 0,
     batch: int = 64,
 ) -> dict[str, Any]:
-    """Run the whole localisation; returns the JSON result (also written to out_dir)."""
+    """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON."""
     if top < 1:
         raise InputError(f"--top must be >= 1, got {top}")
     if not step_m > 0:
@@ -145,7 +185,7 @@ def localise(
     if scorer.has_offset or scorer.in_channels != 1:
         raise InputError(
             f"model {scorer.name} takes {scorer.in_channels}-channel stacked views (v1): its map side is "
-            "twin-world renders, which the runtime cannot make; use a v0 (matchnet) export here"
+            "twin-world renders, not orbital windows; pass --views and --candidates instead of --map/--query"
         )
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
@@ -169,41 +209,115 @@ def localise(
     grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
     fingerprint = index_fingerprint(scorer, image, grid)
     out = Path(out_dir)
-    index_path = out / f"index_{fingerprint[:16]}.npz"
-    t0 = time.perf_counter()
-    if index_path.exists():
-        proj, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
-        built = False
-    else:
-        proj = build_map_index(scorer, image, geo, xy_m, window_m, batch)
-        n = len(proj)
-        meta = {"format": INDEX_FORMAT, "grid": grid, "input_shape": [1, *scorer.input_hw], "part": [0, 1]}
-        meta.update({"model": str(model_dir), "map": str(map_path), "start": 0, "stop": n, "total": n})
-        save_index_npz(index_path, proj, xy_m, fingerprint, meta)
-        built = True
-    t_index = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    f_q = scorer.encode_query(query)
-    scores = scorer.score_projected(f_q, proj)
-    t_query = time.perf_counter() - t0
-    k = min(top, len(scores))
-    best = np.argsort(-scores, kind="stable")[:k]
+    meta = {"grid": grid, "input_shape": [1, *scorer.input_hw], "model": str(model_dir), "map": str(map_path)}
+
+    def build() -> np.ndarray:
+        return build_index(
+            scorer,
+            len(xy_m),
+            lambda a, b: map_windows(image, geo, xy_m[a:b], window_m, scorer.input_hw),
+            batch,
+        )
+
+    proj, index_path, built, t_index = cached_index(out, fingerprint, xy_m, meta, build)
     result = {
         "model": str(model_dir),
         "map": str(map_path),
         "query": str(query_path),
         "window_m": window_m,
         "step_m": float(step_m),
-        "candidates": int(len(scores)),
         "grid_shape": [rows, cols],
         "index": str(index_path),
         "index_built": built,
         "index_seconds": round(t_index, 4),
-        "query_seconds": round(t_query, 4),
-        "top": [
-            {"rank": r + 1, "x_m": float(xy_m[i, 0]), "y_m": float(xy_m[i, 1]), "score": float(scores[i])}
-            for r, i in enumerate(best)
-        ],
+        **rank(scorer, query, proj, xy_m, top),
+    }
+    write_json_atomic(out / "localise.json", result)
+    return result
+
+
+def read_views(paths: list[str], size_hw: tuple[int, int]) -> np.ndarray:
+    """(1, 4, H, W) query from the 4 view images (front, right, rear, left), each of the model size."""
+    views = []
+    for path in paths:
+        img = read_grey(path, "view")
+        if img.shape != size_hw:
+            raise InputError(
+                f"view {path} is {img.shape[1]} x {img.shape[0]} px; the model expects "
+                f"{size_hw[1]} x {size_hw[0]} px views (render or resize them to the model input)"
+            )
+        views.append(img)
+    return np.stack(views)[None].astype(np.float32)
+
+
+def read_candidates(path: str | Path, size_hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Pre-rendered v1 candidates: ``views`` (N, 4, H, W) uint8 or float in [0, 1], ``xy_m`` (N, 2)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"candidate file {path} does not exist; give an .npz with views and xy_m")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            views, xy = z["views"], z["xy_m"]
+    except KeyError as exc:
+        raise DataError(
+            f"{path} lacks the array {exc.args[0]!r}; it needs views (N, 4, H, W) and xy_m (N, 2)"
+        ) from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataError(f"candidate file {path} is corrupt ({type(exc).__name__})") from None
+    if views.ndim != 4 or views.shape[1] != 4 or views.shape[2:] != size_hw or xy.shape != (len(views), 2):
+        raise InputError(
+            f"{path}: views {views.shape} / xy_m {xy.shape} do not fit the model: need views (N, 4, "
+            f"{size_hw[0]}, {size_hw[1]}) and xy_m (N, 2)"
+        )
+    if len(views) == 0:
+        raise InputError(f"{path} holds no candidates")
+    return views, np.asarray(xy, np.float64)
+
+
+def as_unit_float(views: np.ndarray) -> np.ndarray:
+    """uint8 / uint16 / float views -> float32 in [0, 1]."""
+    if views.dtype == np.uint8:
+        return views.astype(np.float32) / 255.0
+    if views.dtype == np.uint16:
+        return views.astype(np.float32) / 65535.0
+    return views.astype(np.float32)
+
+
+def localise_views(
+    model_dir: str | Path,
+    view_paths: list[str],
+    candidates_path: str | Path,
+    top: int = 5,
+    out_dir: str | Path = "localise_out",
+    threads: int = 0,
+    batch: int = 64,
+) -> dict[str, Any]:
+    """v1: the 4 rover views against pre-rendered twin-world candidates (thesis 4.4.1.4).
+
+    Each of the top N comes with the predicted offset and the estimate candidate + offset.
+    """
+    if top < 1:
+        raise InputError(f"--top must be >= 1, got {top}")
+    scorer = OnnxScorer(model_dir, threads=threads)
+    if not scorer.has_offset or scorer.in_channels != 4:
+        raise InputError(
+            f"model {scorer.name} is not a v1 (matchoffsetnet) export; use --map and --query with it"
+        )
+    query = read_views(view_paths, scorer.input_hw)
+    views, xy_m = read_candidates(candidates_path, scorer.input_hw)
+    fingerprint = index_fingerprint(scorer, views, {"candidates": str(Path(candidates_path).name)})
+    out = Path(out_dir)
+    meta = {"input_shape": [4, *scorer.input_hw], "model": str(model_dir), "candidates": str(candidates_path)}
+    build = lambda: build_index(scorer, len(views), lambda a, b: as_unit_float(views[a:b]), batch)  # noqa: E731
+    proj, index_path, built, t_index = cached_index(out, fingerprint, xy_m, meta, build)
+    result = {
+        "model": str(model_dir),
+        "views": [str(p) for p in view_paths],
+        "candidates_file": str(candidates_path),
+        "index": str(index_path),
+        "index_built": built,
+        "index_seconds": round(t_index, 4),
+        **rank(scorer, query, proj, xy_m, top),
     }
     write_json_atomic(out / "localise.json", result)
     return result
@@ -211,53 +325,72 @@ def localise(
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", required=True, help="folder written by planet-nn export")
-    parser.add_argument("--map", required=True, help="orbital map image (grey PNG/TIFF) with a .json sidecar")
-    parser.add_argument("--geo", default=None, help="georeference sidecar (default: the map path with .json)")
     parser.add_argument(
-        "--query", default=None, help="square top-down reprojection of the rover's views (v0)"
+        "--map", default=None, help="v0: orbital map image (grey PNG/TIFF) with a .json sidecar"
     )
     parser.add_argument(
-        "--views", nargs=4, default=None, metavar="VIEW", help="4 rover views (v1; not supported here)"
+        "--geo", default=None, help="v0: georeference sidecar (default: the map path with .json)"
+    )
+    parser.add_argument("--query", default=None, help="v0: square top-down reprojection of the rover's views")
+    parser.add_argument(
+        "--views", nargs=4, default=None, metavar="VIEW", help="v1: front, right, rear, left views"
+    )
+    parser.add_argument(
+        "--candidates",
+        default=None,
+        help="v1: .npz of pre-rendered twin-world views (N, 4, H, W) and xy_m (N, 2)",
     )
     parser.add_argument("--top", type=int, default=5, help="how many best candidates to print (default 5)")
-    parser.add_argument("--step-m", type=float, default=5.0, help="candidate spacing in metres (default 5)")
     parser.add_argument(
-        "--window-m", type=float, default=None, help="window side in metres (default: model card)"
+        "--step-m", type=float, default=5.0, help="v0: candidate spacing in metres (default 5)"
+    )
+    parser.add_argument(
+        "--window-m", type=float, default=None, help="v0: window side in metres (default: card)"
     )
     parser.add_argument("--out", default="localise_out", help="folder for localise.json and the cached index")
     parser.add_argument("--threads", type=int, default=0, help="onnxruntime threads (0 = all cores)")
-    parser.add_argument("--batch", type=int, default=64, help="map windows per map_tower call")
+    parser.add_argument("--batch", type=int, default=64, help="candidates per map_tower call")
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.views is not None:
-        raise InputError(
-            "--views needs a v1 model and twin-world candidate renders, which the runtime cannot make; "
-            "pass --query with the top-down reprojection and a v0 model"
-        )
-    if args.query is None:
-        raise InputError("give --query QUERY.png (the square top-down reprojection of the rover's views)")
     if args.batch < 1:
         raise InputError(f"--batch must be >= 1, got {args.batch}")
-    result = localise(
-        args.model,
-        args.map,
-        args.query,
-        geo_path=args.geo,
-        top=args.top,
-        step_m=args.step_m,
-        window_m=args.window_m,
-        out_dir=args.out,
-        threads=args.threads,
-        batch=args.batch,
-    )
+    if args.views is not None:
+        if args.candidates is None:
+            raise InputError(
+                "--views (v1) needs --candidates CANDIDATES.npz of pre-rendered twin-world views"
+            )
+        result = localise_views(
+            args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch
+        )
+        where = f"{result['candidates']} pre-rendered candidates"
+    else:
+        if args.query is None or args.map is None:
+            raise InputError(
+                "give --map MAP.png and --query QUERY.png (v0), or --views and --candidates (v1)"
+            )
+        result = localise(
+            args.model,
+            args.map,
+            args.query,
+            geo_path=args.geo,
+            top=args.top,
+            step_m=args.step_m,
+            window_m=args.window_m,
+            out_dir=args.out,
+            threads=args.threads,
+            batch=args.batch,
+        )
+        where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
+    built = "built" if result["index_built"] else "cached"
     print(
-        f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]}), "
-        f"index {'built' if result['index_built'] else 'cached'} in {result['index_seconds']:.2f} s, "
+        f"{where}, index {built} in {result['index_seconds']:.2f} s, "
         f"query {result['query_seconds'] * 1000:.1f} ms"
     )
-    print("rank      x_m        y_m      score")
+    has_est = "est_x_m" in result["top"][0]
+    print("rank      x_m        y_m      score" + ("      est_x      est_y" if has_est else ""))
     for t in result["top"]:
-        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}")
+        est = f" {t['est_x_m']:10.2f} {t['est_y_m']:10.2f}" if has_est else ""
+        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{est}")
     print(f"wrote {Path(args.out) / 'localise.json'}")
     return 0

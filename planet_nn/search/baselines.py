@@ -7,7 +7,8 @@ Two routes compute the same scores (higher is better; distances are negated):
   its "index" holds whole windows, which is fine for small maps only;
 - :func:`opencv_scores` is the fast route over a map: a loop of ``cv2.norm`` over the
   candidate windows (DESIGN.md: faster than whole-map ``matchTemplate`` for L1/L2) and, for
-  NCC, ``cv2.matchTemplate(TM_CCOEFF_NORMED)`` per window or over the whole map.
+  NCC, ``cv2.matchTemplate(TM_CCOEFF_NORMED)`` over the whole map (default; measured by
+  bench/search.py at ~0.6 s for 40,401 windows against ~39 s for a per-window loop).
 
 :class:`NCCOffsetScorer` is a classical v1 scorer: NCC score plus a (dx, dy) offset from
 phase correlation, for hybrid search without a trained model.
@@ -93,7 +94,7 @@ def opencv_scores(
     map_image: np.ndarray,
     grid: CandidateGrid,
     seed: int = 0,
-    ncc_route: Literal["window", "map"] = "window",
+    ncc_route: Literal["window", "map"] = "map",
 ) -> np.ndarray:
     """(N,) float32 scores of one grey query against every window of ``grid`` on ``map_image``.
 

@@ -69,6 +69,20 @@ def rank(scores: np.ndarray) -> np.ndarray:
     return np.argsort(-np.asarray(scores, dtype=np.float64), kind="stable")
 
 
+def top_order(scores: np.ndarray, k: int) -> np.ndarray:
+    """The ``k`` best candidate numbers, best first, exactly as ``rank(scores)[:k]``.
+
+    A partition finds the k-th best score; only candidates at or above it are sorted
+    (stable, so ties keep grid order), which is ~10x cheaper than ranking all 40,401.
+    """
+    s = np.asarray(scores, dtype=np.float64)
+    if k >= len(s):
+        return rank(s)
+    kth = np.partition(-s, k - 1)[k - 1]
+    sel = np.flatnonzero(-s <= kth)  # every candidate tied with the k-th is kept, in grid order
+    return sel[np.argsort(-s[sel], kind="stable")][:k]
+
+
 def select_top(order: np.ndarray, xy_m: np.ndarray, n: int, nms_radius_m: float = 0.0) -> np.ndarray:
     """The first ``n`` of ``order``; with NMS, each at least ``nms_radius_m`` from those kept."""
     if nms_radius_m <= 0:
@@ -107,8 +121,7 @@ def sliding_search(
         with torch.inference_mode():
             f_query = scorer.encode_query(query)
         scores = score_all(scorer, f_query, index.proj_tensor, chunk_rows).numpy()
-        order = rank(scores)
-        top = select_top(order, index.xy_m, top_n, nms_radius_m)
+        top = _top_places(scores, index.xy_m, top_n, nms_radius_m)
         seconds = time.perf_counter() - t0
     finally:
         if was_training:
@@ -121,6 +134,14 @@ def sliding_search(
         grid_shape=index.grid_shape,
         seconds=seconds,
     )
+
+
+def _top_places(scores: np.ndarray, xy_m: np.ndarray, n: int, nms_radius_m: float) -> np.ndarray:
+    if nms_radius_m <= 0:
+        return top_order(scores, n)
+    # NMS needs a longer ordered prefix; fall back to the full ranking if it runs short.
+    top = select_top(top_order(scores, min(len(scores), 50 * n)), xy_m, n, nms_radius_m)
+    return top if len(top) == min(n, len(scores)) else select_top(rank(scores), xy_m, n, nms_radius_m)
 
 
 def score_map_image(score_map: np.ndarray, colormap: int = cv2.COLORMAP_VIRIDIS) -> np.ndarray:

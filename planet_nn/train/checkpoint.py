@@ -52,7 +52,9 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a truncated or foreign file
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DataError(f"checkpoint {path} cannot be read ({first}); it is corrupt or not a checkpoint") from None
+        raise DataError(
+            f"checkpoint {path} cannot be read ({first}); it is corrupt or not a checkpoint"
+        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise DataError(f"{path} is not a planet_nn training checkpoint (no format {FORMAT!r})")
     for key in ("config", "model", "step"):
@@ -83,7 +85,9 @@ def load_model_state(model: torch.nn.Module, state: dict[str, torch.Tensor], sou
             )
     missing = [k for k in own if k not in state]
     if missing:
-        raise DataError(f"{source}: the checkpoint lacks the key '{missing[0]}'; it is of another architecture")
+        raise DataError(
+            f"{source}: the checkpoint lacks the key '{missing[0]}'; it is of another architecture"
+        )
     model.load_state_dict(state, strict=True)
 
 

@@ -54,7 +54,10 @@ class TrainConfig:
         require(self.weight_decay >= 0, "train.weight_decay must be >= 0")
         require(all(0 <= b < 1 for b in self.betas), "train.betas must be in [0, 1)")
         require(self.grad_clip >= 0, "train.grad_clip must be >= 0")
-        require(self.device in ("cpu", "cuda", "auto"), f"train.device must be cpu, cuda or auto, got {self.device!r}")
+        require(
+            self.device in ("cpu", "cuda", "auto"),
+            f"train.device must be cpu, cuda or auto, got {self.device!r}",
+        )
         require(self.threads >= 0, "train.threads must be >= 0")
         for name in ("val_every", "val_batch_size", "ckpt_every", "log_every"):
             require(getattr(self, name) >= 1, f"train.{name} must be >= 1")
@@ -79,7 +82,9 @@ class TrainDataConfig:
     def __post_init__(self) -> None:
         require(bool(self.root), "data.root must name the dataset folder")
         require(self.num_workers >= 0, "data.num_workers must be >= 0")
-        require(self.max_train_pairs is None or self.max_train_pairs >= 1, "data.max_train_pairs must be >= 1")
+        require(
+            self.max_train_pairs is None or self.max_train_pairs >= 1, "data.max_train_pairs must be >= 1"
+        )
         require(self.max_val_pairs is None or self.max_val_pairs >= 1, "data.max_val_pairs must be >= 1")
         require(self.synthetic_locations >= 2, "data.synthetic_locations must be >= 2")
 
@@ -98,7 +103,8 @@ class RunConfig:
         require(
             self.model.in_channels == want,
             f"model.in_channels must be {want} for {self.model.name} ({self.mode} pairs give "
-            f"{'one grey top-down image' if want == 1 else '4 stacked views'} per side), got {self.model.in_channels}",
+            f"{'one grey top-down image' if want == 1 else '4 stacked views'} per side), "
+            f"got {self.model.in_channels}",
         )
 
     @property

@@ -38,7 +38,7 @@ class DistInfo:
 
 
 def resolve_device(preference: str, local_rank: int = 0) -> torch.device:
-    """"cpu", "cuda" or "auto" -> a torch device; asking for CUDA without one is an error."""
+    """ "cpu", "cuda" or "auto" -> a torch device; asking for CUDA without one is an error."""
     if preference == "cpu":
         return torch.device("cpu")
     if preference == "cuda" or (preference == "auto" and torch.cuda.is_available()):

@@ -51,7 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--stop-at-step", type=int, default=None, help="stop this process after step N (resumable later)"
     )
-    parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=50")
+    parser.add_argument(
+        "overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=50"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -175,9 +177,13 @@ def train(
     would; ``resume=True`` continues it.
     """
     info = init_distributed(cfg.train.device)
+    threads = torch.get_num_threads()
     try:
+        if cfg.train.threads:
+            torch.set_num_threads(cfg.train.threads)
         return _train(cfg, Path(out_dir), resume, zones, stop_at_step, info)
     finally:
+        torch.set_num_threads(threads)
         shutdown(info)
 
 
@@ -191,21 +197,20 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         f"train.batch_size ({t.batch_size}) must be divisible by world size x grad_accum_steps "
         f"({info.world_size} x {t.grad_accum_steps})",
     )
-    if t.threads:
-        torch.set_num_threads(t.threads)
-
     state = None
     if resume:
         state = ckpt_io.load_checkpoint(last_path)
         ckpt_io.check_same_config(state["config"], cfg_dict, str(last_path))
     elif last_path.exists():
-        raise ConfigError(f"{out} already holds a run (last.pt); pass --resume to continue it or choose another --out")
+        raise ConfigError(
+            f"{out} already holds a run (last.pt); pass --resume to continue it or choose another --out"
+        )
 
-    train_zone, val_zone = zones if zones is not None else load_zones(cfg)
     from planet_nn.models.registry import build_model
 
     torch.manual_seed(cfg.seed)
-    model = build_model(cfg.model).to(device)
+    model = build_model(cfg.model).to(device)  # before the data: a bad model config fails fast
+    train_zone, val_zone = zones if zones is not None else load_zones(cfg)
     if t.channels_last:
         model = model.to(memory_format=torch.channels_last)
     if state is not None:
@@ -228,15 +233,37 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         torch.set_rng_state(state["rng"]["torch"])
 
     hw = tuple(cfg.model.input_hw)
-    train_ds = PairDataset(train_zone, cfg.mode, cfg.data.pairs, hw, seed=cfg.seed, augment=cfg.data.augment,
-                           max_pairs=cfg.data.max_train_pairs)  # fmt: skip
+    train_ds = PairDataset(
+        train_zone,
+        cfg.mode,
+        cfg.data.pairs,
+        hw,
+        seed=cfg.seed,
+        augment=cfg.data.augment,
+        max_pairs=cfg.data.max_train_pairs,
+    )
     val_pairs = dataclasses.replace(cfg.data.pairs, fixed=True)
-    val_ds = PairDataset(val_zone, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs)
+    val_ds = PairDataset(
+        val_zone, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs
+    )
     per_rank = t.batch_size // info.world_size
-    loader = make_loader(train_ds, per_rank, shuffle=True, seed=cfg.seed, rank=info.rank,
-                         world_size=info.world_size, num_workers=cfg.data.num_workers)  # fmt: skip
-    val_loader = make_loader(val_ds, t.val_batch_size, shuffle=False, seed=cfg.seed, drop_last=False,
-                             num_workers=cfg.data.num_workers)  # fmt: skip
+    loader = make_loader(
+        train_ds,
+        per_rank,
+        shuffle=True,
+        seed=cfg.seed,
+        rank=info.rank,
+        world_size=info.world_size,
+        num_workers=cfg.data.num_workers,
+    )
+    val_loader = make_loader(
+        val_ds,
+        t.val_batch_size,
+        shuffle=False,
+        seed=cfg.seed,
+        drop_last=False,
+        num_workers=cfg.data.num_workers,
+    )
     steps_per_epoch = (len(train_ds) // info.world_size) // per_rank
     if steps_per_epoch == 0:
         raise ConfigError(
@@ -259,17 +286,26 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             "config": cfg_dict,
             "model": ckpt_io.cpu_state_dict(core),
             "optimizer": optimizer.state_dict(),
-            "schedule": {"step": step, "base_lr": t.lr, "min_lr": t.min_lr,
-                         "warmup_steps": t.warmup_steps, "total_steps": t.steps},  # fmt: skip
+            "schedule": {
+                "step": step,
+                "base_lr": t.lr,
+                "min_lr": t.min_lr,
+                "warmup_steps": t.warmup_steps,
+                "total_steps": t.steps,
+            },
             "scaler": scaler.state_dict() if scaler is not None else {},
             "step": step,
             "best": dict(best),
             "val": dict(last_val),
-            "rng": {"torch": torch.get_rng_state(),
-                    "cuda": torch.cuda.get_rng_state_all() if device.type == "cuda" else []},  # fmt: skip
+            "rng": {
+                "torch": torch.get_rng_state(),
+                "cuda": torch.cuda.get_rng_state_all() if device.type == "cuda" else [],
+            },
         }
 
-    bar = tqdm(total=t.steps, initial=step, disable=not (info.is_main and t.progress), desc="train", unit="step")
+    bar = tqdm(
+        total=t.steps, initial=step, disable=not (info.is_main and t.progress), desc="train", unit="step"
+    )
     accum = t.grad_accum_steps
     end = t.steps if stop_at_step is None else min(t.steps, stop_at_step)
     model.train()
@@ -313,8 +349,16 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                 record = mean_over_ranks(sums, info)
                 if info.is_main:
                     pairs_s = t.batch_size * t.log_every / max(time.perf_counter() - tic, 1e-9)
-                    log.write({"step": step, "split": "train", "lr": lr, "grad_norm": grad_norm, **record,
-                               "pairs_per_s": pairs_s})  # fmt: skip
+                    log.write(
+                        {
+                            "step": step,
+                            "split": "train",
+                            "lr": lr,
+                            "grad_norm": grad_norm,
+                            **record,
+                            "pairs_per_s": pairs_s,
+                        }
+                    )
                     bar.set_postfix(loss=f"{record.get('loss', float('nan')):.4f}")
                 tic = time.perf_counter()
 

@@ -35,11 +35,17 @@ def read_jsonl(path: str | os.PathLike) -> list[dict[str, Any]]:
 class MetricsLog:
     """Appends records to ``path``; a no-op when ``enabled`` is False (ranks other than 0)."""
 
-    def __init__(self, path: str | os.PathLike, enabled: bool = True, keep_until_step: int | None = None) -> None:
+    def __init__(
+        self, path: str | os.PathLike, enabled: bool = True, keep_until_step: int | None = None
+    ) -> None:
         self.path, self.enabled = Path(path), enabled
         if not enabled:
             return
-        kept = [] if keep_until_step is None else [r for r in read_jsonl(self.path) if r["step"] <= keep_until_step]
+        kept = (
+            []
+            if keep_until_step is None
+            else [r for r in read_jsonl(self.path) if r["step"] <= keep_until_step]
+        )
         with atomic_open(self.path, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in kept)
 

@@ -130,20 +130,20 @@ def crater_profile(x: torch.Tensor, D: torch.Tensor, f: torch.Tensor, cfg: Crate
     ext = cfg.ejecta_extent
     # Fresh: parabolic bowl to the rim crest, then ejecta ~ (r/R)^-3 tapered to 0 at the reach.
     rim_f = cfg.rim_ratio * D
-    depth_f = cfg.depth_ratio_fresh * D
     taper = ext**-3.0
     xc = x.clamp(min=1.0)
-    ejecta = (xc**-3.0 - taper) / (1.0 - taper)
-    fresh = torch.where(x < 1.0, rim_f - depth_f * (1.0 - x * x), rim_f * ejecta)
-    # Degraded: a shallow smooth dish whose soft rim is a low swell just outside R.
-    depth_d = cfg.depth_ratio_degraded * D
-    t = (x / 1.2).clamp(max=1.0)
-    dish = -depth_d * 0.5 * (1.0 + torch.cos(math.pi * t))
-    swell = 0.25 * rim_f * torch.exp(-(((x - 1.15) / 0.3) ** 2)) * (x < ext)
-    degraded = dish + swell
-    height = f * fresh + (1.0 - f) * degraded
-    height = torch.where(x < ext, height, torch.zeros_like(height))
+    ejecta = (1.0 / (xc * xc * xc) - taper) / (1.0 - taper)
+    bowl = 1.0 - x * x
+    fresh = torch.where(x < 1.0, rim_f - (cfg.depth_ratio_fresh * D) * bowl, rim_f * ejecta)
+    # Degraded: a shallow smooth dish (smoothstep walls) whose soft rim is a low swell near 1.15 R.
+    t = (x * (1.0 / 1.2)).clamp(max=1.0)
+    dish = (1.0 - t * t * (3.0 - 2.0 * t)) * (-cfg.depth_ratio_degraded * D)
+    s = (1.0 - ((x - 1.15) * 2.0) ** 2).clamp(min=0.0)
+    degraded = dish + (0.25 * rim_f) * s * s
+    height = torch.lerp(degraded, fresh, f)
+    inside = x < ext
+    height = torch.where(inside, height, torch.zeros_like(height))
     # Brightness: fresh walls and ejecta are immature, brighter soil; falls off like the ejecta.
-    bright_shape = torch.where(x < 1.0, torch.ones_like(x), ejecta)
-    albedo = cfg.ejecta_albedo * f**3 * bright_shape * (x < ext)
+    bright_shape = torch.where(x < 1.0, torch.ones_like(x), ejecta * inside)
+    albedo = (cfg.ejecta_albedo * f**3) * bright_shape
     return height, albedo

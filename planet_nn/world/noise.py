@@ -67,3 +67,48 @@ def fbm(
         amp = cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)
         out += amp * value_noise(x, y, lam, seed, salt * 64 + k)
     return out
+
+
+def value_noise_grid(xs: torch.Tensor, ys: torch.Tensor, wavelength_m: float, seed: int, salt: int) -> torch.Tensor:
+    """:func:`value_noise` on the grid ``ys`` (H,) x ``xs`` (W,) -> (H, W), separably.
+
+    Hashes only the lattice nodes under the grid, then interpolates along x and along y;
+    the same values as the point-wise function up to float rounding.
+    """
+    u = xs.to(torch.float64) / wavelength_m
+    v = ys.to(torch.float64) / wavelength_m
+    i0 = torch.floor(u)
+    j0 = torch.floor(v)
+    fu = (u - i0).to(torch.float32)
+    fv = (v - j0).to(torch.float32)
+    i0 = i0.to(torch.int64)
+    j0 = j0.to(torch.int64)
+    su = fu * fu * fu * (fu * (fu * 6 - 15) + 10)  # (W,)
+    sv = fv * fv * fv * (fv * (fv * 6 - 15) + 10)  # (H,)
+    ilo, jlo = int(i0.min()), int(j0.min())
+    li = torch.arange(ilo, int(i0.max()) + 2, dtype=torch.int64)
+    lj = torch.arange(jlo, int(j0.max()) + 2, dtype=torch.int64)
+    lattice = hash_uniform(seed, salt, li[None, :], lj[:, None])  # (nJ, nI)
+    a = lattice[:, i0 - ilo]  # (nJ, W)
+    b = lattice[:, i0 - ilo + 1]
+    along_x = torch.lerp(a, b, su[None, :])  # (nJ, W)
+    c = along_x[j0 - jlo]  # (H, W)
+    d = along_x[j0 - jlo + 1]
+    return torch.lerp(c, d, sv[:, None])
+
+
+def fbm_grid(
+    xs: torch.Tensor, ys: torch.Tensor, cfg: NoiseConfig, seed: int, salt: int, min_wavelength_m: float = 0.0
+) -> torch.Tensor:
+    """:func:`fbm` on the grid ``ys`` (H,) x ``xs`` (W,) -> (H, W) float32."""
+    out = torch.zeros(len(ys), len(xs), dtype=torch.float32)
+    if cfg.amplitude_m == 0:
+        return out
+    n = int(math.floor(math.log2(cfg.wavelength_max_m / cfg.wavelength_min_m) + 1e-9)) + 1
+    for k in range(n):
+        lam = cfg.wavelength_max_m / 2**k
+        if lam < min_wavelength_m:
+            break
+        amp = cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)
+        out += amp * value_noise_grid(xs, ys, lam, seed, salt * 64 + k)
+    return out

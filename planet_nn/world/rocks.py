@@ -87,11 +87,14 @@ def generate_rocks(area_m2: float, cfg: RockConfig, rng: np.random.Generator, k:
 def fit_k(D: np.ndarray, area_m2: float, d_min: float, d_max: float) -> float:
     """Fit Golombek-Rapp k to a rock list: least squares on log F over a grid of diameters.
 
-    The model is F(D) = k (exp(-q D) - exp(-q d_max)), the area of rocks in [D, d_max].
+    The model is F(D) = k (exp(-q D) - exp(-q d_max)), the area of rocks in [D, d_max];
+    ``D``: the rock diameters (metres) found over ``area_m2``.
     """
     D = np.sort(np.asarray(D))[::-1]
     cum_area = np.cumsum(math.pi * D**2 / 4) / area_m2  # F at each D (descending)
-    grid = np.linspace(d_min, d_min + 0.5 * (d_max - d_min), 12)
+    # Fit where the sample holds rocks: up to the diameter with 30 rocks above it.
+    d_top = D[min(30, len(D) - 1)]
+    grid = np.linspace(d_min, max(d_top, d_min * 1.01), 12)
     F_obs = np.interp(grid, D[::-1], cum_area[::-1])
     ks = np.geomspace(1e-3, 0.9, 4000)
     q = golombek_q(ks)[:, None]

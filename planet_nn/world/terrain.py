@@ -25,13 +25,14 @@ from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
 from planet_nn.world.craters import CraterArrays, crater_profile, craters_near
-from planet_nn.world.noise import fbm
+from planet_nn.world.noise import fbm_grid
 from planet_nn.world.raster import Raster, RasterStack
 from planet_nn.world.rocks import RockArrays, rock_profile, rocks_near
 from planet_nn.world.zones import Zone, make_zones
 
 _SALT_RELIEF, _SALT_MICRO, _SALT_ALBEDO = 11, 12, 13
-_STAMP_CHUNK = 1 << 22  # elements per stamping batch (memory bound)
+_STAMP_CHUNK = 1 << 21  # elements per stamping batch (memory bound)
+_BIG_PATCH_PX = 64  # features with wider patches are stamped one by one on their bounding box
 
 
 class World:
@@ -74,17 +75,15 @@ class World:
     def evaluate(self, geo: MapGeo) -> tuple[torch.Tensor, torch.Tensor]:
         """(height_m, albedo), each (H, W) float32 on the CPU, for one window (no bounds check)."""
         cfg, res = self.cfg, geo.res_m
-        jj = torch.arange(geo.width_px, dtype=torch.float64)
-        ii = torch.arange(geo.height_px, dtype=torch.float64)
-        x = (geo.x_min_m + (jj + 0.5) * res)[None, :].expand(geo.height_px, -1)
-        y = (geo.y_max_m - (ii + 0.5) * res)[:, None].expand(-1, geo.width_px)
+        x = geo.x_min_m + (torch.arange(geo.width_px, dtype=torch.float64) + 0.5) * res  # (W,)
+        y = geo.y_max_m - (torch.arange(geo.height_px, dtype=torch.float64) + 0.5) * res  # (H,)
         min_wl = 2.0 * res
-        height = fbm(x, y, cfg.relief, self.seed, _SALT_RELIEF, min_wl)
-        height += fbm(x, y, cfg.micro, self.seed, _SALT_MICRO, min_wl)
+        height = fbm_grid(x, y, cfg.relief, self.seed, _SALT_RELIEF, min_wl)
+        height += fbm_grid(x, y, cfg.micro, self.seed, _SALT_MICRO, min_wl)
         alb_noise_cfg = type(cfg.relief)(
             amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
         )
-        alb_rel = 1.0 + cfg.albedo.variation * fbm(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
+        alb_rel = 1.0 + cfg.albedo.variation * fbm_grid(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
         bright = torch.zeros_like(height)
 
         b = geo.bounds
@@ -193,15 +192,15 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
     res, H, W = geo.res_m, geo.height_px, geo.width_px
     half_px = np.ceil(reach_m / res).astype(np.int64) + 1
     # Bucket the patch half-sizes to powers of two: few distinct batch shapes.
-    bucket = (2 ** np.ceil(np.log2(np.maximum(half_px, 1)))).astype(np.int64)
+    bucket = np.ceil(np.sqrt(2.0) ** np.ceil(2 * np.log2(np.maximum(half_px, 1)))).astype(np.int64)
     ic_all = np.floor((geo.y_max_m - cy) / res).astype(np.int64)
     jc_all = np.floor((cx - geo.x_min_m) / res).astype(np.int64)
     h_flat, b_flat = height.view(-1), bright.view(-1)
     for hp in np.unique(bucket):
         sel_all = np.nonzero(bucket == hp)[0]
         P = int(2 * hp + 1)
-        if P * P >= H * W:
-            _stamp_full(height, bright, geo, cx, cy, radius_m, profile, sel_all)
+        if P > _BIG_PATCH_PX:
+            _stamp_boxes(height, bright, geo, cx, cy, reach_m, radius_m, profile, sel_all)
             continue
         step = max(1, _STAMP_CHUNK // (P * P))
         off = torch.arange(-hp, hp + 1, dtype=torch.int64)
@@ -209,10 +208,8 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             sel = torch.from_numpy(sel_all[s : s + step])
             ii = torch.from_numpy(ic_all)[sel][:, None, None] + off[None, :, None]  # (n, P, 1)
             jj = torch.from_numpy(jc_all)[sel][:, None, None] + off[None, None, :]  # (n, 1, P)
-            px = geo.x_min_m + (jj.to(torch.float64) + 0.5) * res
-            py = geo.y_max_m - (ii.to(torch.float64) + 0.5) * res
-            dx = px - torch.from_numpy(cx)[sel][:, None, None]
-            dy = py - torch.from_numpy(cy)[sel][:, None, None]
+            dx = geo.x_min_m + (jj.to(torch.float64) + 0.5) * res - torch.from_numpy(cx)[sel][:, None, None]
+            dy = geo.y_max_m - (ii.to(torch.float64) + 0.5) * res - torch.from_numpy(cy)[sel][:, None, None]
             rad = torch.from_numpy(radius_m)[sel][:, None, None]
             xn = (torch.sqrt(dx * dx + dy * dy) / rad).to(torch.float32)  # (n, P, P)
             dh, da = profile(xn, sel)
@@ -222,15 +219,19 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             b_flat.index_add_(0, flat, da.expand_as(valid)[valid])
 
 
-def _stamp_full(height, bright, geo: MapGeo, cx, cy, radius_m, profile, sel_all: np.ndarray) -> None:
-    """Features wider than the window: evaluated on the whole window, one at a time."""
-    res = geo.res_m
-    px = geo.x_min_m + (torch.arange(geo.width_px, dtype=torch.float64) + 0.5) * res  # (W,)
-    py = geo.y_max_m - (torch.arange(geo.height_px, dtype=torch.float64) + 0.5) * res  # (H,)
+def _stamp_boxes(height, bright, geo: MapGeo, cx, cy, reach_m, radius_m, profile, sel_all: np.ndarray) -> None:
+    """Large features one at a time, each on its bounding box clipped to the window."""
+    res, H, W = geo.res_m, geo.height_px, geo.width_px
     for k in sel_all:
-        dx = (px - float(cx[k]))[None, :]
-        dy = (py - float(cy[k]))[:, None]
-        xn = (torch.sqrt(dx * dx + dy * dy) / float(radius_m[k])).to(torch.float32)[None]  # (1, H, W)
+        j0 = max(0, int(math.floor((cx[k] - reach_m[k] - geo.x_min_m) / res)))
+        j1 = min(W, int(math.ceil((cx[k] + reach_m[k] - geo.x_min_m) / res)) + 1)
+        i0 = max(0, int(math.floor((geo.y_max_m - cy[k] - reach_m[k]) / res)))
+        i1 = min(H, int(math.ceil((geo.y_max_m - cy[k] + reach_m[k]) / res)) + 1)
+        if j1 <= j0 or i1 <= i0:
+            continue
+        dx = (geo.x_min_m + (torch.arange(j0, j1, dtype=torch.float64) + 0.5) * res - float(cx[k]))[None, :]
+        dy = (geo.y_max_m - (torch.arange(i0, i1, dtype=torch.float64) + 0.5) * res - float(cy[k]))[:, None]
+        xn = (torch.sqrt(dx * dx + dy * dy) / float(radius_m[k])).to(torch.float32)[None]  # (1, h, w)
         dh, da = profile(xn, torch.tensor([int(k)]))
-        height += dh[0]
-        bright += da[0]
+        height[i0:i1, j0:j1] += dh[0]
+        bright[i0:i1, j0:j1] += da[0]

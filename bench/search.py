@@ -1,0 +1,111 @@
+"""Search speed: naive Siamese search vs the map index, index build, one query-tower forward.
+
+    python bench/search.py [--preset v0|v0_tiny] [--candidates 40401] [--no-baselines]
+
+Prints one JSON object. Naive search (every (query, candidate) pair through the whole
+network) and the index build over 40,401 candidates are extrapolated from a measured batch;
+the index search itself is measured in full over 40,401 projected rows. The baselines are
+measured over 40,401 windows of a 1.05 km map at 0.22 m/px (OpenCV routes of DESIGN.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.models.config import preset
+from planet_nn.models.registry import build_model
+from planet_nn.search.baselines import opencv_scores
+from planet_nn.search.grid import make_grid
+from planet_nn.search.index import MapIndex
+from planet_nn.search.sliding import sliding_search
+
+
+def timed(fn, repeat: int) -> float:
+    """Median seconds of ``repeat`` calls after one warm-up call."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="v0", help="model preset (v0 = thesis ResNet-50 at 224 px)")
+    ap.add_argument("--candidates", type=int, default=40_401, help="candidates per query")
+    ap.add_argument("--batch", type=int, default=16, help="batch of the measured naive / build sample")
+    ap.add_argument("--repeat", type=int, default=5, help="timed repetitions (median)")
+    ap.add_argument("--no-baselines", action="store_true", help="skip the OpenCV baselines")
+    ap.add_argument("--ncc-window", action="store_true", help="also time NCC as a per-window loop (~40 s)")
+    args = ap.parse_args()
+
+    torch.manual_seed(0)
+    model = build_model(preset(args.preset)).eval()
+    c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
+    g = torch.Generator().manual_seed(0)
+    query = torch.rand(1, c, h, w, generator=g)
+    batch = torch.rand(args.batch, c, h, w, generator=g)
+    n = args.candidates
+
+    with torch.inference_mode():
+        query_forward_s = timed(lambda: model.encode_query(query), 4 * args.repeat)
+        pair_batch_s = timed(
+            lambda: model(query.expand(args.batch, -1, -1, -1), batch), max(2, args.repeat // 2)
+        )
+        build_batch_s = timed(lambda: model.project_map(model.encode_map(batch)), max(2, args.repeat // 2))
+    proj = torch.randn(n, model.projected_dim, generator=g).numpy().astype(np.float32)
+    xy = np.zeros((n, 2))
+    index = MapIndex(proj=proj, xy_m=xy, fingerprint="bench", meta={"input_shape": [c, h, w]})
+    index_search_s = timed(lambda: sliding_search(model, query, index, top_n=100), 4 * args.repeat)
+    p_t = torch.from_numpy(proj)
+    with torch.inference_mode():
+        f_q = model.encode_query(query)
+        score_only_s = timed(lambda: model.score_projected(f_q, p_t), 4 * args.repeat)
+
+    naive_s = pair_batch_s / args.batch * n
+    out = {
+        "preset": args.preset,
+        "input": [c, h, w],
+        "candidates": n,
+        "projected_dim": model.projected_dim,
+        "torch_threads": torch.get_num_threads(),
+        "cpu": platform.processor() or platform.machine(),
+        "query_tower_forward_s": query_forward_s,
+        "index_search_s_per_query": index_search_s,
+        "index_score_only_s": score_only_s,
+        "index_search_over_query_forward": index_search_s / query_forward_s,
+        "naive_s_per_query_extrapolated": naive_s,
+        "naive_measured_pairs": args.batch,
+        "speedup": naive_s / index_search_s,
+        "index_build_s_extrapolated": build_batch_s / args.batch * n,
+        "index_build_measured_windows": args.batch,
+    }
+    if not args.no_baselines:
+        side = 4773  # 1.05 km at 0.22 m/px
+        geo = MapGeo(x_min_m=0.0, y_max_m=side * 0.22, res_m=0.22, width_px=side, height_px=side)
+        rng = np.random.default_rng(0)
+        map_image = rng.integers(0, 256, (side, side), dtype=np.uint8)
+        grid = make_grid(geo, 50.0, 5.0)
+        q = map_image[1000:1227, 1000:1227]
+        out["baseline_candidates"] = len(grid)
+        for kind in ("sad", "ssd"):
+            out[f"{kind}_s_per_query"] = timed(lambda k=kind: opencv_scores(k, q, map_image, grid), 1)
+        for route in ("window", "map") if args.ncc_window else ("map",):
+            out[f"ncc_{route}_s_per_query"] = timed(
+                lambda r=route: opencv_scores("ncc", q, map_image, grid, ncc_route=r), 1
+            )
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
