@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -27,15 +28,22 @@ from planet_nn.search.grid import make_grid
 from planet_nn.search.index import MapIndex
 from planet_nn.search.sliding import sliding_search
 
+MINIMA: dict[str, float] = {}
 
-def timed(fn, repeat: int) -> float:
-    """Median seconds of ``repeat`` calls after one warm-up call."""
+
+def timed(fn, repeat: int, name: str | None = None) -> float:
+    """Median seconds of ``repeat`` calls after one warm-up call (the minimum kept in MINIMA).
+
+    On a machine shared with other work the minimum is the better estimate of the cost.
+    """
     fn()
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
+    if name:
+        MINIMA[name] = min(times)
     return statistics.median(times)
 
 
@@ -58,7 +66,7 @@ def main() -> None:
     n = args.candidates
 
     with torch.inference_mode():
-        query_forward_s = timed(lambda: model.encode_query(query), 4 * args.repeat)
+        query_forward_s = timed(lambda: model.encode_query(query), 4 * args.repeat, "query_tower_forward_s")
         pair_batch_s = timed(
             lambda: model(query.expand(args.batch, -1, -1, -1), batch), max(2, args.repeat // 2)
         )
@@ -66,11 +74,13 @@ def main() -> None:
     proj = torch.randn(n, model.projected_dim, generator=g).numpy().astype(np.float32)
     xy = np.zeros((n, 2))
     index = MapIndex(proj=proj, xy_m=xy, fingerprint="bench", meta={"input_shape": [c, h, w]})
-    index_search_s = timed(lambda: sliding_search(model, query, index, top_n=100), 4 * args.repeat)
+    index_search_s = timed(
+        lambda: sliding_search(model, query, index, top_n=100), 4 * args.repeat, "index_search_s_per_query"
+    )
     p_t = torch.from_numpy(proj)
     with torch.inference_mode():
         f_q = model.encode_query(query)
-        score_only_s = timed(lambda: model.score_projected(f_q, p_t), 4 * args.repeat)
+        score_only_s = timed(lambda: model.score_projected(f_q, p_t), 4 * args.repeat, "index_score_only_s")
 
     naive_s = pair_batch_s / args.batch * n
     out = {
@@ -89,6 +99,10 @@ def main() -> None:
         "speedup": naive_s / index_search_s,
         "index_build_s_extrapolated": build_batch_s / args.batch * n,
         "index_build_measured_windows": args.batch,
+        "minimum_s": dict(MINIMA),
+        "index_search_over_query_forward_min": MINIMA["index_search_s_per_query"]
+        / MINIMA["query_tower_forward_s"],
+        "load_average_1min": os.getloadavg()[0],
     }
     if not args.no_baselines:
         side = 4773  # 1.05 km at 0.22 m/px

@@ -30,7 +30,9 @@ VARIANTS = {
 PRECISIONS = {"fp32": ("none", False), "bf16_channels_last": ("bf16", True)}
 
 
-def one(preset: str, batch: int, steps: int, amp: str, channels_last: bool, device: str, threads: int) -> dict:
+def one(
+    preset: str, batch: int, steps: int, amp: str, channels_last: bool, device: str, threads: int
+) -> dict:
     import torch
 
     from planet_nn.models.config import preset as model_preset
@@ -111,7 +113,11 @@ def accuracy(steps: int, threads: int) -> dict:
             train(cfg, Path(tmp) / "run")
             seconds = time.perf_counter() - tic
             val = [r for r in read_jsonl(Path(tmp) / "run" / "metrics.jsonl") if r["split"] == "val"][-1]
-        result[name] = {"val_auc": round(val["auc"], 4), "val_acc": round(val["acc"], 4), "train_s": round(seconds, 1)}
+        result[name] = {
+            "val_auc": round(val["auc"], 4),
+            "val_acc": round(val["acc"], 4),
+            "train_s": round(seconds, 1),
+        }
     return result
 
 
@@ -119,7 +125,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch's default)")
-    parser.add_argument("--accuracy-steps", type=int, default=0, help="also compare fp32/bf16 AUC after N steps")
+    parser.add_argument(
+        "--accuracy-steps", type=int, default=0, help="also compare fp32/bf16 AUC after N steps"
+    )
     parser.add_argument("--variants", default=",".join(VARIANTS), help="comma list of " + ",".join(VARIANTS))
     parser.add_argument("--_one", nargs=3, metavar=("VARIANT", "PRECISION", "DEVICE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -129,11 +137,24 @@ def main() -> None:
         amp, cl = PRECISIONS[precision]
         print(json.dumps(one(preset, batch, steps, amp, cl, device, args.threads)))
         return
-    out: dict = {"device": args.device, "threads": args.threads or os.cpu_count(), "loadavg_start": os.getloadavg()}
+    out: dict = {
+        "device": args.device,
+        "threads": args.threads or os.cpu_count(),
+        "loadavg_start": os.getloadavg(),
+    }
     env = {**os.environ}
-    for variant in args.variants.split(","):
+    for variant in [v for v in args.variants.split(",") if v]:
         for precision in PRECISIONS:
-            cmd = [sys.executable, __file__, "--threads", str(args.threads), "--_one", variant, precision, args.device]
+            cmd = [
+                sys.executable,
+                __file__,
+                "--threads",
+                str(args.threads),
+                "--_one",
+                variant,
+                precision,
+                args.device,
+            ]
             proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
             if proc.returncode != 0:
                 out[f"{variant}/{precision}"] = {"error": proc.stderr.strip().splitlines()[-1:]}

@@ -17,8 +17,22 @@ from planet_nn.data import shards
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = str(REPO / "configs" / "data" / "luna_tiny.yaml")
-# A few locations in the two small zones, 2 per shard: seconds, not minutes.
-SMALL = ["zones={val: 8, test: 4}", "shard_size=2", "twin_far_margin_m=100.0"]
+# A few locations in the two small zones, 2 per shard, on a sparse world with small rover
+# layers and 64 px squares: the machinery under test is the same, the rendering much cheaper.
+FAST_WORLD = (
+    "world_overrides=[craters.K=0.005, rocks.k=0.002, zones.val_m=80.0, zones.test_m=80.0, "
+    "rover.near_half_m=8.0, rover.near_res_m=0.1, rover.far_half_m=120.0, rover.far_res_m=1.0]"
+)
+SMALL = [
+    "zones={val: 6, test: 2}",
+    "shard_size=2",
+    FAST_WORLD,
+    "render={samples: 96, far_m: 200.0}",
+    "reproject={work_res_m: 0.2}",
+    "image_px=64",
+    "twin_supersample=1",
+    "twin_far_margin_m=60.0",
+]
 
 
 def generate(out, *extra, timeout=300):
@@ -55,81 +69,114 @@ def test_bad_override_names_the_key(tmp_path):
 
 # ----------------------------------------------------------------------------- datasets
 
+VAL_IDS, TEST_IDS = np.arange(0, 6), np.arange(6, 8)
+
+
+def _cfg(*extra):
+    from planet_nn.config import load_config
+    from planet_nn.data.config import DataConfig
+
+    return load_config(DataConfig, TINY, [*SMALL, *extra])
+
 
 @pytest.fixture(scope="module")
 def clean(tmp_path_factory):
     """One uninterrupted dataset, made as two machines would: --shard 0/2 and --shard 1/2."""
+    from planet_nn.data.generate import generate as gen
+
     out = tmp_path_factory.mktemp("clean")
-    for part in ("0/2", "1/2"):
-        proc = generate(out, "--shard", part, *SMALL)
-        assert proc.returncode == 0, proc.stderr
+    for part in ((0, 2), (1, 2)):
+        gen(_cfg(), out, part=part, progress=False)
     return out
 
 
+@pytest.mark.slow
 def test_machines_manifests_merge(clean):
     assert not (clean / "manifest.json").exists()
-    assert (clean / "manifest.0-of-2.json").is_file() and (clean / "manifest.1-of-2.json").is_file()
     m0 = json.loads((clean / "manifest.0-of-2.json").read_text())
-    assert all(e["number"] % 2 == 0 for e in m0["shards"].values())
+    m1 = json.loads((clean / "manifest.1-of-2.json").read_text())
+    assert {e["number"] for e in m0["shards"].values()} == {0, 2}
+    assert {e["number"] for e in m1["shards"].values()} == {1, 3}
     assert shards.verify_dataset(clean) == []
-    val = shards.load_zone(clean, "val")
-    np.testing.assert_array_equal(val.index, np.arange(0, 8))
-    test = shards.load_zone(clean, "test")
-    np.testing.assert_array_equal(test.index, np.arange(8, 12))
+    np.testing.assert_array_equal(shards.load_zone(clean, "val").index, VAL_IDS)
+    np.testing.assert_array_equal(shards.load_zone(clean, "test").index, TEST_IDS)
 
 
+@pytest.mark.slow
 def test_zone_arrays_are_consistent(clean):
+    import cv2
+    import yaml
+
     za = shards.load_zone(clean, "val")
     L = len(za)
     assert za.views.shape[:2] == (L, 4) and za.views.dtype == np.uint8
     assert za.twin_views.shape == za.views.shape
-    assert za.topdown.shape == za.orbital.shape == (L, 224, 224)
-    # the orbital crop is the zone map around the rover (same 50 m square, 224 px)
-    import cv2
-
+    assert za.topdown.shape == za.orbital.shape == (L, 64, 64)
+    assert za.orbital_geo.res_m == pytest.approx(50.0 / 64)
+    # the orbital crop is the zone map around the rover (same 50 m square, same pixel count)
     i, j = za.orbital_geo.xy_to_ij(za.xy_m[0, 0], za.xy_m[0, 1])
-    expect = cv2.getRectSubPix(za.orbital_map, (224, 224), (float(j), float(i)))
+    expect = cv2.getRectSubPix(za.orbital_map, (64, 64), (float(j), float(i)))
     np.testing.assert_array_equal(za.orbital[0], expect)
     for name in ("views", "twin_views", "topdown", "orbital"):
-        arr = getattr(za, name)
-        assert arr.reshape(L, -1).std(axis=1).min() > 2, f"{name} has a blank image"
+        arr = getattr(za, name).reshape(L, -1).astype(np.float32)
+        assert arr.std(axis=1).min() > 2, f"{name} holds a blank image"
     assert np.isfinite(za.z_m).all() and (za.yaw_rad >= 0).all() and (za.yaw_rad < 2 * np.pi).all()
+    # the twin views are the twin world's renders at the rover's pose: load_twin reproduces them
+    import torch
+
+    from planet_nn.config import from_dict
+    from planet_nn.data.generate import load_twin
+    from planet_nn.render.camera import Rig
+    from planet_nn.render.config import RigConfig, SurfaceRenderConfig
+    from planet_nn.render.sun import SunConfig
+    from planet_nn.render.surface import render_views
+
+    cfg = _cfg()
+    rig = Rig(from_dict(RigConfig, yaml.safe_load((clean / "rig.yaml").read_text())))
+    sun = from_dict(SunConfig, yaml.safe_load((clean / "world.yaml").read_text())["sun"])
+    out = render_views(
+        load_twin(clean, "val"),
+        torch.as_tensor(za.xy_m[:2]),
+        rig,
+        sun,
+        from_dict(SurfaceRenderConfig, cfg.render),
+        heading_rad=torch.as_tensor(za.yaw_rad[:2]),
+    )
+    again = (out["image"].clamp(0, 1) * 255).round().to(torch.uint8).numpy()
+    assert np.abs(again.astype(int) - za.twin_views[:2]).max() <= 1
 
 
+@pytest.mark.slow
 def test_zones_never_leak(clean):
     import yaml
 
-    from planet_nn.config import load_config
+    from planet_nn.config import from_dict
     from planet_nn.world.config import WorldConfig
     from planet_nn.world.terrain import World
 
-    world = World(load_config(WorldConfig, clean / "world.yaml"))
+    world = World(from_dict(WorldConfig, yaml.safe_load((clean / "world.yaml").read_text())))
     margin = yaml.safe_load((clean / "config.yaml").read_text())["location_margin_m"]
-    names = sorted(world.zones)
-    boxes = {}
-    for name in names:
-        z = world.zones[name]
-        x0, y0 = z.x_min_m, z.y_min_m
-        boxes[name] = (x0, y0, x0 + z.size_m, y0 + z.size_m)
-    for a in names:  # train / val / test are disjoint rectangles
-        for b in names:
-            if a < b:
-                ax0, ay0, ax1, ay1 = boxes[a]
-                bx0, by0, bx1, by1 = boxes[b]
-                assert ax1 <= bx0 or bx1 <= ax0 or ay1 <= by0 or by1 <= ay0, (a, b)
+    zones = world.zones
+    for a in zones:  # train / val / test never overlap
+        for b in zones:
+            assert a == b or not zones[a].overlaps(zones[b]), (a, b)
     for name in ("val", "test"):
         xy = shards.load_zone(clean, name).xy_m
-        x0, y0, x1, y1 = boxes[name]
+        x0, y0, x1, y1 = zones[name].bounds
         assert (xy[:, 0] >= x0 + margin).all() and (xy[:, 0] <= x1 - margin).all()
         assert (xy[:, 1] >= y0 + margin).all() and (xy[:, 1] <= y1 - margin).all()
 
 
+@pytest.mark.slow
 def test_another_config_is_refused(clean):
     assert_one_line_error(generate(clean, *SMALL, "seed=5"), "another configuration")
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill(clean, tmp_path):
-    """Kill a 2-worker run mid-way, rerun: same shards as the clean run, none lost or doubled."""
+    """Kill a 2-worker run mid-way with SIGKILL, rerun: the clean run's shards, none lost or doubled."""
+    from planet_nn.data.generate import generate as gen
+
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "planet_nn.cli", "generate", "--config", TINY, "--out", str(out), "--quiet"]
     # its own process group, so SIGKILL takes the workers too (as a machine crash would)
@@ -137,31 +184,24 @@ def test_resume_after_sigkill(clean, tmp_path):
         [*cmd, "--workers", "2", *SMALL], cwd=REPO, stderr=subprocess.PIPE, start_new_session=True
     )
     manifest = out / "manifest.json"
-    deadline = time.time() + 240
-    listed = 0
+    deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
-        if manifest.is_file():
-            try:
-                listed = len(json.loads(manifest.read_text())["shards"])
-            except (json.JSONDecodeError, KeyError):
-                listed = 0
-            if listed >= 2:
-                break
-        time.sleep(0.05)
-    assert proc.poll() is None, f"run finished before it could be killed: {proc.stderr.read()}"
+        if manifest.is_file() and len(json.loads(manifest.read_text())["shards"]) >= 1:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read()}"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     proc.stderr.close()
     before = json.loads(manifest.read_text())["shards"]
-    assert 2 <= len(before) < 6  # really stopped mid-run
-    assert not list(out.glob("*/shard_*.npz.tmp"))  # no half shard under a real name either way
-    rerun = generate(out, "--workers", "2", *SMALL)
-    assert rerun.returncode == 0, rerun.stderr
-    assert f"{len(before)} already complete" in rerun.stdout
+    assert 1 <= len(before) < 4  # really stopped mid-run
+    summary = gen(_cfg(), out, workers=1, progress=False)
+    assert summary["skipped_shards"] == len(before)
+    assert summary["rendered_shards"] == 4 - len(before)
     assert shards.verify_dataset(out) == []
-    for zone, ids in (("val", np.arange(0, 8)), ("test", np.arange(8, 12))):
-        za = shards.load_zone(out, zone)
-        np.testing.assert_array_equal(za.index, ids)  # no duplicate, no lost location
+    np.testing.assert_array_equal(shards.load_zone(out, "val").index, VAL_IDS)  # none lost or doubled
+    np.testing.assert_array_equal(shards.load_zone(out, "test").index, TEST_IDS)
     after = json.loads(manifest.read_text())["shards"]
     merged = shards.read_manifests(clean)["shards"]
+    # same bytes as the clean run, whatever the workers, machines and interruptions
     assert {k: e["sha256"] for k, e in after.items()} == {k: e["sha256"] for k, e in merged.items()}

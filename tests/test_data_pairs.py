@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -133,3 +135,9 @@ class TestV1:
         cfg = PairConfig()
         assert tables_equal(sample_pairs(zone, "v1", cfg, 4, 1), sample_pairs(zone, "v1", cfg, 4, 1))
         assert not tables_equal(sample_pairs(zone, "v1", cfg, 4, 1), sample_pairs(zone, "v1", cfg, 4, 2))
+
+
+def test_v1_warns_when_headings_differ(zone):
+    turned = dataclasses.replace(zone, yaw_rad=np.linspace(0, 3, len(zone)))
+    with pytest.warns(UserWarning, match="random_yaw=false"):
+        sample_pairs(turned, "v1", PairConfig(), seed=0)

@@ -23,14 +23,18 @@ ROOT = Path(__file__).resolve().parents[1]
 RIG = load_rig(ROOT / "configs" / "rig" / "tiny.yaml")
 SUN = SunConfig()
 # Lambert on a flat plane: brightness = albedo x constant, so the views image the albedo.
-CFG = SurfaceRenderConfig(planet_radius_m=0.0, shadows=False, photometry=PhotometryConfig(law="lambert"), exposure=2.0)
+CFG = SurfaceRenderConfig(
+    planet_radius_m=0.0, shadows=False, photometry=PhotometryConfig(law="lambert"), exposure=2.0
+)
 
 
 def pattern_raster(feature_m=2.0, res_m=0.1, size_m=120.0, seed=0) -> Raster:
     n = int(size_m / res_m)
     g = torch.Generator().manual_seed(seed)
     coarse = torch.rand(1, 1, int(size_m / feature_m), int(size_m / feature_m), generator=g)
-    alb = 0.1 + 0.5 * F.interpolate(coarse, size=(n, n), mode="bicubic", align_corners=False)[0, 0].clamp(0, 1)
+    alb = 0.1 + 0.5 * F.interpolate(coarse, size=(n, n), mode="bicubic", align_corners=False)[0, 0].clamp(
+        0, 1
+    )
     return Raster(torch.zeros(n, n), alb, MapGeo(-size_m / 2, size_m / 2, res_m, n, n))
 
 
@@ -110,7 +114,9 @@ def test_opencv_and_kornia_paths_agree():
 
     heading = torch.tensor([0.0, 0.3], dtype=torch.float64)
     wk = _cached_view_weights(RIG, cfg)
-    src = torch.stack([wk[None, :, 0] * views, wk[None, :, 0].expand_as(views), wk[None, :, 1].expand_as(views)], 2)
+    src = torch.stack(
+        [wk[None, :, 0] * views, wk[None, :, 0].expand_as(views), wk[None, :, 1].expand_as(views)], 2
+    )
     M = torch.linalg.inv(ground_homographies(RIG, cfg, heading))
     a, ca = _blend_cpu(src, M, cfg.work_px, cfg.out_px)
     b, cb = _blend_torch(src, M, cfg.work_px, cfg.out_px)

@@ -16,7 +16,7 @@ CASES = [(name, objective) for name in sorted(MODEL_BUILDERS) for objective in (
 
 def tiny_config(name: str, objective: str = "classifier", **kw) -> ModelConfig:
     base = "v0_tiny" if name == "matchnet" else "v1_tiny"
-    kw.setdefault("input_hw", [64, 64] if name == "matchnet" else [48, 80])
+    kw.setdefault("input_hw", [32, 32] if name == "matchnet" else [32, 48])  # smallest sizes: fast
     return preset(base, objective=objective, **kw)
 
 
@@ -169,7 +169,7 @@ def test_contrastive_loss_uses_in_batch_negatives():
 
 class TestBadInput:
     def setup_method(self):
-        self.cfg = tiny_config("matchnet")
+        self.cfg = tiny_config("matchnet", input_hw=[64, 64])
         self.model = build_model(self.cfg).eval()
 
     def test_wrong_size(self):
@@ -201,12 +201,12 @@ class TestBadInput:
             ModelConfig(pretrained="w.pt")
 
     def test_checkpoint_of_another_architecture_names_the_first_key(self):
-        other = build_model(tiny_config("matchnet", depth=34)).state_dict()
+        other = build_model(tiny_config("matchnet", input_hw=[64, 64], depth=34)).state_dict()
         with pytest.raises(
             DataError, match=r"key 'query_tower\.backbone\.stages\.0\.blocks\.2\.norm1\.weight'"
         ):
             load_state_dict_checked(self.model, other, "ckpt.pt")
-        wider = build_model(tiny_config("matchnet", width=0.5)).state_dict()
+        wider = build_model(tiny_config("matchnet", input_hw=[64, 64], width=0.5)).state_dict()
         with pytest.raises(DataError, match=r"'query_tower\.backbone\.stem\.conv\.weight' has shape"):
             load_state_dict_checked(self.model, wider, "ckpt.pt")
         same = build_model(self.cfg).state_dict()

@@ -10,6 +10,7 @@ import torch
 from planet_nn.config import from_dict
 from planet_nn.errors import ConfigError
 from planet_nn.render.artefacts import apply_artefacts
+from planet_nn.render.camera import Rig
 from planet_nn.render.config import (
     ArtefactConfig,
     BlurArtefact,
@@ -19,7 +20,6 @@ from planet_nn.render.config import (
     RigConfig,
     VignettingArtefact,
 )
-from planet_nn.render.camera import Rig
 
 RIG = Rig(RigConfig())
 
@@ -77,12 +77,18 @@ def test_vignetting_follows_cos4():
 def test_noise_statistics():
     x = torch.full((2, 4, 144, 256), 0.4)
     fw, rd = 1000.0, 0.01
-    cfg = ArtefactConfig(noise=NoiseArtefact(probability=1.0, full_well=(fw, fw), read_sigma=(rd, rd), grain_sigma=(0.0, 0.0)))
+    cfg = ArtefactConfig(
+        noise=NoiseArtefact(probability=1.0, full_well=(fw, fw), read_sigma=(rd, rd), grain_sigma=(0.0, 0.0))
+    )
     y = apply_artefacts(x, cfg, gen(0))
     expect = math.sqrt(0.4 / fw + rd * rd)
     assert float((y - x).std()) == pytest.approx(expect, rel=0.05)
     assert abs(float((y - x).mean())) < 1e-3
-    grain = ArtefactConfig(noise=NoiseArtefact(probability=1.0, read_sigma=(0, 0), full_well=(1e9, 1e9), grain_sigma=(0.02, 0.02)))
+    grain = ArtefactConfig(
+        noise=NoiseArtefact(
+            probability=1.0, read_sigma=(0, 0), full_well=(1e9, 1e9), grain_sigma=(0.02, 0.02)
+        )
+    )
     z = apply_artefacts(x, grain, gen(0)) - x
     # Film grain is spatially correlated: neighbours move together.
     corr = float((z[..., 1:] * z[..., :-1]).mean() / (z * z).mean())
@@ -91,11 +97,17 @@ def test_noise_statistics():
 
 def test_blur_smooths_and_distortion_bends():
     x = checker()
-    blurred = apply_artefacts(x, ArtefactConfig(blur=BlurArtefact(probability=1.0, sigma_px=(1.5, 1.5))), gen(0))
+    blurred = apply_artefacts(
+        x, ArtefactConfig(blur=BlurArtefact(probability=1.0, sigma_px=(1.5, 1.5))), gen(0)
+    )
     assert float(blurred.var()) < 0.6 * float(x.var())
-    moved = apply_artefacts(x, ArtefactConfig(blur=BlurArtefact(motion_probability=1.0, motion_length_px=(7, 7))), gen(0))
+    moved = apply_artefacts(
+        x, ArtefactConfig(blur=BlurArtefact(motion_probability=1.0, motion_length_px=(7, 7))), gen(0)
+    )
     assert float(moved.var()) < 0.8 * float(x.var())
-    bent = apply_artefacts(x, ArtefactConfig(distortion=DistortionArtefact(probability=1.0, k1=(-0.2, -0.2))), gen(0), rig=RIG)
+    bent = apply_artefacts(
+        x, ArtefactConfig(distortion=DistortionArtefact(probability=1.0, k1=(-0.2, -0.2))), gen(0), rig=RIG
+    )
     assert torch.allclose(bent[..., 70:74, 126:130], x[..., 70:74, 126:130], atol=0.05)  # centre stays
     assert float((bent - x)[..., :20, :40].abs().mean()) > 0.05  # corners move
 

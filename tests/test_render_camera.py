@@ -23,14 +23,17 @@ def test_intrinsics_reproduce_the_field_of_view():
     K = intrinsics(view)
     assert K[0, 0] == pytest.approx(128.0)
     # A ray at half the field of view lands on the outer edge of the image (-0.5 / W - 0.5).
-    edge = K @ torch.tensor([math.tan(math.radians(45.0)), math.tan(math.radians(25.3)), 1.0], dtype=torch.float64)
+    edge = K @ torch.tensor(
+        [math.tan(math.radians(45.0)), math.tan(math.radians(25.3)), 1.0], dtype=torch.float64
+    )
     assert float(edge[0]) == pytest.approx(255.5)
     assert float(edge[1]) == pytest.approx(143.5)
 
 
 def test_world_to_camera_axes():
     R = world_to_camera(
-        torch.tensor([0.0, math.pi / 2], dtype=torch.float64), torch.tensor([0.0, math.radians(15)], dtype=torch.float64)
+        torch.tensor([0.0, math.pi / 2], dtype=torch.float64),
+        torch.tensor([0.0, math.radians(15)], dtype=torch.float64),
     )
     for r in R:
         assert torch.allclose(r @ r.T, torch.eye(3, dtype=torch.float64), atol=1e-12)
@@ -41,7 +44,9 @@ def test_world_to_camera_axes():
     assert torch.allclose(R[0, 1], torch.tensor([0.0, 0.0, -1.0], dtype=torch.float64), atol=1e-12)
     # Facing east (yaw 90, clockwise from north), tilted 15 deg down.
     t = math.radians(15)
-    assert torch.allclose(R[1, 2], torch.tensor([math.cos(t), 0.0, -math.sin(t)], dtype=torch.float64), atol=1e-12)
+    assert torch.allclose(
+        R[1, 2], torch.tensor([math.cos(t), 0.0, -math.sin(t)], dtype=torch.float64), atol=1e-12
+    )
 
 
 def test_rig_files_hold_the_thesis_rig():
@@ -51,7 +56,9 @@ def test_rig_files_hold_the_thesis_rig():
         assert [c.cfg.yaw_deg for c in rig.cameras] == [0.0, 90.0, 180.0, 270.0]
         assert [c.name for c in rig.cameras] == ["front", "right", "rear", "left"]
         assert rig.mast_height_m == 2.0
-        assert all(c.cfg.tilt_deg == 15.0 and c.cfg.hfov_deg == 90.0 and c.cfg.vfov_deg == 50.6 for c in rig.cameras)
+        assert all(
+            c.cfg.tilt_deg == 15.0 and c.cfg.hfov_deg == 90.0 and c.cfg.vfov_deg == 50.6 for c in rig.cameras
+        )
 
 
 def _write(tmp_path: Path, data: dict) -> Path:
@@ -113,12 +120,17 @@ def test_distortion_matches_opencv_and_round_trips():
     to_distorted, to_pinhole = distortion_grids(K, dist, H, W)
     # to_pinhole at pixel p holds where p's ray lands through the lens: OpenCV's projectPoints.
     pts = np.array([[10.0, 20.0], [200.0, 100.0], [127.5, 71.5]])
-    rays = np.concatenate([cv2.undistortPoints(pts[:, None], K.numpy(), None).reshape(-1, 2), np.ones((3, 1))], 1)
+    rays = np.concatenate(
+        [cv2.undistortPoints(pts[:, None], K.numpy(), None).reshape(-1, 2), np.ones((3, 1))], 1
+    )
     proj, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K.numpy(), dist.numpy())
     grid_px = (to_pinhole[0] + 1) / 2 * torch.tensor([W - 1.0, H - 1.0])
     got = grid_px[pts[:, 1].astype(int), pts[:, 0].astype(int)].numpy()
     exact = pts.astype(int)
-    rays = np.concatenate([cv2.undistortPoints(exact[:, None].astype(float), K.numpy(), None).reshape(-1, 2), np.ones((3, 1))], 1)
+    rays = np.concatenate(
+        [cv2.undistortPoints(exact[:, None].astype(float), K.numpy(), None).reshape(-1, 2), np.ones((3, 1))],
+        1,
+    )
     proj, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K.numpy(), dist.numpy())
     np.testing.assert_allclose(got, proj.reshape(-1, 2), atol=1e-3)
     # Distorting a pinhole image and undistorting it again gives it back (inside the image).
@@ -137,4 +149,6 @@ def test_rig_default_config_is_the_thesis_geometry():
     rig = Rig(RigConfig())
     assert len(rig) == 4 and rig.mast_height_m == 2.0
     az = rig.azimuths(torch.tensor([0.5]))[0]
-    assert torch.allclose(az - 0.5, torch.tensor([0.0, math.pi / 2, math.pi, 3 * math.pi / 2], dtype=torch.float64))
+    assert torch.allclose(
+        az - 0.5, torch.tensor([0.0, math.pi / 2, math.pi, 3 * math.pi / 2], dtype=torch.float64)
+    )

@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 
+from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.render.orbital import shade
 from planet_nn.render.photometry import (
     PhotometryConfig,
@@ -17,7 +18,6 @@ from planet_nn.render.photometry import (
     surface_normals,
 )
 from planet_nn.render.sun import SunConfig
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.raster import Raster
 
 
@@ -44,7 +44,9 @@ class TestLunarLambert:
     def test_config_laws(self):
         ci, ce = torch.tensor([0.6]), torch.tensor([0.9])
         assert torch.allclose(reflectance(ci, ce, 0.3, PhotometryConfig(law="lambert")), ci)
-        assert torch.allclose(reflectance(ci, ce, 0.3, PhotometryConfig(law="lommel_seeliger")), 2 * ci / (ci + ce))
+        assert torch.allclose(
+            reflectance(ci, ce, 0.3, PhotometryConfig(law="lommel_seeliger")), 2 * ci / (ci + ce)
+        )
         ll = reflectance(ci, ce, 0.3, PhotometryConfig())
         assert torch.allclose(ll, lunar_lambert(ci, ce, 0.3))
 

@@ -46,7 +46,9 @@ def analytic_pixels(heading: float, view: int):
     K = RIG.cameras[view].K
     R = RIG.rotations(torch.tensor([heading], dtype=torch.float64))[0, view]
     H, W = RIG.size
-    v, u = torch.meshgrid(torch.arange(H, dtype=torch.float64), torch.arange(W, dtype=torch.float64), indexing="ij")
+    v, u = torch.meshgrid(
+        torch.arange(H, dtype=torch.float64), torch.arange(W, dtype=torch.float64), indexing="ij"
+    )
     d = torch.stack([u, v, torch.ones_like(u)], -1) @ torch.linalg.inv(K).T
     return d @ R  # R^T d for each pixel
 
@@ -55,7 +57,11 @@ def project(point, heading: float = 0.0, view: int = 0, cam_z: float = 2.0):
     """(u, v) pixel of a world point for the rover at the origin on flat ground."""
     K = RIG.cameras[view].K
     R = RIG.rotations(torch.tensor([heading], dtype=torch.float64))[0, view]
-    p = K @ R @ (torch.tensor(point, dtype=torch.float64) - torch.tensor([0.0, 0.0, cam_z], dtype=torch.float64))
+    p = (
+        K
+        @ R
+        @ (torch.tensor(point, dtype=torch.float64) - torch.tensor([0.0, 0.0, cam_z], dtype=torch.float64))
+    )
     return float(p[0] / p[2]), float(p[1] / p[2])
 
 
@@ -86,11 +92,23 @@ def test_flat_world_horizon_and_ground_distance(heading):
         assert torch.allclose(xyz[2][rows_ok], torch.full_like(xyz[2][rows_ok], 5.0), atol=1e-3)
         # depth_m is the z-depth along the optical axis: range times cos(angle off axis).
         rng = t * d.norm(dim=-1)
-        cos_off = 1.0 / d.new_tensor(1.0).expand(H, W).mul(1.0) / (
-            torch.linalg.inv(RIG.cameras[view].K) @ torch.stack(
-                [torch.arange(W, dtype=torch.float64)[None].expand(H, W), torch.arange(H, dtype=torch.float64)[:, None].expand(H, W), torch.ones(H, W, dtype=torch.float64)], 0
-            ).reshape(3, -1)
-        ).norm(dim=0).reshape(H, W)
+        cos_off = (
+            1.0
+            / d.new_tensor(1.0).expand(H, W).mul(1.0)
+            / (
+                torch.linalg.inv(RIG.cameras[view].K)
+                @ torch.stack(
+                    [
+                        torch.arange(W, dtype=torch.float64)[None].expand(H, W),
+                        torch.arange(H, dtype=torch.float64)[:, None].expand(H, W),
+                        torch.ones(H, W, dtype=torch.float64),
+                    ],
+                    0,
+                ).reshape(3, -1)
+            )
+            .norm(dim=0)
+            .reshape(H, W)
+        )
         assert torch.allclose(out["depth_m"][0, view].double()[rows_ok], (rng * cos_off)[rows_ok], rtol=1e-3)
         assert bool((out["depth_m"][0, view][sky] == 0).all())
         assert bool((out["image"][0, view][sky] == 0).all()), "the sky is black"
@@ -141,7 +159,9 @@ def test_box_casts_its_shadow():
 @pytest.mark.parametrize("law", ["lambert", "lunar_lambert"])
 def test_flat_plane_brightness_follows_the_law(law):
     ras = flat_raster(albedo=0.3)
-    cfg = SurfaceRenderConfig(planet_radius_m=0.0, shadows=False, exposure=1.5, photometry=PhotometryConfig(law=law))
+    cfg = SurfaceRenderConfig(
+        planet_radius_m=0.0, shadows=False, exposure=1.5, photometry=PhotometryConfig(law=law)
+    )
     out = render_views(ras, torch.tensor([[0.0, 0.0]]), RIG, SUN, cfg)
     ground = ~out["sky"][0]
     xyz = out["xyz_m"][0].double()  # (V, 3, H, W)
@@ -202,7 +222,9 @@ def test_artefacts_in_the_render_are_seeded():
     from planet_nn.render.config import ArtefactConfig, NoiseArtefact
 
     ras = flat_raster(pattern=True, res_m=0.5)
-    cfg = SurfaceRenderConfig(planet_radius_m=0.0, shadows=False, artefacts=ArtefactConfig(noise=NoiseArtefact(probability=1.0)))
+    cfg = SurfaceRenderConfig(
+        planet_radius_m=0.0, shadows=False, artefacts=ArtefactConfig(noise=NoiseArtefact(probability=1.0))
+    )
     pos = torch.tensor([[0.0, 0.0]])
     a = render_views(ras, pos, RIG, SUN, cfg, generator=torch.Generator().manual_seed(5))["image"]
     b = render_views(ras, pos, RIG, SUN, cfg, generator=torch.Generator().manual_seed(5))["image"]

@@ -101,7 +101,7 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
 
 
 def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model):
-    cfg = config(tmp_path, methods=["model"])
+    cfg = config(tmp_path, methods=["model"], regions=[{"name": "sub", "size_m": 100.0, "num_queries": 3}])
     evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
     other = build_model(preset("v0_tiny")).eval()
     with pytest.raises(DataError, match="another model"):

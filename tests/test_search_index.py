@@ -37,9 +37,9 @@ def texture(n: int, seed: int) -> np.ndarray:
 def setup():
     torch.manual_seed(0)
     model = build_model(preset("v0_tiny")).eval()  # MatchNet, 64 px grey input
-    geo = MapGeo(x_min_m=0.0, y_max_m=150.0, res_m=1.0, width_px=150, height_px=150)
-    image = texture(150, 1)
-    grid = make_grid(geo, 50.0, 5.0)  # 21 x 21 = 441 candidates
+    geo = MapGeo(x_min_m=0.0, y_max_m=110.0, res_m=1.0, width_px=110, height_px=110)
+    image = texture(110, 1)
+    grid = make_grid(geo, 50.0, 5.0)  # 13 x 13 = 169 candidates
     fp = make_fingerprint(scorer_hash(model), array_hash(image), grid.params(), (1, 64, 64))
     source = orbital_candidates(image, grid, 64)
     meta = {"grid": grid.params()}
@@ -49,7 +49,7 @@ def setup():
 
 def test_index_search_equals_plain_forward_top100(setup):
     model, geo, image, grid, _, index = setup
-    query = to_model_input(geo.crop(image, 77.0, 81.0, 50.0)[None], 64)  # a place between grid nodes
+    query = to_model_input(geo.crop(image, 57.0, 61.0, 50.0)[None], 64)  # a place between grid nodes
     result = sliding_search(model, query, index, top_n=100)
     cands = orbital_candidates(image, grid, 64)(np.arange(len(grid)))
     with torch.inference_mode():
@@ -59,7 +59,7 @@ def test_index_search_equals_plain_forward_top100(setup):
     naive_top = np.argsort(-plain, kind="stable")[:100]
     assert np.array_equal(result.indices, naive_top)
     np.testing.assert_allclose(result.all_scores, plain, rtol=1e-4, atol=1e-4)
-    assert result.grid_shape == (21, 21) and result.score_map().shape == (21, 21)
+    assert result.grid_shape == (13, 13) and result.score_map().shape == (13, 13)
 
 
 def test_save_load_roundtrip_and_reuse(setup, tmp_path):

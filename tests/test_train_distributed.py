@@ -15,6 +15,9 @@ from pathlib import Path
 import pytest
 import torch
 
+from planet_nn.models.config import preset
+from planet_nn.models.registry import build_model
+
 REPO = Path(__file__).resolve().parents[1]
 ARGS = [
     "--config",
@@ -71,11 +74,12 @@ def test_torchrun_two_ranks_match_one_process_with_the_same_global_batch(tmp_pat
     )
     assert one.returncode == 0, one.stderr[-3000:]
     a, b = parameters(tmp_path / "ddp" / "last.pt"), parameters(tmp_path / "one" / "last.pt")
-    start = parameters(tmp_path / "one" / "last.pt")
+    torch.manual_seed(0)  # the run's seed: the loop seeds torch this way before building the model
+    start = build_model(preset("v0_tiny")).state_dict()
     assert a.keys() == b.keys() and len(a) > 10
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6, msg=k)
     # only rank 0 wrote: one metrics line per step, not two
     lines = (tmp_path / "ddp" / "metrics.jsonl").read_text().splitlines()
     assert sum('"split": "train"' in ln for ln in lines) == 3
-    assert start  # the run trained (parameters exist and were saved)
+    assert any(not torch.equal(start[k], a[k]) for k in a)  # it trained

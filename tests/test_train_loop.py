@@ -140,6 +140,37 @@ def test_resume_refuses_a_checkpoint_of_another_architecture(tmp_path, zones):
         train(cfg, tmp_path / "run", resume=True, zones=zones)
 
 
+def test_v1_trains_with_offsets(tmp_path):
+    model = {
+        "name": "matchoffsetnet",
+        "depth": 18,
+        "width": 0.25,
+        "in_channels": 4,
+        "input_hw": [36, 64],
+        "head_dim": 32,
+        "stem_channels": 8,
+    }
+    train_cfg = {
+        "steps": 2,
+        "batch_size": 8,
+        "val_every": 2,
+        "progress": False,
+        "device": "cpu",
+        "threads": 1,
+    }
+    cfg = from_dict(RunConfig, {"model": model, "train": train_cfg, "data": {"max_val_pairs": 16}})
+    assert cfg.mode == "v1"
+    z = synthetic_zone("train", n_locations=24, view_hw=(36, 64), seed=0)
+    train(cfg, tmp_path / "v1", zones=(z, z))
+    val = [r for r in read_jsonl(tmp_path / "v1" / "metrics.jsonl") if r["split"] == "val"]
+    assert len(val) == 1 and math.isfinite(val[0]["offset_err_m"]) and val[0]["pairs"] == 16
+
+
+def test_channels_must_fit_the_model():
+    with pytest.raises(ConfigError, match="in_channels must be 4"):
+        from_dict(RunConfig, {"model": {"name": "matchoffsetnet", "in_channels": 1}})
+
+
 def test_fp16_on_cpu_is_a_config_error():
     with pytest.raises(ConfigError, match="fp16"):
         autocast_context(torch.device("cpu"), "fp16")

@@ -113,3 +113,91 @@ def test_twin_from_real_pair():
     pit_alb = float(r.albedo_at(xs, torch.full_like(xs, pit_y)).mean())
     assert pit_alb < 0.5 * float(r.albedo.mean())
     assert float(r.height_at(xs, torch.full_like(xs, pit_y)).min()) > 80.0
+
+
+# ----------------------------------------------------------------------------- synthetic world
+
+TINY_WORLD = REPO / "configs" / "world" / "tiny.yaml"
+SPARSE = ["craters.K=0.005", "rocks.k=0.002"]  # fewer features: same code, cheaper to evaluate
+
+
+@pytest.fixture(scope="module")
+def synthetic_twin():
+    from planet_nn.config import load_config
+    from planet_nn.render.orbital import render_orbital
+    from planet_nn.world.config import WorldConfig
+    from planet_nn.world.terrain import World
+
+    world = World(load_config(WorldConfig, TINY_WORLD, SPARSE))
+    c = world.cfg
+
+    def render_texture(geo):
+        return render_orbital(world, geo, c.sun, c.orbital, c.seed, c.photometry, progress=False)
+
+    x0, y0, _, _ = world.zones["val"].bounds
+    near_geo = MapGeo(x0, y0 + 40.0, 0.25, 160, 160)  # 40 m square in the val zone
+    products = twin.build_twin_products(
+        world, near_geo, render_texture(near_geo), render_texture, far_margin_m=60.0, far_res_m=1.0
+    )
+    return world, products
+
+
+def test_twin_from_world_products(synthetic_twin):
+    world, p = synthetic_twin
+    # the DEM covers the orbital map plus the far margin, on a 1 m grid inside the world
+    assert p.dem_geo.res_m == 1.0
+    x0, y0, x1, y1 = p.dem_geo.bounds
+    nx0, ny0, nx1, ny1 = p.near_geo.bounds
+    assert x0 <= nx0 - 59 and x1 >= nx1 + 59 and y0 <= ny0 - 59 and y1 >= ny1 + 59
+    wx0, wy0, wx1, wy1 = world.bounds
+    assert x0 >= wx0 and y0 >= wy0 and x1 <= wx1 and y1 <= wy1
+    # it is what an orbital DTM resolves: the world's relief averaged over 1 m pixels
+    truth = world.raster(p.dem_geo).height_m.numpy()
+    err = np.abs(p.dem_m - truth)
+    assert err.mean() < 0.1 and err.max() < 2.0
+    assert p.dem_m.dtype == np.float32 and p.far_texture.shape == (p.far_geo.height_px, p.far_geo.width_px)
+
+
+def test_twin_from_world_renders_views(synthetic_twin):
+    from planet_nn.render.camera import load_rig
+    from planet_nn.render.config import SurfaceRenderConfig
+    from planet_nn.render.surface import render_views
+
+    world, p = synthetic_twin
+    stack = twin.twin_raster(p)
+    assert stack.shading_baked and len(stack.layers) == 2
+    near = stack.layers[0]
+    np.testing.assert_allclose(near.albedo.numpy(), p.near_texture / 255.0, atol=1e-6)
+    cx = p.near_geo.x_min_m + 20.0
+    cy = p.near_geo.y_max_m - 20.0
+    # the twin's ground under the rover is the DEM's
+    z = float(stack.height_at(torch.tensor([cx]), torch.tensor([cy]))[0])
+    i, j = p.dem_geo.xy_to_ij(cx, cy)
+    assert abs(z - float(p.dem_m[int(round(i)), int(round(j))])) < 0.5
+    rig = load_rig(REPO / "configs" / "rig" / "tiny.yaml")
+    out = render_views(
+        stack, torch.tensor([[cx, cy]]), rig, world.cfg.sun, SurfaceRenderConfig(samples=128, far_m=300.0)
+    )
+    img = out["image"][0]  # (4, H, W)
+    assert img.shape[0] == 4 and torch.isfinite(img).all()
+    assert float(img[:, 0].max()) == 0.0  # black sky above the horizon
+    ground = img[:, -10:]
+    assert float(ground.mean()) > 0.1 and float(ground.std()) > 0.005  # textured ground below
+
+
+@needs_pit
+def test_real_pair_renders_views():
+    from planet_nn.render.camera import load_rig
+    from planet_nn.render.config import SurfaceRenderConfig
+    from planet_nn.render.sun import SunConfig
+    from planet_nn.render.surface import render_views
+
+    r = twin.twin_from_real(PIT_DEM, 119.0, PIT_ORTHO, footprint_m=514.0)
+    rig = load_rig(REPO / "configs" / "rig" / "tiny.yaml")
+    pos = torch.tensor([[10.0, -30.0], [-120.0, -150.0]])  # south of the pit, and far off
+    out = render_views(r, pos, rig, SunConfig(), SurfaceRenderConfig(samples=128, far_m=400.0))
+    img = out["image"]  # (2, 4, H, W)
+    assert torch.isfinite(img).all()
+    seen = ~out["sky"]
+    assert float(seen[:, :, -20:].float().mean()) > 0.95  # the ground fills the bottom rows
+    assert float(img[seen].mean()) > 0.2  # the ortho's brightness, shading baked in

@@ -25,6 +25,10 @@ twin_far_margin_m: 1000.0
 twin_far_res_m: 1.0
 twin_batch: 32
 render: {}
-artefacts: {}
+artefacts:
+  noise: {probability: 1.0}
+  vignetting: {probability: 0.5}
+  blur: {probability: 0.3}
+  exposure: {probability: 0.5}
 reproject: {}
 device: cuda

@@ -16,11 +16,15 @@ orbital_margin_m: 50.0
 location_margin_m: 25.0            # the whole 50 m square stays inside the zone
 random_yaw: true
 twin_dem_res_m: 1.0                # orbital DTM resolution (thesis: 1 m/px)
-twin_supersample: 2
+twin_supersample: 1                # the world evaluated at 1 m already drops what a 1 m DTM cannot resolve
 twin_far_margin_m: 300.0
 twin_far_res_m: 1.0
 twin_batch: 16
 render: {}
-artefacts: {}
+artefacts:                         # rover views only (thesis 2.2.4), for domain randomisation
+  noise: {probability: 1.0}
+  vignetting: {probability: 0.5}
+  blur: {probability: 0.3}
+  exposure: {probability: 0.5}
 reproject: {}
 device: cpu

@@ -378,9 +378,21 @@ class LunaPipeline:
         from planet_nn.render.orbital import render_orbital
 
         w = self.world_cfg
-        image = np.asarray(render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False))
+        image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+        return self._as_uint8(np.asarray(image))
+
+    def shade_raster(self, raster: Any) -> np.ndarray:
+        """The orbital image of an already evaluated raster (no tiling, no halo)."""
+        from planet_nn.render.orbital import render_orbital_raster
+
+        w = self.world_cfg
+        image = render_orbital_raster(raster, w.sun, w.orbital, w.seed, w.photometry, w.albedo.base)
+        return self._as_uint8(np.asarray(image))
+
+    def _as_uint8(self, image: np.ndarray) -> np.ndarray:
         if image.dtype != np.uint8:  # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays)
-            image = np.round(image.astype(np.float32) * (255.0 / (2**w.orbital.bits - 1))).astype(np.uint8)
+            bits = self.world_cfg.orbital.bits
+            image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
         return image
 
     def ensure_zone_files(self, root: Path, zone: str, digest: str) -> None:
@@ -407,6 +419,7 @@ class LunaPipeline:
             supersample=self.cfg.twin_supersample,
             far_margin_m=self.cfg.twin_far_margin_m,
             far_res_m=self.cfg.twin_far_res_m,
+            shade_raster=self.shade_raster,
         )
         extra = {"config_hash": digest, "zone": zone, "sun": _sun_dict(self.world_cfg.sun)}
         save_image_atomic(zdir / f"{zone}_twin_far.png", products.far_texture)
@@ -444,7 +457,8 @@ class LunaPipeline:
         S = self.cfg.image_px
         for x, y, yaw, art_seed in poses:
             # zones never leak: a location (and its whole square) lies inside its zone
-            assert bool(zone.contains(x, y)), f"location ({x}, {y}) escaped zone {job.zone}"
+            if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
+                raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
             views, topdown, z = self._render_api.rover(self.world, x, y, yaw, art_seed, self.world_cfg.sun)
             out["views"].append(views)
             out["topdown"].append(topdown)

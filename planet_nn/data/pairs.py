@@ -24,6 +24,7 @@ Squares never overlap when ``max(|dx|, |dy|) >= square_m`` (axis-aligned, north-
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import cv2
 import numpy as np
@@ -256,9 +257,22 @@ def nearest_locations(xy_m: np.ndarray, points: np.ndarray, chunk: int = 2048) -
     return out
 
 
+def _warn_if_headings_differ(zone: ZoneArrays, tolerance_rad: float = np.radians(1.0)) -> None:
+    """v1 pairs the rover's views with twin views rendered at *another* location with that
+    location's heading; they only look the same way when the dataset's headings agree."""
+    yaw = np.asarray(zone.yaw_rad, dtype=np.float64)
+    if len(yaw) and np.abs(np.angle(np.exp(1j * (yaw - yaw[0])))).max() > tolerance_rad:
+        warnings.warn(
+            f"zone {zone.zone!r}: rover headings vary across locations, so v1 candidate views look in "
+            "other directions than the rover's; generate v1 data with a fixed heading (random_yaw=false)",
+            stacklevel=3,
+        )
+
+
 def sample_pairs_v1(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
     """v1 pairs: the candidate is the location nearest to rover + a Gaussian or far offset."""
     rng = _rng(seed, epoch, 1)
+    _warn_if_headings_differ(zone)
     query = _queries(zone, cfg)
     n = len(query)
     xy = zone.xy_m[query].astype(np.float64)

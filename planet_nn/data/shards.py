@@ -2,7 +2,9 @@
 
 Layout of a dataset folder ``DATA`` (written by ``planet-nn generate``)::
 
-    DATA/config.yaml                 resolved DataConfig + the resolved world and rig configs
+    DATA/config.yaml                 resolved DataConfig (loadable: load_config(DataConfig, ...))
+    DATA/world.yaml, DATA/rig.yaml   the resolved world and rig configs it was rendered with
+    DATA/dataset.json                {"config_hash", "version"}: stamps the folder as this dataset
     DATA/manifest.json               {"version", "config_hash", "shards": {key: entry}}
     DATA/manifest.K-of-N.json        the same, written by a ``--shard K/N`` run (one per machine)
     DATA/zones/<zone>_orbital.png    orbital map of the zone + a >= 50 m margin (uint8)
@@ -11,7 +13,13 @@ Layout of a dataset folder ``DATA`` (written by ``planet-nn generate``)::
     DATA/zones/<zone>_twin_dem.json  its MapGeo sidecar
     DATA/zones/<zone>_twin_far.png   twin far-field texture (orbital image on the DEM grid)
     DATA/zones/<zone>_twin_far.json  its MapGeo sidecar
-    DATA/<zone>/shard_<k:05d>.npz    uncompressed npz, ``np.load(allow_pickle=False)``
+    DATA/<zone>/shard_<k:05d>.npz    uncompressed npz, ``np.load(allow_pickle=False)``: the
+                                     ZoneArrays fields index, xy_m, z_m, yaw_rad, views,
+                                     topdown, orbital, twin_views, plus sun_rad (L, 2)
+                                     (elevation, azimuth)
+
+The config hash covers the data config (less file paths and device) and the resolved world
+and rig configs, so the same dataset made from another checkout or on a GPU keeps its hash.
 
 A manifest entry (key ``"<zone>/<k>"``) holds ``path`` (relative to DATA), ``sha256``,
 ``locations`` (count), ``zone``, ``shard`` (k within the zone), ``number`` (global shard

@@ -83,7 +83,8 @@ def reproject_to_ground(
     rig = rig if isinstance(rig, Rig) else Rig(rig)
     if views.dim() != 4 or views.shape[1] != len(rig) or tuple(views.shape[-2:]) != rig.size:
         raise InputError(
-            f"views must be (B, {len(rig)}, {rig.size[0]}, {rig.size[1]}) for this rig, got {tuple(views.shape)}"
+            f"views must be (B, {len(rig)}, {rig.size[0]}, {rig.size[1]}) for this rig, "
+            f"got {tuple(views.shape)}"
         )
     B, V, H, W = views.shape
     device = views.device

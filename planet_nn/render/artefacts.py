@@ -147,7 +147,9 @@ def _motion(x: torch.Tensor, on: torch.Tensor, length: torch.Tensor, angle: torc
         if k < 3:
             continue
         ang = torch.tensor([float(angle[i])], device=x.device)
-        out[i : i + 1] = motion_blur(x[i : i + 1], k, ang, torch.zeros(1, device=x.device), border_type="replicate")
+        out[i : i + 1] = motion_blur(
+            x[i : i + 1], k, ang, torch.zeros(1, device=x.device), border_type="replicate"
+        )
     return out
 
 

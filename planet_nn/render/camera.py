@@ -194,7 +194,9 @@ class Rig:
 
     def rotations(self, heading_rad: torch.Tensor) -> torch.Tensor:
         """World->camera rotations (B, V, 3, 3) float64 of every view for rover headings (B,)."""
-        tilts = torch.tensor([c.tilt_rad for c in self.cameras], dtype=torch.float64, device=heading_rad.device)
+        tilts = torch.tensor(
+            [c.tilt_rad for c in self.cameras], dtype=torch.float64, device=heading_rad.device
+        )
         az = self.azimuths(heading_rad)
         return world_to_camera(az, tilts.expand_as(az))
 

@@ -42,14 +42,18 @@ def flat_reference(albedo: float, sun: SunConfig, photometry: PhotometryConfig) 
     return float(albedo * reflectance(cos_i, torch.tensor(1.0), phase, photometry))
 
 
-def apply_sensor(radiance: torch.Tensor, ref: float, cfg: SensorConfig, generator: torch.Generator) -> torch.Tensor:
+def apply_sensor(
+    radiance: torch.Tensor, ref: float, cfg: SensorConfig, generator: torch.Generator
+) -> torch.Tensor:
     """Blur, expose (``ref`` maps to ``cfg.mid_grey``), add noise: (H, W) float in [0, 1]."""
     img = radiance * (cfg.mid_grey / ref)
     if cfg.psf_sigma_px > 0:
         import kornia
 
         k = 2 * int(math.ceil(3 * cfg.psf_sigma_px)) + 1
-        img = kornia.filters.gaussian_blur2d(img[None, None], (k, k), (cfg.psf_sigma_px, cfg.psf_sigma_px), "replicate")[0, 0]
+        img = kornia.filters.gaussian_blur2d(
+            img[None, None], (k, k), (cfg.psf_sigma_px, cfg.psf_sigma_px), "replicate"
+        )[0, 0]
     if cfg.noise_sigma > 0:
         img = img + cfg.noise_sigma * torch.randn(img.shape, generator=generator, dtype=img.dtype)
     return img.clamp(0.0, 1.0)
@@ -63,12 +67,19 @@ def quantise(img: torch.Tensor, bits: int) -> np.ndarray:
 
 
 def render_orbital_raster(
-    raster: Raster, sun: SunConfig, sensor_cfg: SensorConfig, seed: int, photometry: PhotometryConfig, ref_albedo: float
+    raster: Raster,
+    sun: SunConfig,
+    sensor_cfg: SensorConfig,
+    seed: int,
+    photometry: PhotometryConfig,
+    ref_albedo: float,
 ) -> np.ndarray:
     """One raster (no tiling, no halo) to a quantised (H, W) image."""
     g = torch.Generator().manual_seed(int(seed))
     rad = shade(raster.to("cpu"), sun, photometry)
-    return quantise(apply_sensor(rad, flat_reference(ref_albedo, sun, photometry), sensor_cfg, g), sensor_cfg.bits)
+    return quantise(
+        apply_sensor(rad, flat_reference(ref_albedo, sun, photometry), sensor_cfg, g), sensor_cfg.bits
+    )
 
 
 def shadow_halo_m(world, sun: SunConfig, sensor_cfg: SensorConfig, res_m: float) -> float:
@@ -99,7 +110,9 @@ def render_orbital(
     wx0, wy0, wx1, wy1 = world.bounds
     out = np.zeros((H, W), dtype=np.uint8 if sensor.bits == 8 else np.uint16)
     tiles = [(i, j) for i in range(0, H, tp) for j in range(0, W, tp)]
-    for n, (i, j) in enumerate(tqdm(tiles, desc="orbital tiles", disable=not progress or len(tiles) < 2, leave=False)):
+    for n, (i, j) in enumerate(
+        tqdm(tiles, desc="orbital tiles", disable=not progress or len(tiles) < 2, leave=False)
+    ):
         h, w = min(tp, H - i), min(tp, W - j)
         # Halo clamped to the world (nothing outside it casts shadows).
         left = min(halo_px, int(math.floor((geo.x_min_m + j * geo.res_m - wx0) / geo.res_m + 1e-6)))

@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from planet_nn.config import require
 from planet_nn.render.sun import SunConfig
@@ -175,8 +173,13 @@ def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample
     cu = (pu + (n_u - 1) / 2.0) * k  # canvas column index
     cv = pv + (n_v - 1) / 2.0
     back = torch.stack([(2 * cu + 1) / (k * n_u) - 1, (2 * cv + 1) / n_v - 1], dim=-1)
-    top = F.grid_sample(ray_top[:, None], back[None].expand(B, -1, -1, -1), mode="bilinear",
-                        padding_mode="border", align_corners=False)[:, 0]
+    top = F.grid_sample(
+        ray_top[:, None],
+        back[None].expand(B, -1, -1, -1),
+        mode="bilinear",
+        padding_mode="border",
+        align_corners=False,
+    )[:, 0]
     depth = top - (h + pu * slope)  # (B, H, W) metres below the highest sun ray
     # Behind an edge the depth falls by `slope` per pixel: a half-pixel soft edge.
     lit = (1.0 - 2.0 * depth / max(slope, 1e-12)).clamp(0.0, 1.0)

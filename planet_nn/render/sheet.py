@@ -15,7 +15,11 @@ from planet_nn.fileio import save_image_atomic
 def _u8(img) -> np.ndarray:
     a = img.detach().cpu().float().numpy() if hasattr(img, "detach") else np.asarray(img, dtype=np.float32)
     if a.dtype != np.uint8:
-        a = np.clip(a * 255.0 + 0.5, 0, 255).astype(np.uint8) if a.max() <= 1.0 + 1e-6 else np.clip(a, 0, 255).astype(np.uint8)
+        a = (
+            np.clip(a * 255.0 + 0.5, 0, 255).astype(np.uint8)
+            if a.max() <= 1.0 + 1e-6
+            else np.clip(a, 0, 255).astype(np.uint8)
+        )
     return a
 
 

@@ -106,7 +106,9 @@ def prepare_terrain(
     for layer in layers:
         albedo = layer.albedo.float()[None]
         if baked:
-            fields.append(torch.cat([albedo, torch.zeros(3, *albedo.shape[1:], device=device), albedo * 0 + 1]))
+            fields.append(
+                torch.cat([albedo, torch.zeros(3, *albedo.shape[1:], device=device), albedo * 0 + 1])
+            )
             continue
         normals = surface_normals(layer.height_m.float(), layer.geo.res_m)  # (3, H, W)
         if cfg.shadows:
@@ -135,7 +137,9 @@ class _LevelCamera:
 def _level_camera(rig: Rig, level_scale: float) -> _LevelCamera:
     """A level pinhole camera whose image holds every view's tilted field of view."""
     H, W = rig.size
-    corners = torch.tensor([[-0.5, -0.5, 1.0], [W - 0.5, -0.5, 1.0], [-0.5, H - 0.5, 1.0], [W - 0.5, H - 0.5, 1.0]])
+    corners = torch.tensor(
+        [[-0.5, -0.5, 1.0], [W - 0.5, -0.5, 1.0], [-0.5, H - 0.5, 1.0], [W - 0.5, H - 0.5, 1.0]]
+    )
     xs, ys, fxs, fys = [], [], [], []
     for cam in rig.cameras:
         K = cam.K
@@ -230,7 +234,9 @@ def render_views(
         for b in range(B):
             with timer("terrain"):
                 local = prepare_terrain(terrain.rover_terrain(float(pos[b, 0]), float(pos[b, 1])), sun, cfg)
-            chunks.append(_render_chunk(local, pos[b : b + 1], heading[b : b + 1], rig, level, sun, cfg, timer))
+            chunks.append(
+                _render_chunk(local, pos[b : b + 1], heading[b : b + 1], rig, level, sun, cfg, timer)
+            )
     else:
         with timer("terrain"):
             shaded = prepare_terrain(terrain, sun, cfg)
@@ -295,9 +301,13 @@ def _render_chunk(
         right = torch.stack([torch.cos(az), -torch.sin(az)], -1).float()
         inv_depth, sky_level = _sweep(terrain, cam.float(), fwd, right, level, cfg)  # (B, V, Hl, Wl)
     with timer("warp"):
-        stacked = torch.stack([inv_depth, sky_level.float()], 2).reshape(B * V, 2, level.height_px, level.width_px)
+        stacked = torch.stack([inv_depth, sky_level.float()], 2).reshape(
+            B * V, 2, level.height_px, level.width_px
+        )
         homs = level.homographies.to(device).float().repeat(B, 1, 1)  # (B V, 3, 3)
-        warped = warp_perspective(stacked, homs, (H, W), mode="bilinear", padding_mode="border", align_corners=True)
+        warped = warp_perspective(
+            stacked, homs, (H, W), mode="bilinear", padding_mode="border", align_corners=True
+        )
         warped = warped.reshape(B, V, 2, H, W)
         sky = (warped[:, :, 1] > 0.5) | (warped[:, :, 0] <= 0)
         z_level = torch.where(sky, torch.zeros_like(warped[:, :, 0]), 1.0 / warped[:, :, 0].clamp_min(1e-9))
@@ -394,7 +404,9 @@ def _distort(out: dict[str, torch.Tensor], rig: Rig) -> dict[str, torch.Tensor]:
         res["image"][:, v] = camera.distort_images(out["image"][:, v, None])[:, 0]
         res["depth_m"][:, v] = camera.distort_images(out["depth_m"][:, v, None], mode="nearest")[:, 0]
         res["xyz_m"][:, v] = camera.distort_images(out["xyz_m"][:, v], mode="nearest")
-        outside = camera.distort_images(torch.ones_like(out["depth_m"][:, v, None]), mode="nearest")[:, 0] < 0.5
+        outside = (
+            camera.distort_images(torch.ones_like(out["depth_m"][:, v, None]), mode="nearest")[:, 0] < 0.5
+        )
         sky = camera.distort_images(out["sky"][:, v, None].float(), mode="nearest")[:, 0] > 0.5
         res["sky"][:, v] = sky | outside
     return res

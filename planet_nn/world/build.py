@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -52,7 +53,9 @@ def zone_map_geo(cfg: WorldConfig, zone) -> MapGeo:
     """Georeference of a zone's orbital map: the zone plus zone_map_margin_m on each side."""
     m, res = cfg.zone_map_margin_m, cfg.orbital.res_m
     n = int(math.ceil((zone.size_m + 2 * m) / res - 1e-6))
-    return MapGeo(x_min_m=zone.x_min_m - m, y_max_m=zone.y_min_m + zone.size_m + m, res_m=res, width_px=n, height_px=n)
+    return MapGeo(
+        x_min_m=zone.x_min_m - m, y_max_m=zone.y_min_m + zone.size_m + m, res_m=res, width_px=n, height_px=n
+    )
 
 
 def build_world(cfg: WorldConfig, out: Path, progress: bool = True) -> Path:
@@ -91,7 +94,9 @@ def _claim(cfg: WorldConfig, out: Path) -> None:
         try:
             old = load_config(WorldConfig, existing)
         except PlanetNNError as exc:  # a foreign or broken config.yaml: do not touch the folder
-            raise DataError(f"{out} holds a config.yaml that is not a world config ({exc}); use another --out") from None
+            raise DataError(
+                f"{out} holds a config.yaml that is not a world config ({exc}); use another --out"
+            ) from None
         if config_hash(old) != config_hash(cfg):
             raise DataError(
                 f"{out} holds a world made with another config (hash {config_hash(old)}, this one "
@@ -131,12 +136,15 @@ def _assemble_dem(cfg: WorldConfig, out: Path) -> None:
     if (out / "dem.json").exists():
         return
     geo = world_geo(cfg, cfg.dem_res_m)
-    with atomic_open(out / "dem.npy", "wb") as f:
-        dem = np.zeros((geo.height_px, geo.width_px), dtype=np.float32)
-        for i, j in _tile_grid(geo.height_px, geo.width_px, cfg.tile_px):
-            t = np.load(out / "tiles" / "dem" / f"r{i}_c{j}.npy")
-            dem[i : i + t.shape[0], j : j + t.shape[1]] = t
-        np.save(f, dem)
+    # Assembled through a memory map so a DEM bigger than memory never has to fit in it.
+    tmp = out / ".dem.npy.tmp"
+    dem = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.float32, shape=(geo.height_px, geo.width_px))
+    for i, j in _tile_grid(geo.height_px, geo.width_px, cfg.tile_px):
+        t = np.load(out / "tiles" / "dem" / f"r{i}_c{j}.npy")
+        dem[i : i + t.shape[0], j : j + t.shape[1]] = t
+    dem.flush()
+    del dem
+    os.replace(tmp, out / "dem.npy")
     geo.save(out / "dem.json", extra={"file": "dem.npy", "units": "metres, z up", "seed": cfg.seed})
 
 
@@ -155,8 +163,15 @@ def _zone_jobs(cfg: WorldConfig, out: Path, zone) -> list:
             from planet_nn.render.orbital import render_orbital
 
             sub = geo.sub(i, j, min(tp, geo.height_px - i), min(tp, geo.width_px - j))
-            img = render_orbital(world, sub, cfg.sun, cfg.orbital, _tile_seed(cfg.seed, zone.name, n), cfg.photometry,
-                                 progress=False)
+            img = render_orbital(
+                world,
+                sub,
+                cfg.sun,
+                cfg.orbital,
+                _tile_seed(cfg.seed, zone.name, n),
+                cfg.photometry,
+                progress=False,
+            )
             save_image_atomic(path, img)
 
         jobs.append(job)
@@ -219,6 +234,15 @@ def _preview(cfg: WorldConfig, out: Path, world) -> None:
         i0, j0 = geo.xy_to_ij(x0, y1)
         i1, j1 = geo.xy_to_ij(x1, y0)
         cv2.rectangle(rgb, (int(j0), int(i0)), (int(j1), int(i1)), colours.get(zone.name, (255, 0, 0)), 2)
-        cv2.putText(rgb, zone.name, (int(j0) + 4, int(i0) + 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                    colours.get(zone.name, (255, 0, 0)), 1)
-    write_orbital(out / "preview.png", rgb, geo, _sidecar(cfg, note="zones outlined: train green, val yellow, test red"))
+        cv2.putText(
+            rgb,
+            zone.name,
+            (int(j0) + 4, int(i0) + 16),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.5,
+            colours.get(zone.name, (255, 0, 0)),
+            1,
+        )
+    write_orbital(
+        out / "preview.png", rgb, geo, _sidecar(cfg, note="zones outlined: train green, val yellow, test red")
+    )

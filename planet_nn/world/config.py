@@ -28,7 +28,7 @@ class CraterConfig:
     depth_ratio_degraded: float = 0.05  # depth / diameter of the most degraded crater
     rim_ratio: float = 0.04  # rim height / diameter of a fresh crater
     ejecta_extent: float = 3.0  # ejecta reach, in crater radii from the centre
-    ejecta_albedo: float = 0.5  # relative brightening of fresh ejecta and walls (immature soil)
+    ejecta_albedo: float = 0.3  # relative brightening of fresh ejecta and walls (immature soil)
 
     def __post_init__(self) -> None:
         require(self.K > 0, f"craters.K must be positive, got {self.K}")

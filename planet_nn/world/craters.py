@@ -38,7 +38,9 @@ class CraterArrays:
         if not parts:
             e = np.zeros(0)
             return CraterArrays(e, e.copy(), e.copy(), e.copy())
-        return CraterArrays(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "D", "freshness")))
+        return CraterArrays(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "D", "freshness"))
+        )
 
 
 def octaves(d_lo_m: float, d_hi_m: float) -> list[tuple[float, float]]:
@@ -55,7 +57,9 @@ def expected_count(cfg: CraterConfig, d_lo: float, d_hi: float, area_m2: float) 
     return cfg.K * (d_lo**-cfg.b - d_hi**-cfg.b) * area_m2
 
 
-def sample_diameters(cfg: CraterConfig, d_lo: float, d_hi: float, n: int, rng: np.random.Generator) -> np.ndarray:
+def sample_diameters(
+    cfg: CraterConfig, d_lo: float, d_hi: float, n: int, rng: np.random.Generator
+) -> np.ndarray:
     """``n`` diameters from the truncated power law N(>D) ~ D^-b on [d_lo, d_hi)."""
     u = rng.random(n)
     a, c = d_lo**-cfg.b, d_hi**-cfg.b
@@ -78,7 +82,9 @@ def generate_craters(area_m2: float, cfg: CraterConfig, rng: np.random.Generator
     for d_lo, d_hi in octaves(cfg.d_min_m, cfg.d_max_m):
         n = int(rng.poisson(expected_count(cfg, d_lo, d_hi, area_m2)))
         D = sample_diameters(cfg, d_lo, d_hi, n, rng)
-        parts.append(CraterArrays(rng.random(n) * side, rng.random(n) * side, D, sample_freshness(cfg, n, rng)))
+        parts.append(
+            CraterArrays(rng.random(n) * side, rng.random(n) * side, D, sample_freshness(cfg, n, rng))
+        )
     return CraterArrays.concat(parts)
 
 
@@ -107,7 +113,9 @@ def craters_near(
         mean = expected_count(cfg, d_lo, d_hi, cell * cell)
         for ci in range(ci0, ci1 + 1):
             for cj in range(cj0, cj1 + 1):
-                rng = np.random.default_rng([seed & 0xFFFFFFFF, _CRATER_STREAM, k, ci & 0xFFFFFFFF, cj & 0xFFFFFFFF])
+                rng = np.random.default_rng(
+                    [seed & 0xFFFFFFFF, _CRATER_STREAM, k, ci & 0xFFFFFFFF, cj & 0xFFFFFFFF]
+                )
                 n = int(rng.poisson(mean))
                 if n == 0:
                     continue
@@ -122,7 +130,9 @@ def craters_near(
     return CraterArrays.concat(parts)
 
 
-def crater_profile(x: torch.Tensor, D: torch.Tensor, f: torch.Tensor, cfg: CraterConfig) -> tuple[torch.Tensor, torch.Tensor]:
+def crater_profile(
+    x: torch.Tensor, D: torch.Tensor, f: torch.Tensor, cfg: CraterConfig
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Height (metres) and relative albedo change of craters at normalised radius ``x = r / R``.
 
     ``x``, ``D`` (metres), ``f`` (freshness) broadcast together. Zero beyond ``ejecta_extent``.
@@ -147,3 +157,33 @@ def crater_profile(x: torch.Tensor, D: torch.Tensor, f: torch.Tensor, cfg: Crate
     bright_shape = torch.where(x < 1.0, torch.ones_like(x), ejecta * inside)
     albedo = (cfg.ejecta_albedo * f**3) * bright_shape
     return height, albedo
+
+
+class ProfileTable:
+    """:func:`crater_profile` tabulated on x = r / R for fast stamping.
+
+    Heights scale with D and blend linearly in freshness, so one table of the fresh and the
+    degraded shape (D = 1) plus the brightness shape serves every crater; lookups interpolate
+    linearly between ``n`` samples over [0, ejecta_extent].
+    """
+
+    def __init__(self, cfg: CraterConfig, n: int = 4096) -> None:
+        self.cfg, self.n = cfg, n
+        self.scale = n / cfg.ejecta_extent
+        x = torch.linspace(0.0, cfg.ejecta_extent, n + 1, dtype=torch.float64).to(torch.float32)
+        one = torch.tensor(1.0)
+        fresh_h, fresh_a = crater_profile(x, one, one, cfg)
+        deg_h, _ = crater_profile(x, one, torch.tensor(0.0), cfg)
+        bright = fresh_a / cfg.ejecta_albedo if cfg.ejecta_albedo > 0 else torch.zeros_like(fresh_a)
+        table = torch.stack([deg_h, fresh_h - deg_h, bright], dim=-1)  # (n + 1, 3)
+        self.table = torch.cat([table, torch.zeros(2, 3)])  # zeros beyond the reach
+
+    def __call__(self, xn: torch.Tensor, D: torch.Tensor, f: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Height (metres) and albedo change at normalised radii ``xn``; D, f broadcast."""
+        t = (xn * self.scale).clamp(max=self.n + 0.5)
+        i = t.to(torch.int64)
+        w = (t - i)[..., None]
+        v = torch.lerp(self.table[i], self.table[i + 1], w)  # (..., 3)
+        height = D * (v[..., 0] + f * v[..., 1])
+        albedo = (self.cfg.ejecta_albedo * f**3) * v[..., 2]
+        return height, albedo

@@ -69,7 +69,9 @@ def fbm(
     return out
 
 
-def value_noise_grid(xs: torch.Tensor, ys: torch.Tensor, wavelength_m: float, seed: int, salt: int) -> torch.Tensor:
+def value_noise_grid(
+    xs: torch.Tensor, ys: torch.Tensor, wavelength_m: float, seed: int, salt: int
+) -> torch.Tensor:
     """:func:`value_noise` on the grid ``ys`` (H,) x ``xs`` (W,) -> (H, W), separably.
 
     Hashes only the lattice nodes under the grid, then interpolates along x and along y;

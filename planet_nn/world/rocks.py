@@ -76,7 +76,9 @@ def size_table(k: float, d_min: float, d_max: float) -> _SizeTable:
     return _TABLES[key]
 
 
-def generate_rocks(area_m2: float, cfg: RockConfig, rng: np.random.Generator, k: float | None = None) -> RockArrays:
+def generate_rocks(
+    area_m2: float, cfg: RockConfig, rng: np.random.Generator, k: float | None = None
+) -> RockArrays:
     """Rocks over a square of ``area_m2`` with corner at (0, 0), D in [d_min_m, d_max_m]."""
     table = size_table(cfg.k if k is None else k, cfg.d_min_m, cfg.d_max_m)
     n = int(rng.poisson(table.per_m2 * area_m2))
@@ -124,7 +126,9 @@ def rocks_near(
         mean = table.per_m2 * CELL_M * CELL_M
         for ci in range(ci0, ci1 + 1):
             for cj in range(cj0, cj1 + 1):
-                rng = np.random.default_rng([seed & 0xFFFFFFFF, _ROCK_STREAM, ci & 0xFFFFFFFF, cj & 0xFFFFFFFF])
+                rng = np.random.default_rng(
+                    [seed & 0xFFFFFFFF, _ROCK_STREAM, ci & 0xFFFFFFFF, cj & 0xFFFFFFFF]
+                )
                 n = int(rng.poisson(mean))
                 x = (ci + rng.random(n)) * CELL_M
                 y = (cj + rng.random(n)) * CELL_M
@@ -135,7 +139,9 @@ def rocks_near(
     return RockArrays.concat(parts)
 
 
-def _ejecta_rocks(bounds, cfg: RockConfig, seed: int, d_lo_m: float, craters: CraterArrays) -> list[RockArrays]:
+def _ejecta_rocks(
+    bounds, cfg: RockConfig, seed: int, d_lo_m: float, craters: CraterArrays
+) -> list[RockArrays]:
     """Rocky aprons of fresh craters: density ~ (r/R)^-3 from the rim out to 2.5 R."""
     x0, y0, x1, y1 = bounds
     table = size_table(cfg.ejecta_k, cfg.d_min_m, cfg.d_max_m)
@@ -145,7 +151,12 @@ def _ejecta_rocks(bounds, cfg: RockConfig, seed: int, d_lo_m: float, craters: Cr
         R = D / 2
         if cx + 2.5 * R < x0 or cx - 2.5 * R > x1 or cy + 2.5 * R < y0 or cy - 2.5 * R > y1:
             continue
-        key = [seed & 0xFFFFFFFF, _EJECTA_STREAM, int(round(cx * 1000)) & 0xFFFFFFFF, int(round(cy * 1000)) & 0xFFFFFFFF]
+        key = [
+            seed & 0xFFFFFFFF,
+            _EJECTA_STREAM,
+            int(round(cx * 1000)) & 0xFFFFFFFF,
+            int(round(cy * 1000)) & 0xFFFFFFFF,
+        ]
         rng = np.random.default_rng(key)
         n = int(rng.poisson(table.per_m2 * 2.0 * math.pi * R * R))
         u = rng.random(n)

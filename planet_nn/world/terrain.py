@@ -24,7 +24,7 @@ from tqdm import tqdm
 from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
-from planet_nn.world.craters import CraterArrays, crater_profile, craters_near
+from planet_nn.world.craters import CraterArrays, ProfileTable, craters_near
 from planet_nn.world.noise import fbm_grid
 from planet_nn.world.raster import Raster, RasterStack
 from planet_nn.world.rocks import RockArrays, rock_profile, rocks_near
@@ -44,6 +44,7 @@ class World:
         self.bounds = (0.0, 0.0, float(cfg.size_m), float(cfg.size_m))
         self.zones: dict[str, Zone] = make_zones(cfg.zones)
         self._tiles: collections.OrderedDict = collections.OrderedDict()
+        self._crater_table = ProfileTable(cfg.craters)
 
     # ------------------------------------------------------------------ windows
 
@@ -83,17 +84,34 @@ class World:
         alb_noise_cfg = type(cfg.relief)(
             amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
         )
-        alb_rel = 1.0 + cfg.albedo.variation * fbm_grid(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
+        alb_rel = (
+            1.0 + cfg.albedo.variation * fbm_grid(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
+        )
         bright = torch.zeros_like(height)
 
         b = geo.bounds
         craters = craters_near(b, cfg.craters, self.seed, self.crater_min_d(res), cfg.craters.ejecta_extent)
-        _stamp(height, bright, geo, craters.x, craters.y, craters.D / 2 * cfg.craters.ejecta_extent,
-               lambda xn, i: crater_profile(xn, _col(craters.D, i), _col(craters.freshness, i), cfg.craters),
-               craters.D / 2)
+        _stamp(
+            height,
+            bright,
+            geo,
+            craters.x,
+            craters.y,
+            craters.D / 2 * cfg.craters.ejecta_extent,
+            lambda xn, i: self._crater_table(xn, _col(craters.D, i), _col(craters.freshness, i)),
+            craters.D / 2,
+        )
         rocks = self.rocks_in(b, res, craters)
-        _stamp(height, bright, geo, rocks.x, rocks.y, rocks.D / 2,
-               lambda xn, i: rock_profile(xn, _col(rocks.D, i), cfg.rocks), rocks.D / 2)
+        _stamp(
+            height,
+            bright,
+            geo,
+            rocks.x,
+            rocks.y,
+            rocks.D / 2,
+            lambda xn, i: rock_profile(xn, _col(rocks.D, i), cfg.rocks),
+            rocks.D / 2,
+        )
         albedo = (cfg.albedo.base * alb_rel * (1.0 + bright)).clamp(0.005, 1.0)
         return height, albedo.to(torch.float32)
 
@@ -125,7 +143,9 @@ class World:
         """
         W = self.cfg.size_m
         if not (0.0 <= x_m <= W and 0.0 <= y_m <= W):
-            raise InputError(f"rover position ({x_m:.2f}, {y_m:.2f}) m is outside the world [0, {W:g}] m squared")
+            raise InputError(
+                f"rover position ({x_m:.2f}, {y_m:.2f}) m is outside the world [0, {W:g}] m squared"
+            )
         rc = self.cfg.rover
         near = self._layer(x_m, y_m, rc.near_half_m, rc.near_res_m, rc.tile_m)
         far = self._layer(x_m, y_m, rc.far_half_m, rc.far_res_m, 8 * rc.tile_m)
@@ -145,9 +165,19 @@ class World:
                 th, ta = self._tile(res, tp, ti, tj, n_world)
                 a0, b0 = max(i0, ti * tp), max(j0, tj * tp)
                 a1, b1 = min(i1, ti * tp + th.shape[0]), min(j1, tj * tp + th.shape[1])
-                height[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = th[a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp]
-                albedo[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = ta[a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp]
-        geo = MapGeo(x_min_m=j0 * res, y_max_m=self.cfg.size_m - i0 * res, res_m=res, width_px=j1 - j0, height_px=i1 - i0)
+                height[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = th[
+                    a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp
+                ]
+                albedo[a0 - i0 : a1 - i0, b0 - j0 : b1 - j0] = ta[
+                    a0 - ti * tp : a1 - ti * tp, b0 - tj * tp : b1 - tj * tp
+                ]
+        geo = MapGeo(
+            x_min_m=j0 * res,
+            y_max_m=self.cfg.size_m - i0 * res,
+            res_m=res,
+            width_px=j1 - j0,
+            height_px=i1 - i0,
+        )
         return Raster(height, albedo, geo)
 
     def _tile(self, res: float, tp: int, ti: int, tj: int, n_world: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -172,7 +202,10 @@ class World:
     def max_relief_m(self) -> float:
         """A bound on height differences that can cast shadows (sizes the orbital tile halo)."""
         c = self.cfg
-        return 2.0 * (c.relief.amplitude_m + c.micro.amplitude_m) + (c.craters.depth_ratio_fresh + 0.1) * c.craters.d_max_m
+        return (
+            2.0 * (c.relief.amplitude_m + c.micro.amplitude_m)
+            + (c.craters.depth_ratio_fresh + 0.1) * c.craters.d_max_m
+        )
 
 
 def _col(values: np.ndarray, idx: torch.Tensor) -> torch.Tensor:
@@ -219,7 +252,9 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             b_flat.index_add_(0, flat, da.expand_as(valid)[valid])
 
 
-def _stamp_boxes(height, bright, geo: MapGeo, cx, cy, reach_m, radius_m, profile, sel_all: np.ndarray) -> None:
+def _stamp_boxes(
+    height, bright, geo: MapGeo, cx, cy, reach_m, radius_m, profile, sel_all: np.ndarray
+) -> None:
     """Large features one at a time, each on its bounding box clipped to the window."""
     res, H, W = geo.res_m, geo.height_px, geo.width_px
     for k in sel_all:

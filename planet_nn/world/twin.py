@@ -69,19 +69,21 @@ def expand_bounds(geo: MapGeo, margin_m: float, clamp: tuple[float, float, float
     )
 
 
-def orbital_dem(world: Any, geo: MapGeo, supersample: int = 2) -> np.ndarray:
-    """World heights block-averaged onto ``geo`` (what an orbital DTM resolves). (H, W) float32.
+def orbital_dem(world: Any, geo: MapGeo, supersample: int = 2) -> Raster:
+    """World heights and albedo block-averaged onto ``geo`` (what an orbital DTM resolves).
 
     The world is evaluated ``supersample`` times finer and each block of
     ``supersample x supersample`` samples is averaged (area averaging, no aliasing of
-    sub-metre relief into the DEM).
+    sub-metre relief into the DEM). Returns a Raster on ``geo`` (CPU, float32).
     """
     s = int(supersample)
     fine = MapGeo(geo.x_min_m, geo.y_max_m, geo.res_m / s, geo.width_px * s, geo.height_px * s)
-    height = world.raster(fine).height_m.float()  # (H*s, W*s)
+    r = world.raster(fine)
+    height, albedo = r.height_m.float().cpu(), r.albedo.float().cpu()
     if s > 1:
         height = F.avg_pool2d(height[None, None], kernel_size=s)[0, 0]
-    return height.cpu().numpy().astype(np.float32)
+        albedo = F.avg_pool2d(albedo[None, None], kernel_size=s)[0, 0]
+    return Raster(height.contiguous(), albedo.contiguous(), geo)
 
 
 def texture_to_unit(image: np.ndarray) -> torch.Tensor:
@@ -100,19 +102,26 @@ def build_twin_products(
     supersample: int = 2,
     far_margin_m: float = 300.0,
     far_res_m: float = 1.0,
+    shade_raster: Any = None,
 ) -> TwinProducts:
     """The orbital products of a zone's twin.
 
     ``near_geo`` / ``near_texture``: the zone's orbital map (already rendered).
     ``render_texture(geo) -> np.ndarray``: renders the orbital image of any window (used for
     the far field), e.g. a closure over :func:`planet_nn.render.orbital.render_orbital`.
+    ``shade_raster(raster) -> np.ndarray``: optional; when the far texture shares the DEM's
+    grid it is rendered from the DEM raster already evaluated (no second world evaluation).
     """
     bounds = expand_bounds(near_geo, far_margin_m, tuple(world.bounds))
     dem_geo = snapped_geo(bounds, dem_res_m)
     dem = orbital_dem(world, dem_geo, supersample)
     far_geo = snapped_geo(bounds, far_res_m)
-    far_texture = np.asarray(render_texture(far_geo))
-    return TwinProducts(dem, dem_geo, np.asarray(near_texture), near_geo, far_texture, far_geo)
+    if shade_raster is not None and far_geo == dem_geo:
+        far_texture = np.asarray(shade_raster(dem))
+    else:
+        far_texture = np.asarray(render_texture(far_geo))
+    dem_m = dem.height_m.numpy().astype(np.float32)
+    return TwinProducts(dem_m, dem_geo, np.asarray(near_texture), near_geo, far_texture, far_geo)
 
 
 def twin_raster(products: TwinProducts, device: str | torch.device = "cpu") -> RasterStack:
