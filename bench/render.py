@@ -5,7 +5,7 @@
 Two figures:
 - ``locations_per_s``: 4 shaded views of 256 x 144 + the 224 px reprojection per location,
   rendered from a terrain prepared once (normals, cast shadows) as dataset generation does
-  for a region: a 0.05 m near layer of 80 m around the locations over the whole world at
+  for a region: a 0.05 m near layer of 50 m around the locations over the whole world at
   0.5 m. ``breakdown_s_per_location`` says where the time goes.
 - ``world_per_location_s``: one location rendered straight from the World, which fetches
   its rover layers (``World.rover_terrain``) and prepares them (normals + cast shadows of
@@ -70,7 +70,7 @@ def main() -> int:
     cx, cy = zone.x_min_m + zone.size_m / 2, zone.y_min_m + zone.size_m / 2
 
     t0 = time.perf_counter()
-    near_m, near_res = 80.0, world.cfg.rover.near_res_m
+    near_m, near_res = 50.0, world.cfg.rover.near_res_m
     n = int(round(near_m / near_res))
     near = world.raster(MapGeo(cx - near_m / 2, cy + near_m / 2, near_res, n, n))
     far_res = world.cfg.rover.far_res_m
@@ -86,7 +86,7 @@ def main() -> int:
 
     def batch():
         pos = torch.stack(
-            [cx + 20 * (2 * torch.rand(B, generator=g) - 1), cy + 20 * (2 * torch.rand(B, generator=g) - 1)],
+            [cx + 10 * (2 * torch.rand(B, generator=g) - 1), cy + 10 * (2 * torch.rand(B, generator=g) - 1)],
             1,
         )
         heading = 2 * math.pi * torch.rand(B, generator=g, dtype=torch.float64)

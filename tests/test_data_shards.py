@@ -29,7 +29,7 @@ def _dataset(root, sizes=(5, 5, 3), zone="val", manifest_part=None):
     rng = np.random.default_rng(0)
     manifest = shards.new_manifest("abc")
     written, first = [], 100
-    (root / "config.yaml").write_text("square_m: 50.0\n")
+    (root / "config.yaml").write_text(f"square_m: 50.0\nshard_size: 5\nzones: {{{zone}: {sum(sizes)}}}\n")
     save_image_atomic(root / "zones" / f"{zone}_orbital.png", rng.integers(0, 256, (40, 40), dtype=np.uint8))
     MapGeo(0.0, 40.0, 1.0, 40, 40).save(root / "zones" / f"{zone}_orbital.json")
     for k, n in enumerate(sizes):
@@ -78,6 +78,14 @@ def test_truncated_shard_is_named_even_without_verify(tmp_path):
         shards.load_zone(tmp_path, "val")
     with pytest.raises(DataError, match="shard_00002.npz is unreadable"):
         shards.load_zone(tmp_path, "val", verify=False)
+
+
+def test_unfinished_dataset_is_reported(tmp_path):
+    _dataset(tmp_path, sizes=(5, 5))
+    (tmp_path / "config.yaml").write_text("square_m: 50.0\nshard_size: 5\nzones: {val: 13}\n")
+    assert shards.verify_dataset(tmp_path) == [
+        "zone val: 2 of 3 shards generated; rerun 'planet-nn generate' to finish"
+    ]
 
 
 def test_missing_shard_and_unknown_zone(tmp_path):

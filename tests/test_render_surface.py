@@ -92,23 +92,7 @@ def test_flat_world_horizon_and_ground_distance(heading):
         assert torch.allclose(xyz[2][rows_ok], torch.full_like(xyz[2][rows_ok], 5.0), atol=1e-3)
         # depth_m is the z-depth along the optical axis: range times cos(angle off axis).
         rng = t * d.norm(dim=-1)
-        cos_off = (
-            1.0
-            / d.new_tensor(1.0).expand(H, W).mul(1.0)
-            / (
-                torch.linalg.inv(RIG.cameras[view].K)
-                @ torch.stack(
-                    [
-                        torch.arange(W, dtype=torch.float64)[None].expand(H, W),
-                        torch.arange(H, dtype=torch.float64)[:, None].expand(H, W),
-                        torch.ones(H, W, dtype=torch.float64),
-                    ],
-                    0,
-                ).reshape(3, -1)
-            )
-            .norm(dim=0)
-            .reshape(H, W)
-        )
+        cos_off = 1.0 / d.norm(dim=-1)  # d has unit length along the optical axis (camera z = 1)
         assert torch.allclose(out["depth_m"][0, view].double()[rows_ok], (rng * cos_off)[rows_ok], rtol=1e-3)
         assert bool((out["depth_m"][0, view][sky] == 0).all())
         assert bool((out["image"][0, view][sky] == 0).all()), "the sky is black"

@@ -186,7 +186,27 @@ def verify_dataset(root: str | Path) -> list[str]:
                 break
         if not (root / "zones" / f"{zone}_orbital.png").is_file():
             problems.append(f"zone {zone}: zones/{zone}_orbital.png is missing")
+    expected = _expected_shards(root)
+    for zone, n in expected.items():
+        have = sum(1 for e in manifest["shards"].values() if e["zone"] == zone)
+        if have < n:
+            problems.append(
+                f"zone {zone}: {have} of {n} shards generated; rerun 'planet-nn generate' to finish"
+            )
     return problems
+
+
+def _expected_shards(root: Path) -> dict[str, int]:
+    """Shards per zone the dataset's config.yaml asks for (empty if it cannot be read)."""
+    import math
+
+    import yaml
+
+    try:
+        cfg = yaml.safe_load((root / "config.yaml").read_text()) or {}
+        return {z: math.ceil(int(n) / int(cfg["shard_size"])) for z, n in cfg["zones"].items()}
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return {}
 
 
 def list_zones(root: str | Path) -> list[str]:

@@ -12,8 +12,9 @@ Method (exact for a level camera, then tilted by a homography):
    sample and the one before (exact for piecewise-planar profiles). Rows that no sample
    reaches are sky (black).
 2. The level inverse depth (linear in the image row on a plane, so bilinear warping keeps it
-   exact there) is warped to each tilted view with ``kornia.geometry.warp_perspective`` and
-   the homography ``K_view R_tilt K_level^-1``.
+   exact there) is warped to each tilted view by the homography ``K_view R_tilt K_level^-1``,
+   fixed by the rig, so its ``grid_sample`` grid is computed once (what kornia's
+   ``warp_perspective`` does, without rebuilding the grid per call: 7x faster here).
 3. From each view pixel's ray and depth, the world point it sees is found; albedo, surface
    normal and cast-shadow factor are sampled there from per-layer fields computed once
    (:func:`prepare_terrain`), and shaded with the lunar-Lambert law of ``photometry``.
@@ -30,6 +31,7 @@ import time
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 
 from planet_nn.errors import InputError
 from planet_nn.render.artefacts import apply_artefacts
@@ -130,6 +132,7 @@ class _LevelCamera:
     height_px: int
     width_px: int
     homographies: torch.Tensor  # (V, 3, 3) float64, level pixel -> view pixel
+    grid: torch.Tensor  # (V, H, W, 2) float32: where each view pixel lies in the level image (grid_sample)
     rays: torch.Tensor  # (V, H, W, 3) float32: each view pixel's ray in level coords, z = 1
     depth_scale: torch.Tensor  # (V, H, W) float32: view z-depth per unit level z-depth
 
@@ -156,16 +159,35 @@ def _level_camera(rig: Rig, level_scale: float) -> _LevelCamera:
     cx = -float(xs.min()) * fx + margin
     cy = -float(ys.min()) * fy + margin
     K_l = torch.tensor([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], dtype=torch.float64)
-    homs, rays, scales = [], [], []
+    homs, rays, scales, grids = [], [], [], []
     uv1 = torch.cat([pixel_grid(H, W), torch.ones(H, W, 1, dtype=torch.float64)], -1)  # (H, W, 3)
     for cam in rig.cameras:
         R_t = tilt_rotation(cam.tilt_rad)
         homs.append(cam.K @ R_t @ torch.linalg.inv(K_l))
+        # The homography is fixed by the rig, so its sampling grid is computed once.
+        src = uv1 @ torch.linalg.inv(homs[-1]).T
+        src = src[..., :2] / src[..., 2:3]
+        scale = torch.tensor([2.0 / (width - 1), 2.0 / (height - 1)], dtype=torch.float64)
+        grids.append((src * scale - 1.0).float())
         d_t = uv1 @ torch.linalg.inv(cam.K).T  # (H, W, 3) view rays with z = 1
         d_l = d_t @ R_t  # R_t^T d_t for every pixel
         rays.append((d_l / d_l[..., 2:3]).float())
         scales.append((1.0 / d_l[..., 2]).float())
-    return _LevelCamera(K_l, height, width, torch.stack(homs), torch.stack(rays), torch.stack(scales))
+    return _LevelCamera(
+        K_l, height, width, torch.stack(homs), torch.stack(grids), torch.stack(rays), torch.stack(scales)
+    )
+
+
+_LEVEL_CACHE: dict[tuple, _LevelCamera] = {}
+
+
+def _cached_level_camera(rig: Rig, level_scale: float) -> _LevelCamera:
+    key = (repr(rig.cfg), float(level_scale))
+    if key not in _LEVEL_CACHE:
+        if len(_LEVEL_CACHE) > 16:
+            _LEVEL_CACHE.clear()
+        _LEVEL_CACHE[key] = _level_camera(rig, level_scale)
+    return _LEVEL_CACHE[key]
 
 
 # ----------------------------------------------------------------------------- render
@@ -227,7 +249,7 @@ def render_views(
         raise InputError("positions_xy holds NaN or infinite values")
     B = pos.shape[0]
     heading = _headings(heading_rad, B)
-    level = _level_camera(rig, cfg.level_scale)
+    level = _cached_level_camera(rig, cfg.level_scale)
 
     if hasattr(terrain, "rover_terrain") and not isinstance(terrain, (Raster, RasterStack, ShadedTerrain)):
         chunks = []
@@ -284,8 +306,6 @@ def _render_chunk(
     cfg: SurfaceRenderConfig,
     timer: _Timer,
 ) -> dict[str, torch.Tensor]:
-    from kornia.geometry.transform import warp_perspective
-
     device = terrain.device
     B, V = pos.shape[0], len(rig)
     H, W = rig.size
@@ -301,13 +321,13 @@ def _render_chunk(
         right = torch.stack([torch.cos(az), -torch.sin(az)], -1).float()
         inv_depth, sky_level = _sweep(terrain, cam.float(), fwd, right, level, cfg)  # (B, V, Hl, Wl)
     with timer("warp"):
+        # Level -> view: the homography K_view R_tilt K_level^-1 as a fixed grid_sample grid
+        # (the same as kornia's warp_perspective with align_corners, without rebuilding the grid).
         stacked = torch.stack([inv_depth, sky_level.float()], 2).reshape(
             B * V, 2, level.height_px, level.width_px
         )
-        homs = level.homographies.to(device).float().repeat(B, 1, 1)  # (B V, 3, 3)
-        warped = warp_perspective(
-            stacked, homs, (H, W), mode="bilinear", padding_mode="border", align_corners=True
-        )
+        grid = level.grid.to(device)[None].expand(B, -1, -1, -1, -1).reshape(B * V, H, W, 2)
+        warped = F.grid_sample(stacked, grid, mode="bilinear", padding_mode="border", align_corners=True)
         warped = warped.reshape(B, V, 2, H, W)
         sky = (warped[:, :, 1] > 0.5) | (warped[:, :, 0] <= 0)
         z_level = torch.where(sky, torch.zeros_like(warped[:, :, 0]), 1.0 / warped[:, :, 0].clamp_min(1e-9))

@@ -178,7 +178,9 @@ class ProfileTable:
         table = torch.stack([deg_h, fresh_h - deg_h, bright], dim=-1)  # (n + 1, 3)
         self.table = torch.cat([table, torch.zeros(2, 3)])  # zeros beyond the reach
 
-    def __call__(self, xn: torch.Tensor, D: torch.Tensor, f: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def __call__(
+        self, xn: torch.Tensor, D: torch.Tensor, f: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Height (metres) and albedo change at normalised radii ``xn``; D, f broadcast."""
         t = (xn * self.scale).clamp(max=self.n + 0.5)
         i = t.to(torch.int64)

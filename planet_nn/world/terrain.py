@@ -241,10 +241,12 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             sel = torch.from_numpy(sel_all[s : s + step])
             ii = torch.from_numpy(ic_all)[sel][:, None, None] + off[None, :, None]  # (n, P, 1)
             jj = torch.from_numpy(jc_all)[sel][:, None, None] + off[None, None, :]  # (n, 1, P)
+            # Offsets in float64 on the small axes, then float32 on the (n, P, P) grid.
+            inv_r = (1.0 / torch.from_numpy(radius_m)[sel][:, None, None]).to(torch.float32)
             dx = geo.x_min_m + (jj.to(torch.float64) + 0.5) * res - torch.from_numpy(cx)[sel][:, None, None]
             dy = geo.y_max_m - (ii.to(torch.float64) + 0.5) * res - torch.from_numpy(cy)[sel][:, None, None]
-            rad = torch.from_numpy(radius_m)[sel][:, None, None]
-            xn = (torch.sqrt(dx * dx + dy * dy) / rad).to(torch.float32)  # (n, P, P)
+            dx, dy = dx.to(torch.float32) * inv_r, dy.to(torch.float32) * inv_r
+            xn = torch.sqrt(dx * dx + dy * dy)  # (n, P, P)
             dh, da = profile(xn, sel)
             valid = (ii >= 0) & (ii < H) & (jj >= 0) & (jj < W)  # (n, P, P)
             flat = (ii * W + jj).expand_as(valid)[valid]
@@ -264,9 +266,14 @@ def _stamp_boxes(
         i1 = min(H, int(math.ceil((geo.y_max_m - cy[k] + reach_m[k]) / res)) + 1)
         if j1 <= j0 or i1 <= i0:
             continue
-        dx = (geo.x_min_m + (torch.arange(j0, j1, dtype=torch.float64) + 0.5) * res - float(cx[k]))[None, :]
-        dy = (geo.y_max_m - (torch.arange(i0, i1, dtype=torch.float64) + 0.5) * res - float(cy[k]))[:, None]
-        xn = (torch.sqrt(dx * dx + dy * dy) / float(radius_m[k])).to(torch.float32)[None]  # (1, h, w)
+        inv_r = 1.0 / float(radius_m[k])
+        dx = (
+            (geo.x_min_m + (torch.arange(j0, j1, dtype=torch.float64) + 0.5) * res - float(cx[k])) * inv_r
+        ).float()
+        dy = (
+            (geo.y_max_m - (torch.arange(i0, i1, dtype=torch.float64) + 0.5) * res - float(cy[k])) * inv_r
+        ).float()
+        xn = torch.sqrt(dx[None, :] ** 2 + dy[:, None] ** 2)[None]  # (1, h, w)
         dh, da = profile(xn, torch.tensor([int(k)]))
         height[i0:i1, j0:j1] += dh[0]
         bright[i0:i1, j0:j1] += da[0]
