@@ -129,6 +129,11 @@ def main() -> None:
         "--accuracy-steps", type=int, default=0, help="also compare fp32/bf16 AUC after N steps"
     )
     parser.add_argument("--variants", default=",".join(VARIANTS), help="comma list of " + ",".join(VARIANTS))
+    parser.add_argument(
+        "--malloc-tuned",
+        action="store_true",
+        help="run variants with MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=2^40",
+    )
     parser.add_argument("--_one", nargs=3, metavar=("VARIANT", "PRECISION", "DEVICE"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args._one:
@@ -143,6 +148,9 @@ def main() -> None:
         "loadavg_start": os.getloadavg(),
     }
     env = {**os.environ}
+    if args.malloc_tuned:  # glibc: keep freed pages instead of unmapping them (fewer page faults)
+        env.update(MALLOC_MMAP_MAX_="0", MALLOC_TRIM_THRESHOLD_=str(1 << 40))
+        out["malloc_tuned"] = True
     for variant in [v for v in args.variants.split(",") if v]:
         for precision in PRECISIONS:
             cmd = [

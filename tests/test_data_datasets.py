@@ -128,6 +128,15 @@ class TestSampler:
         assert len(rest) == len(full) - 2
         assert all(torch.equal(a, b) for a, b in zip(full[2:], rest, strict=True))
 
+    def test_worker_processes_give_the_same_batches(self, zone):
+        ds = PairDataset(zone, "v0", PairConfig(), (32, 32), seed=0, augment=AugmentConfig())
+        batches = []
+        for workers in (0, 2):
+            loader = make_loader(ds, 8, shuffle=True, seed=0, num_workers=workers)
+            set_loader_epoch(loader, 3)
+            batches.append([b["query"] for b in loader])
+        assert all(torch.equal(a, b) for a, b in zip(*batches, strict=True))
+
     def test_loader_does_not_touch_global_rng(self, zone):
         ds = PairDataset(zone, "v0", PairConfig(), (32, 32), seed=0)
         loader = make_loader(ds, 8, shuffle=True, seed=0)

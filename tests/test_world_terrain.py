@@ -88,3 +88,12 @@ def test_rover_terrain_layers():
     # clamped to the world at the edge
     edge = w.rover_terrain(2.0, 638.0)
     assert edge.layers[1].geo.x_min_m == 0.0 and edge.layers[1].geo.y_max_m == 640.0
+
+
+def test_prefetch_fills_the_cache():
+    w = World(tiny("rover.near_half_m=4", "rover.far_half_m=40", "rover.tile_m=4"))
+    n = w.prefetch_rover_tiles((300.0, 300.0, 304.0, 304.0), progress=False)
+    near_keys = {k for k in w._tiles if k[0] == w.cfg.rover.near_res_m}
+    assert n == len(near_keys) >= 4
+    w.rover_terrain(302.0, 302.0)
+    assert {k for k in w._tiles if k[0] == w.cfg.rover.near_res_m} == near_keys  # no new near tile

@@ -201,3 +201,15 @@ def test_real_pair_renders_views():
     seen = ~out["sky"]
     assert float(seen[:, :, -20:].float().mean()) > 0.95  # the ground fills the bottom rows
     assert float(img[seen].mean()) > 0.2  # the ortho's brightness, shading baked in
+
+
+def test_twin_from_world_defaults_to_the_worlds_orbital_camera(synthetic_twin):
+    world, _ = synthetic_twin
+    x0, y0, _, _ = world.zones["test"].bounds
+    near_geo = MapGeo(x0, y0 + 20.0, 0.5, 40, 40)
+    stack = twin.twin_from_world(world, near_geo, far_margin_m=20.0)
+    assert stack.shading_baked and [layer.geo for layer in stack.layers][0] == near_geo
+    far = stack.layers[1]
+    assert far.geo.res_m == 1.0 and far.geo.width_px == 60
+    for layer in stack.layers:
+        assert 0.05 < float(layer.albedo.mean()) < 0.95  # exposed like the orbital map (mid grey)

@@ -151,6 +151,33 @@ class World:
         far = self._layer(x_m, y_m, rc.far_half_m, rc.far_res_m, 8 * rc.tile_m)
         return RasterStack([near.to(device), far.to(device)])
 
+    def prefetch_rover_tiles(self, bounds: tuple[float, float, float, float], progress: bool = True) -> int:
+        """Generate the near-field tiles rover_terrain needs anywhere in ``bounds`` (e.g. a zone).
+
+        After this, rover_terrain calls inside ``bounds`` are tile assemblies (a few ms) as long
+        as the tiles fit the cache (``rover.cache_tiles``). Returns the number of tiles.
+        """
+        self.check_inside(bounds)
+        rc, W = self.cfg.rover, self.cfg.size_m
+        res = rc.near_res_m
+        n_world = int(math.floor(W / res + 1e-6))
+        tp = max(16, int(round(rc.tile_m / res)))
+        x0, y0, x1, y1 = bounds
+        j0, j1 = (
+            max(0, int((x0 - rc.near_half_m) / res)),
+            min(n_world, int(math.ceil((x1 + rc.near_half_m) / res))),
+        )
+        i0 = max(0, int((W - (y1 + rc.near_half_m)) / res))
+        i1 = min(n_world, int(math.ceil((W - (y0 - rc.near_half_m)) / res)))
+        keys = [
+            (ti, tj)
+            for ti in range(i0 // tp, (i1 - 1) // tp + 1)
+            for tj in range(j0 // tp, (j1 - 1) // tp + 1)
+        ]
+        for ti, tj in tqdm(keys, desc="rover tiles", disable=not progress, leave=False):
+            self._tile(res, tp, ti, tj, n_world)
+        return len(keys)
+
     def _layer(self, x: float, y: float, half: float, res: float, tile_m: float) -> Raster:
         n_world = int(math.floor(self.cfg.size_m / res + 1e-6))  # world pixels per side at res
         tp = max(16, int(round(tile_m / res)))

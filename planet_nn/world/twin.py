@@ -43,6 +43,7 @@ class TwinProducts:
     near_geo: MapGeo  # georeference of near_texture
     far_texture: np.ndarray  # (Hf, Wf) uint8/uint16 orbital image on the far-field grid
     far_geo: MapGeo  # georeference of far_texture
+    texture_full_scale: float | None = None  # texture value of full brightness; None: dtype max
 
 
 def snapped_geo(bounds: tuple[float, float, float, float], res_m: float) -> MapGeo:
@@ -86,11 +87,13 @@ def orbital_dem(world: Any, geo: MapGeo, supersample: int = 2) -> Raster:
     return Raster(height.contiguous(), albedo.contiguous(), geo)
 
 
-def texture_to_unit(image: np.ndarray) -> torch.Tensor:
-    """An integer orbital image as float32 in [0, 1] (divided by its dtype's maximum)."""
+def texture_to_unit(image: np.ndarray, full_scale: float | None = None) -> torch.Tensor:
+    """An integer orbital image as float32 in [0, 1]: divided by ``full_scale`` (default: its
+    dtype's maximum; 4095 for a 12-bit image stored as uint16)."""
     if not np.issubdtype(image.dtype, np.integer):
         raise InputError(f"orbital texture must be an integer image, got {image.dtype}")
-    return torch.from_numpy(image.astype(np.float32) / float(np.iinfo(image.dtype).max))
+    scale = float(full_scale) if full_scale else float(np.iinfo(image.dtype).max)
+    return torch.from_numpy(np.clip(image.astype(np.float32) / scale, 0.0, 1.0))
 
 
 def build_twin_products(
@@ -136,7 +139,7 @@ def twin_raster(products: TwinProducts, device: str | torch.device = "cpu") -> R
         layers.append(
             Raster(
                 height_m=dem_on_grid(dem, products.dem_geo, geo),
-                albedo=texture_to_unit(tex),
+                albedo=texture_to_unit(tex, products.texture_full_scale),
                 geo=geo,
                 shading_baked=True,
             ).to(device)
@@ -159,6 +162,7 @@ def dem_on_grid(dem: torch.Tensor, dem_geo: MapGeo, geo: MapGeo) -> torch.Tensor
 def twin_from_world(
     world: Any,
     near_geo: MapGeo,
+    sun: Any = None,
     near_texture: np.ndarray | None = None,
     render_texture: Any = None,
     device: str | torch.device = "cpu",
@@ -166,16 +170,32 @@ def twin_from_world(
 ) -> RasterStack:
     """Build the twin of the zone mapped by ``near_geo`` from the synthetic ``world``.
 
-    ``near_texture``: the zone's orbital image on ``near_geo`` (rendered with
-    ``render_texture`` when None). ``render_texture(geo) -> np.ndarray`` renders the orbital
-    image of a window; ``kwargs`` go to :func:`build_twin_products` (dem_res_m,
-    supersample, far_margin_m, far_res_m).
+    ``sun``: the SunConfig of the orbital images (default: the world's). ``near_texture``:
+    the zone's orbital image on ``near_geo`` (rendered when None). ``render_texture(geo) ->
+    np.ndarray`` renders the orbital image of a window (default: ``render_orbital`` with the
+    world's sensor, seed and photometry). ``kwargs`` go to :func:`build_twin_products`
+    (dem_res_m, supersample, far_margin_m, far_res_m).
     """
+    full_scale = None
     if render_texture is None:
-        raise InputError("twin_from_world needs render_texture(geo) to render orbital images")
+        from planet_nn.render.orbital import render_orbital, render_orbital_raster
+
+        c = world.cfg
+        full_scale = float(2**c.orbital.bits - 1)  # 12-bit images come as uint16 holding 0..4095
+        sun = sun if sun is not None else c.sun
+
+        def render_texture(geo: MapGeo) -> np.ndarray:
+            return render_orbital(world, geo, sun, c.orbital, c.seed, c.photometry, progress=False)
+
+        def shade(raster: Raster) -> np.ndarray:
+            return render_orbital_raster(raster, sun, c.orbital, c.seed, c.photometry, c.albedo.base)
+
+        kwargs.setdefault("shade_raster", shade)
     if near_texture is None:
         near_texture = render_texture(near_geo)
     products = build_twin_products(world, near_geo, near_texture, render_texture, **kwargs)
+    if full_scale:
+        products = dataclasses.replace(products, texture_full_scale=full_scale)
     return twin_raster(products, device)
 
 
