@@ -19,6 +19,7 @@ train:
   amp: none                  # bf16 + channels_last is faster on this CPU; see the bench
   channels_last: false
   device: cpu
+  threads: 1                 # 1 torch thread: on 2 shared busy cores, 2 threads ran ~15x slower (bench)
   val_every: 100
   val_batch_size: 64
   ckpt_every: 100

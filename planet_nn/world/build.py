@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from planet_nn.config import config_hash, load_config, save_config, to_dict
-from planet_nn.errors import DataError, PlanetNNError
+from planet_nn.errors import ConfigError, DataError, PlanetNNError
 from planet_nn.fileio import atomic_open, save_image_atomic, sha256_file, write_json_atomic
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
@@ -34,10 +34,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output folder (created; a rerun resumes)")
     parser.add_argument("overrides", nargs="*", help="key=value overrides, e.g. seed=3 sun.elevation_deg=20")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (default 1: terrain is many small tensor ops, and on a shared "
+        "2-core machine one thread measured about 3x faster than two)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(WorldConfig, args.config, args.overrides)
+    if args.threads < 1:
+        raise ConfigError(f"--threads must be at least 1, got {args.threads}")
+    import torch
+
+    torch.set_num_threads(args.threads)
     out = build_world(cfg, Path(args.out), progress=not args.quiet)
     print(f"world written to {out}")
     return 0
