@@ -90,7 +90,6 @@ def clean(tmp_path_factory):
     return out
 
 
-@pytest.mark.slow
 def test_machines_manifests_merge(clean):
     assert not (clean / "manifest.json").exists()
     m0 = json.loads((clean / "manifest.0-of-2.json").read_text())
@@ -102,7 +101,6 @@ def test_machines_manifests_merge(clean):
     np.testing.assert_array_equal(shards.load_zone(clean, "test").index, TEST_IDS)
 
 
-@pytest.mark.slow
 def test_zone_arrays_are_consistent(clean):
     import cv2
     import yaml
@@ -146,7 +144,6 @@ def test_zone_arrays_are_consistent(clean):
     assert np.abs(again.astype(int) - za.twin_views[:2]).max() <= 1
 
 
-@pytest.mark.slow
 def test_zones_never_leak(clean):
     import yaml
 
@@ -167,12 +164,10 @@ def test_zones_never_leak(clean):
         assert (xy[:, 1] >= y0 + margin).all() and (xy[:, 1] <= y1 - margin).all()
 
 
-@pytest.mark.slow
 def test_another_config_is_refused(clean):
     assert_one_line_error(generate(clean, *SMALL, "seed=5"), "another configuration")
 
 
-@pytest.mark.slow
 def test_resume_after_sigkill(clean, tmp_path):
     """Kill a 2-worker run mid-way with SIGKILL, rerun: the clean run's shards, none lost or doubled."""
     from planet_nn.data.generate import generate as gen

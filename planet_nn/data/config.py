@@ -27,7 +27,7 @@ class DataConfig:
     world_overrides: list[str] = dataclasses.field(default_factory=list)  # key=value for the world
     rig: str = "configs/rig/tiny.yaml"  # rover camera rig YAML (4 views)
     zones: dict[str, int] = dataclasses.field(  # locations per zone (zone names from the world)
-        default_factory=lambda: {"train": 1500, "val": 200, "test": 200}
+        default_factory=lambda: {"train": 600, "val": 100, "test": 100}
     )
     shard_size: int = 50  # locations per shard file
     square_m: float = 50.0  # side of the top-down reprojection and the orbital crop, metres
