@@ -230,3 +230,26 @@ def test_onnx_scorer_checks_inputs_and_files(world, tmp_path):
         f.write(b"\x00")
     with pytest.raises(DataError, match="sha256"):
         OnnxScorer(tmp_path / "model")
+
+
+class TestDistinctTop:
+    """Non-maximum suppression of the runtime's top N (numpy only)."""
+
+    xy = np.array([[0.0, 0.0], [5.0, 0.0], [50.0, 0.0], [10.0, 0.0], [100.0, 0.0]])
+    scores = np.array([5.0, 4.0, 3.0, 2.0, 1.0])
+
+    def test_off_is_the_plain_top_n(self):
+        from planet_nn.runtime.localise import distinct_top
+
+        assert distinct_top(self.scores, self.xy, 3).tolist() == [0, 1, 2]
+
+    def test_skips_places_closer_than_the_radius(self):
+        from planet_nn.runtime.localise import distinct_top
+
+        # 1 (5 m) and 3 (10 m) lie within 12 m of candidate 0; 2 and 4 are distinct places
+        assert distinct_top(self.scores, self.xy, 3, nms_m=12.0).tolist() == [0, 2, 4]
+
+    def test_radius_exactly_between_is_kept(self):
+        from planet_nn.runtime.localise import distinct_top
+
+        assert distinct_top(self.scores, self.xy, 2, nms_m=5.0).tolist() == [0, 1]

@@ -317,8 +317,9 @@ class LunaPipeline:
         self.world = World(self.world_cfg)
         self.rig_path = resolve_path(cfg.rig, "rig config")
         self.rig_dict = read_yaml(self.rig_path)
-        self._render_api = _RenderAPI(self.rig_path, cfg)
+        self.render_api = _RenderAPI(self.rig_path, cfg)
         self._zone_cache: dict[str, Any] = {}
+        self._rover_cache: dict[str, Any] = {}  # zone -> prepared ShadedTerrain (one at a time)
 
     # --------------------------------------------------------------- identity
 
@@ -328,7 +329,7 @@ class LunaPipeline:
         return {
             "data": to_dict(self.cfg),
             "world": to_dict(self.world_cfg),
-            "rig": self._render_api.rig_dict(),
+            "rig": self.render_api.rig_dict(),
         }
 
     def config_hash(self) -> str:
@@ -429,6 +430,36 @@ class LunaPipeline:
         save_image_atomic(zdir / f"{zone}_orbital.png", orbital)
         geo.save(zdir / f"{zone}_orbital.json", extra)  # last: it stamps the zone complete
 
+    def rover_terrain(self, zone: str):
+        """The zone's rover terrain with normals and cast shadows, prepared once per process.
+
+        One fine layer over the whole zone (plus the near-field reach) and one far layer over
+        the world: shading a few-Mpx layer per location cost ~1 s, more than the render itself.
+        Only the last zone is kept, so memory holds one zone's fields at a time.
+        """
+        if zone not in self._rover_cache:
+            from planet_nn.render.surface import prepare_terrain
+            from planet_nn.world.raster import RasterStack
+            from planet_nn.world.twin import snapped_geo
+
+            self._rover_cache.clear()
+            rc, (wx0, wy0, wx1, wy1) = self.world_cfg.rover, self.world.bounds
+            x0, y0, x1, y1 = self.zone_bounds(zone)
+
+            def clipped(half_m: float) -> tuple[float, float, float, float]:
+                return (
+                    max(wx0, x0 - half_m),
+                    max(wy0, y0 - half_m),
+                    min(wx1, x1 + half_m),
+                    min(wy1, y1 + half_m),
+                )
+
+            near = self.world.raster(snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=True)
+            far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
+            stack = RasterStack([near, far])
+            self._rover_cache[zone] = prepare_terrain(stack, self.world_cfg.sun, self.render_api.rover_cfg)
+        return self._rover_cache[zone]
+
     def zone_products(self, root: Path, zone: str):
         """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
         if zone not in self._zone_cache:
@@ -459,7 +490,9 @@ class LunaPipeline:
             # zones never leak: a location (and its whole square) lies inside its zone
             if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
                 raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
-            views, topdown, z = self._render_api.rover(self.world, x, y, yaw, art_seed, self.world_cfg.sun)
+            views, topdown, z = self.render_api.rover(
+                self.rover_terrain(job.zone), x, y, yaw, art_seed, self.world_cfg.sun
+            )
             out["views"].append(views)
             out["topdown"].append(topdown)
             out["z_m"].append(z)
@@ -470,7 +503,7 @@ class LunaPipeline:
         twin_views = []
         for s in range(0, len(ids), self.cfg.twin_batch):
             sl = slice(s, s + self.cfg.twin_batch)
-            twin_views.append(self._render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
+            twin_views.append(self.render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
         sun = self.world_cfg.sun
         return {
             "index": ids,
@@ -618,15 +651,17 @@ class _RenderAPI:
 
         return to_dict(self.rig.cfg)
 
-    def rover(self, world: Any, x: float, y: float, yaw: float, seed: int, sun: Any):
-        """One location's views (4, H, W) uint8, top-down (S, S) uint8 and ground height z."""
+    def rover(self, terrain: Any, x: float, y: float, yaw: float, seed: int, sun: Any):
+        """One location's views (4, H, W) uint8, top-down (S, S) uint8 and ground height z.
+
+        ``terrain``: the zone's prepared ShadedTerrain (its cast shadows are for ``sun``).
+        """
         import torch
 
         from planet_nn.geometry.reproject import reproject_to_ground
         from planet_nn.render.surface import render_views
 
         g = torch.Generator().manual_seed(seed)
-        terrain = world.rover_terrain(x, y)
         pos = torch.tensor([[x, y]], dtype=torch.float64)
         out = render_views(terrain, pos, self.rig, sun, self.rover_cfg, generator=g, heading_rad=yaw)
         views = out["image"]  # (1, V, H, W) in [0, 1], artefacts applied

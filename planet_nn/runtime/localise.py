@@ -144,8 +144,23 @@ def cached_index(
     return proj, index_path, True, time.perf_counter() - t0
 
 
+def distinct_top(scores: np.ndarray, xy_m: np.ndarray, top: int, nms_m: float = 0.0) -> np.ndarray:
+    """Indices of the ``top`` best candidates, greedily skipping any within ``nms_m`` metres
+    of one already taken, so the top N are N distinct places (``nms_m`` = 0: plain top N)."""
+    order = np.argsort(-scores, kind="stable")
+    if nms_m <= 0:
+        return order[:top]
+    taken: list[int] = []
+    for i in order:
+        if all(np.hypot(*(xy_m[i] - xy_m[k])) >= nms_m for k in taken):
+            taken.append(int(i))
+            if len(taken) == top:
+                break
+    return np.asarray(taken, dtype=np.int64)
+
+
 def rank(
-    scorer: OnnxScorer, query: np.ndarray, proj: np.ndarray, xy_m: np.ndarray, top: int
+    scorer: OnnxScorer, query: np.ndarray, proj: np.ndarray, xy_m: np.ndarray, top: int, nms_m: float = 0.0
 ) -> dict[str, Any]:
     """Encode the query, score every candidate, the top N (with offsets for v1 models)."""
     t0 = time.perf_counter()
@@ -153,7 +168,7 @@ def rank(
     scores = scorer.score_projected(f_q, proj)
     offsets = scorer.offset_projected(f_q, proj) if scorer.has_offset else None
     t_query = time.perf_counter() - t0
-    best = np.argsort(-scores, kind="stable")[: min(top, len(scores))]
+    best = distinct_top(scores, xy_m, top, nms_m)
     rows = []
     for r, i in enumerate(best):
         row = {"rank": r + 1, "x_m": float(xy_m[i, 0]), "y_m": float(xy_m[i, 1]), "score": float(scores[i])}
@@ -175,10 +190,16 @@ def localise(
     out_dir: str | Path = "localise_out",
     threads: int = 0,
     batch: int = 64,
+    nms_m: float = 0.0,
 ) -> dict[str, Any]:
-    """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON."""
+    """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
+
+    ``nms_m`` > 0 returns N distinct places: no two of the top N closer than ``nms_m`` metres.
+    """
     if top < 1:
         raise InputError(f"--top must be >= 1, got {top}")
+    if nms_m < 0:
+        raise InputError(f"--nms-m must be >= 0 (0 = off), got {nms_m:g}")
     if not step_m > 0:
         raise InputError(f"--step-m must be positive (e.g. 5), got {step_m:g}")
     scorer = OnnxScorer(model_dir, threads=threads)
@@ -230,7 +251,8 @@ def localise(
         "index": str(index_path),
         "index_built": built,
         "index_seconds": round(t_index, 4),
-        **rank(scorer, query, proj, xy_m, top),
+        "nms_m": float(nms_m),
+        **rank(scorer, query, proj, xy_m, top, nms_m),
     }
     write_json_atomic(out / "localise.json", result)
     return result
@@ -342,6 +364,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--top", type=int, default=5, help="how many best candidates to print (default 5)")
     parser.add_argument(
+        "--nms-m",
+        type=float,
+        default=0.0,
+        help="v0: return distinct places, no two closer than this many metres (default 0: off)",
+    )
+    parser.add_argument(
         "--step-m", type=float, default=5.0, help="v0: candidate spacing in metres (default 5)"
     )
     parser.add_argument(
@@ -380,6 +408,7 @@ def run(args: argparse.Namespace) -> int:
             out_dir=args.out,
             threads=args.threads,
             batch=args.batch,
+            nms_m=args.nms_m,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
     built = "built" if result["index_built"] else "cached"
