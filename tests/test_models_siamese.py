@@ -10,8 +10,13 @@ from planet_nn.models.config import ModelConfig, preset
 from planet_nn.models.registry import MODEL_BUILDERS, build_model
 from planet_nn.models.weights import load_state_dict_checked
 
-# every registered model x both objectives, at tiny sizes
-CASES = [(name, objective) for name in sorted(MODEL_BUILDERS) for objective in ("classifier", "contrastive")]
+# every registered model x both objectives x global / 2 x 2 grid pooling, at tiny sizes
+CASES = [
+    (name, objective, pool_grid)
+    for name in sorted(MODEL_BUILDERS)
+    for objective in ("classifier", "contrastive")
+    for pool_grid in (1, 2)
+]
 
 
 def tiny_config(name: str, objective: str = "classifier", **kw) -> ModelConfig:
@@ -31,10 +36,10 @@ def tiny_batch(cfg: ModelConfig, b: int = 4, seed: int = 0) -> dict[str, torch.T
     }
 
 
-@pytest.mark.parametrize(("name", "objective"), CASES)
+@pytest.mark.parametrize(("name", "objective", "pool_grid"), CASES)
 class TestEveryModel:
-    def test_forward_finite_and_shapes(self, name, objective):
-        cfg = tiny_config(name, objective)
+    def test_forward_finite_and_shapes(self, name, objective, pool_grid):
+        cfg = tiny_config(name, objective, pool_grid=pool_grid)
         torch.manual_seed(0)
         model = build_model(cfg)
         batch = tiny_batch(cfg)
@@ -48,8 +53,8 @@ class TestEveryModel:
             assert torch.isfinite(v).all()
         assert model.match_score(out).shape == (4,)
 
-    def test_every_parameter_gets_a_gradient(self, name, objective):
-        cfg = tiny_config(name, objective)
+    def test_every_parameter_gets_a_gradient(self, name, objective, pool_grid):
+        cfg = tiny_config(name, objective, pool_grid=pool_grid)
         torch.manual_seed(0)
         model = build_model(cfg).train()
         batch = tiny_batch(cfg)
@@ -59,8 +64,8 @@ class TestEveryModel:
         no_grad = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
         assert no_grad == []
 
-    def test_batch_of_4_equals_4_singles(self, name, objective):
-        cfg = tiny_config(name, objective)
+    def test_batch_of_4_equals_4_singles(self, name, objective, pool_grid):
+        cfg = tiny_config(name, objective, pool_grid=pool_grid)
         torch.manual_seed(0)
         model = build_model(cfg).eval()
         batch = tiny_batch(cfg)
@@ -71,8 +76,8 @@ class TestEveryModel:
             stacked = torch.cat([s[key] for s in singles])
             torch.testing.assert_close(value, stacked, rtol=1e-4, atol=1e-5)
 
-    def test_factorised_score_equals_plain_forward(self, name, objective):
-        cfg = tiny_config(name, objective)
+    def test_factorised_score_equals_plain_forward(self, name, objective, pool_grid):
+        cfg = tiny_config(name, objective, pool_grid=pool_grid)
         torch.manual_seed(0)
         model = build_model(cfg).eval()
         batch = tiny_batch(cfg, b=6)
@@ -222,3 +227,18 @@ def test_freeze_backbone_helper_on_a_built_model():
     assert n == sum(p.numel() for t in (model.query_tower, model.map_tower) for p in t.backbone.parameters())
     model.train()
     assert model.backbone_frozen and not model.map_tower.backbone.training and model.fc1.training
+
+
+def test_grid_pooling_is_the_flattened_g_by_g_average_of_the_feature_map():
+    from planet_nn.models.resnet_v2 import ResNetV2
+
+    torch.manual_seed(0)
+    net = ResNetV2(depth=18, width=0.25, in_channels=1, pool_grid=2).eval()
+    assert net.num_features == 4 * ResNetV2(depth=18, width=0.25, in_channels=1).num_features
+    x = torch.rand(2, 1, 128, 128, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        f, fmap = net.forward_features(x), net.forward_map(x)  # fmap (2, C, 4, 4)
+    C = fmap.shape[1]
+    north_west = fmap[:, :, :2, :2].mean(dim=(2, 3))  # the first grid cell: rows 0-1, cols 0-1
+    assert f.shape == (2, 4 * C)
+    assert torch.allclose(f.view(2, C, 2, 2)[:, :, 0, 0], north_west, atol=1e-6)

@@ -8,21 +8,26 @@ model:                       # recommended block: planet_nn.models.config.PRESET
   in_channels: 1
   input_hw: [64, 64]         # 50 m square at 0.78 m/px (the dataset's 224 px squares are resized)
   head_dim: 64
+  # Measured on data/luna_tiny (val AUC after 800 steps, README "Measured"): the thesis head
+  # (classifier on globally pooled features) 0.50-0.54; classifier on a 2 x 2 grid 0.59;
+  # InfoNCE on a 2 x 2 grid 0.76. The shipped model (models/v0_tiny) is the last one.
+  pool_grid: 2               # keep a 2 x 2 layout of the final features (global pooling: 1)
+  objective: contrastive     # InfoNCE over in-batch negatives; `classifier` is the thesis head
 train:
-  steps: 600
+  steps: 4000
   batch_size: 32
   lr: 2.0e-3
   min_lr: 1.0e-5
-  warmup_steps: 50
+  warmup_steps: 200
   weight_decay: 0.05
   grad_clip: 1.0
   amp: none                  # bf16 + channels_last is faster on this CPU; see the bench
   channels_last: false
   device: cpu
-  threads: 1                 # 1 torch thread: on 2 shared busy cores, 2 threads ran ~15x slower (bench)
-  val_every: 100
+  threads: 2                 # both cores when training alone; use 1 when other jobs share them (bench)
+  val_every: 500
   val_batch_size: 64
-  ckpt_every: 100
+  ckpt_every: 500
   log_every: 10
   best_metric: auc
 data:

@@ -226,6 +226,8 @@ def card_markdown(card: dict[str, Any]) -> str:
         "Run it with `planet-nn localise --model DIR --map MAP.png --query QUERY.png` (onnxruntime only).",
         "",
     ]
+    if card.get("notes"):
+        lines += ["## Notes", "", card["notes"], ""]
     return "\n".join(lines)
 
 
@@ -311,6 +313,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17)")
     parser.add_argument("--window-m", type=float, default=50.0, help="map window side in metres (model card)")
     parser.add_argument("--no-verify", action="store_true", help="skip the onnxruntime vs eager check")
+    parser.add_argument(
+        "--notes", default="", help="free text for the model card: data provenance, evaluation, caveats"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -329,6 +334,7 @@ def run(args: argparse.Namespace) -> int:
             "version": ckpt.get("version"),
         },
         "metrics": {"best": ckpt.get("best"), "val": ckpt.get("val")},
+        "notes": args.notes,
     }
     paths = export_onnx(model, args.out, opset=args.opset, card=card)
     result: dict[str, Any] = {"out": str(args.out), "files": sorted(p.name for p in paths.values())}

@@ -26,6 +26,7 @@ class ModelConfig:
     input_mean: float = 0.5  # images in [0, 1] are standardised as (x - mean) / std before the net
     input_std: float = 0.25  # see input_mean
     shared_towers: bool = False  # one backbone for query and map (True) or one per side (False)
+    pool_grid: int = 1  # final pooling: 1 = global average (thesis); g = g x g layout kept (D = C g^2)
     head_dim: int = 256  # hidden units of the head's first layer (thesis: 256)
     dropout: float = 0.3  # dropout after the head's hidden layer (thesis: 30%)
     objective: Literal["classifier", "contrastive"] = "classifier"  # thesis CE head or InfoNCE
@@ -47,6 +48,7 @@ class ModelConfig:
         require(h >= 32 and w >= 32, f"model.input_hw must be at least 32 x 32 px, got {self.input_hw}")
         require(self.input_std > 0, f"model.input_std must be positive, got {self.input_std}")
         require(self.head_dim >= 1, f"model.head_dim must be >= 1, got {self.head_dim}")
+        require(1 <= self.pool_grid <= 8, f"model.pool_grid must be in [1, 8], got {self.pool_grid}")
         require(0.0 <= self.dropout < 1.0, f"model.dropout must be in [0, 1), got {self.dropout}")
         require(self.temperature > 0, f"model.temperature must be positive, got {self.temperature}")
         require(self.embed_dim >= 1, f"model.embed_dim must be >= 1, got {self.embed_dim}")

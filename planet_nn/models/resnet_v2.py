@@ -13,6 +13,7 @@ Works with ``torch.channels_last`` inputs and weights (no ``view`` on strided te
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 STAGE_BLOCKS = {18: (2, 2, 2, 2), 34: (3, 4, 6, 3), 50: (3, 4, 6, 3)}
@@ -112,7 +113,7 @@ class _Stem(nn.Module):
 class ResNetV2(nn.Module):
     """Pre-activation ResNet feature extractor; ``forward_features`` gives the pooled vector."""
 
-    def __init__(self, depth: int = 50, width: float = 1.0, in_channels: int = 3) -> None:
+    def __init__(self, depth: int = 50, width: float = 1.0, in_channels: int = 3, pool_grid: int = 1) -> None:
         super().__init__()
         if depth not in STAGE_BLOCKS:
             raise ValueError(f"depth must be one of {sorted(STAGE_BLOCKS)}, got {depth}")
@@ -128,7 +129,8 @@ class ResNetV2(nn.Module):
         self.stages = nn.Sequential(*stages)
         self.norm = nn.BatchNorm2d(in_chs)
         self.act = nn.ReLU(inplace=True)
-        self.num_features = in_chs  # D of forward_features
+        self.pool_grid = pool_grid  # 1: global average pool; g: g x g average-pooled layout, flattened
+        self.num_features = in_chs * pool_grid**2  # D of forward_features
         self._init_weights()
 
     def _init_weights(self) -> None:
@@ -144,8 +146,16 @@ class ResNetV2(nn.Module):
         return self.act(self.norm(self.stages(self.stem(x))))
 
     def forward_features(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, C, H, W) -> (B, D) globally average-pooled features."""
-        return self.forward_map(x).mean(dim=(2, 3))
+        """(B, C, H, W) -> (B, D) average-pooled features.
+
+        ``pool_grid`` 1 pools globally (D = channels, the thesis's extractor); g > 1 pools to a
+        g x g grid and flattens it (D = channels * g^2), so the vector keeps *where* on the
+        image each feature is: two views of one place are compared part by part.
+        """
+        fmap = self.forward_map(x)
+        if self.pool_grid == 1:
+            return fmap.mean(dim=(2, 3))
+        return F.adaptive_avg_pool2d(fmap, self.pool_grid).flatten(1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.forward_features(x)

@@ -64,7 +64,7 @@ class Tower(nn.Module):
             if use_stem
             else None
         )
-        self.backbone = ResNetV2(cfg.depth, cfg.width, cfg.backbone_in_channels)
+        self.backbone = ResNetV2(cfg.depth, cfg.width, cfg.backbone_in_channels, cfg.pool_grid)
         self.num_features = self.backbone.num_features
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Run every benchmark one after another (nothing else should load the machine) and keep
+# each one's JSON in OUT (default runs/bench). Usage: bash bench/run_all.sh [OUT]
+set -uo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-runs/bench}
+mkdir -p "$out"
+run() {
+  local name=$1; shift
+  echo "== $name: $*" >&2
+  local t0=$SECONDS
+  python "$@" > "$out/$name.json" 2> "$out/$name.log"
+  echo "   rc=$? in $((SECONDS - t0)) s -> $out/$name.json" >&2
+}
+run world bench/world.py --threads 2
+run render bench/render.py --batch 8 --repeats 3
+run generate bench/generate.py --locations 24
+run train bench/train.py --threads 2
+run search_v0 bench/search.py --preset v0 --repeat 3 --batch 4
+run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch 16 --no-baselines

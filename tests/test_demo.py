@@ -1,0 +1,59 @@
+"""`planet-nn demo`: a tiny Moon, a rover in its test zone, localised by the shipped model."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED = REPO / "models" / "v0_tiny"
+
+
+def run_cli(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "planet_nn.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+    )
+
+
+def test_shipped_model_is_small_and_documented():
+    for name in ("query_tower.onnx", "map_tower.onnx", "head.onnx", "model_card.md", "model_card.json"):
+        assert (SHIPPED / name).is_file(), name
+    total = sum(p.stat().st_size for p in SHIPPED.iterdir())
+    assert total < 16 * 2**20, f"shipped model is {total / 2**20:.1f} MiB; keep models/ to a few MB"
+    card = (SHIPPED / "model_card.md").read_text()
+    assert "luna_tiny" in card and "lroc_nac_crops" in card  # what it was (and was not) trained on
+
+
+def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert "closest of the top 3" in proc.stdout
+    result = json.loads((tmp_path / "localise.json").read_text())
+    assert [r["rank"] for r in result["top"]] == [1, 2, 3]
+    xy = np.array([[r["x_m"], r["y_m"]] for r in result["top"]])
+    gaps = [np.hypot(*(xy[i] - xy[j])) for i in range(3) for j in range(i + 1, 3)]
+    assert min(gaps) >= 10.0  # --nms-m 10 by default: three distinct places
+    geo = json.loads((tmp_path / "orbital_test.json").read_text())
+    x0, y1 = geo["x_min_m"], geo["y_max_m"]
+    x1, y0 = x0 + geo["width_px"] * geo["res_m"], y1 - geo["height_px"] * geo["res_m"]
+    assert ((xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)).all()
+    for name in ("front", "right", "rear", "left"):
+        view = cv2.imread(str(tmp_path / f"view_{name}.png"), cv2.IMREAD_UNCHANGED)
+        assert view.shape == (144, 256) and view.std() > 5  # the tiny rig, and not blank
+    assert cv2.imread(str(tmp_path / "localised.png")) is not None
+
+
+def test_demo_without_a_model_is_one_line_exit_2(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--model", str(tmp_path / "nothing"))
+    assert proc.returncode == 2
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "planet-nn export" in lines[0]
