@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     orbital = pipe.render_orbital(geo)
     save_image_atomic(map_path, orbital)
     geo.save(map_path.with_suffix(".json"), {"zone": args.zone})
-    print(f"[2/4] orbital map {geo.width_px} x {geo.height_px} px at {geo.res_m} m/px -> {map_path}")
+    print(f"[2/4] orbital map {geo.width_px} x {geo.height_px} px at {geo.res_m:.3f} m/px -> {map_path}")
 
     rng = np.random.default_rng(args.seed)
     (x, y), yaw = zone.sample_positions(1, rng, pipe.cfg.location_margin_m)[0], 0.0

@@ -62,7 +62,7 @@ def localise_cmd(root, *extra, check_torch=False):
 def test_runtime_modules_never_import_torch():
     code = (
         "import sys; import planet_nn.runtime.onnx_scorer, planet_nn.runtime.localise, "
-        "planet_nn.runtime.index_io; bad = [m for m in ('torch', 'kornia') if m in sys.modules]; print(bad)"
+        "planet_nn.index_file; bad = [m for m in ('torch', 'kornia') if m in sys.modules]; print(bad)"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

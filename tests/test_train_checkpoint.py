@@ -12,11 +12,11 @@ import pytest
 import torch
 
 from planet_nn.errors import DataError
+from planet_nn.models.weights import load_state_dict_checked
 from planet_nn.train.checkpoint import (
     check_same_config,
     clean_stale_tmp,
     load_checkpoint,
-    load_model_state,
     save_checkpoint,
 )
 
@@ -68,13 +68,13 @@ def test_truncated_or_foreign_files_are_data_errors(tmp_path):
 def test_load_model_state_names_the_first_offending_key():
     model = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.Linear(4, 2))
     good = model.state_dict()
-    load_model_state(model, good, "ckpt")
+    load_state_dict_checked(model, good, "ckpt")
     with pytest.raises(DataError, match=r"'1\.weight' has shape \(2, 5\)"):
-        load_model_state(model, {**good, "1.weight": torch.zeros(2, 5)}, "ckpt")
+        load_state_dict_checked(model, {**good, "1.weight": torch.zeros(2, 5)}, "ckpt")
     with pytest.raises(DataError, match="lacks the key '0.bias'"):
-        load_model_state(model, {k: v for k, v in good.items() if k != "0.bias"}, "ckpt")
+        load_state_dict_checked(model, {k: v for k, v in good.items() if k != "0.bias"}, "ckpt")
     with pytest.raises(DataError, match="'2.weight' is not in this model"):
-        load_model_state(model, {**good, "2.weight": torch.zeros(1)}, "ckpt")
+        load_state_dict_checked(model, {**good, "2.weight": torch.zeros(1)}, "ckpt")
 
 
 def test_check_same_config_names_keys():

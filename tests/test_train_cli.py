@@ -61,7 +61,9 @@ def test_train_writes_run_folder_then_resume_and_errors(tmp_path):
     assert "train.lr" in err and "train.steps" in err
 
     # --resume onto a checkpoint of another architecture names the offending key
-    ckpt["model"] = {("classifier." + k if i == 0 else k): v for i, (k, v) in enumerate(ckpt["model"].items())}
+    ckpt["model"] = {
+        ("classifier." + k if i == 0 else k): v for i, (k, v) in enumerate(ckpt["model"].items())
+    }
     torch.save(ckpt, out / "last.pt")
     err = one_line_error(run_train("--config", cfg, "--out", str(out), "--resume", "train.steps=2", *SMALL))
     assert "classifier" in err and "architecture" in err

@@ -79,22 +79,26 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
 
 
 def load_state_dict_checked(module: nn.Module, state_dict: Mapping[str, torch.Tensor], source: str) -> None:
-    """``module.load_state_dict(strict=True)``, but a misfit names the first offending key."""
+    """``module.load_state_dict(strict=True)``, but a misfit is a DataError naming the first
+    offending key: one the model lacks, one of another shape, or one the file lacks."""
     own = module.state_dict()
-    for key, tensor in own.items():
-        if key not in state_dict:
+    for key, value in state_dict.items():
+        if key not in own:
             raise DataError(
-                f"{source} does not fit this model: key {key!r} is missing from it "
-                "(a checkpoint of another architecture or config?)"
+                f"{source} does not fit this model: key {key!r} is not in this model "
+                f"({type(module).__name__}); a checkpoint of another architecture or config?"
             )
-        if tuple(state_dict[key].shape) != tuple(tensor.shape):
+        if tuple(value.shape) != tuple(own[key].shape):
             raise DataError(
-                f"{source} does not fit this model: key {key!r} has shape {tuple(state_dict[key].shape)} "
-                f"there but {tuple(tensor.shape)} in the model (another depth/width/channels?)"
+                f"{source} does not fit this model: key {key!r} has shape {tuple(value.shape)} there but "
+                f"{tuple(own[key].shape)} in the model (another architecture: depth, width, channels?)"
             )
-    extra = [k for k in state_dict if k not in own]
-    if extra:
-        raise DataError(f"{source} does not fit this model: unexpected key {extra[0]!r}")
+    missing = [k for k in own if k not in state_dict]
+    if missing:
+        raise DataError(
+            f"{source} does not fit this model: it lacks the key {missing[0]!r} "
+            "(a checkpoint of another architecture or config?)"
+        )
     module.load_state_dict(dict(state_dict), strict=True)
 
 

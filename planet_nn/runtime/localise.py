@@ -33,7 +33,7 @@ import numpy as np
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.runtime.index_io import load_index_npz, save_index_npz
+from planet_nn.index_file import load_index_npz, save_index_npz
 from planet_nn.runtime.onnx_scorer import OnnxScorer
 
 INDEX_FORMAT = 1
@@ -135,7 +135,7 @@ def cached_index(
     index_path = out / f"index_{fingerprint[:16]}.npz"
     t0 = time.perf_counter()
     if index_path.exists():
-        proj, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
+        proj, _, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
         return proj, index_path, False, time.perf_counter() - t0
     proj = build()
     n = len(proj)

@@ -18,7 +18,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -28,10 +27,9 @@ import torch
 from tqdm import tqdm
 
 from planet_nn.errors import DataError, InputError
-from planet_nn.fileio import atomic_open
+from planet_nn.index_file import load_index_npz, save_index_npz
 
 FORMAT_VERSION = 1
-KEYS = ("proj", "xy_m", "fingerprint", "meta")
 
 
 @dataclasses.dataclass
@@ -207,50 +205,15 @@ def merge_parts(parts: list[MapIndex]) -> MapIndex:
 
 
 def save_index(index: MapIndex, path: str | os.PathLike) -> Path:
-    """Write the index as an uncompressed ``.npz`` atomically."""
-    path = Path(path)
-    with atomic_open(path, "wb") as f:
-        np.savez(
-            f,
-            proj=index.proj.astype(np.float32, copy=False),
-            xy_m=index.xy_m.astype(np.float64, copy=False),
-            fingerprint=np.array(index.fingerprint),
-            meta=np.array(json.dumps(index.meta, sort_keys=True)),
-        )
-    return path
+    """Write the index as an uncompressed ``.npz`` atomically (format: planet_nn.index_file)."""
+    return save_index_npz(path, index.proj, index.xy_m, index.fingerprint, index.meta)
 
 
 def load_index(
     path: str | os.PathLike, expected_fingerprint: str | None = None, allow_part: bool = False
 ) -> MapIndex:
     """Read an index; a corrupt, stale (fingerprint differs) or partial file is a DataError."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in KEYS if k not in z.files]
-            if missing:
-                raise DataError(f"{path} is not a map index (missing {missing}); delete it and rebuild")
-            proj, xy = z["proj"], z["xy_m"]
-            fingerprint, meta = str(z["fingerprint"]), json.loads(str(z["meta"]))
-    except DataError:
-        raise
-    except FileNotFoundError:
-        raise DataError(f"map index {path} does not exist; build it first") from None
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise DataError(
-            f"map index {path} is corrupt ({type(exc).__name__}: {exc}); delete it and rebuild"
-        ) from None
-    if proj.ndim != 2 or proj.dtype != np.float32 or xy.shape != (len(proj), 2):
-        raise DataError(
-            f"map index {path} has inconsistent arrays {proj.shape}/{xy.shape}; delete it and rebuild"
-        )
-    if not np.isfinite(proj).all():
-        raise DataError(f"map index {path} holds NaN or infinite values; delete it and rebuild")
-    if expected_fingerprint is not None and fingerprint != expected_fingerprint:
-        raise DataError(
-            f"map index {path} was built from another model, map or grid (fingerprint {fingerprint[:12]} "
-            f"!= {expected_fingerprint[:12]}); delete it or choose another index path"
-        )
+    proj, xy, fingerprint, meta = load_index_npz(path, expected_fingerprint)
     index = MapIndex(proj=proj, xy_m=xy, fingerprint=fingerprint, meta=meta)
     if not allow_part and not index.is_complete:
         raise DataError(f"{path} is part {meta.get('part')} of an index; merge the parts first")

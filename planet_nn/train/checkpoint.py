@@ -34,6 +34,7 @@ import torch
 
 from planet_nn.errors import ConfigError, DataError
 from planet_nn.fileio import save_torch_atomic
+from planet_nn.models.weights import load_state_dict_checked
 
 FORMAT = "planet_nn.checkpoint/1"
 
@@ -67,28 +68,6 @@ def cpu_state_dict(model: torch.nn.Module) -> dict[str, torch.Tensor]:
     """The model's state dict on the CPU, without a DDP ``module.`` wrapper."""
     model = getattr(model, "module", model)
     return {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-
-
-def load_model_state(model: torch.nn.Module, state: dict[str, torch.Tensor], source: str) -> None:
-    """Load ``state`` into ``model`` strictly; a DataError names the first offending key."""
-    own = model.state_dict()
-    for key, value in state.items():
-        if key not in own:
-            raise DataError(
-                f"{source}: key '{key}' is not in this model ({type(model).__name__}); "
-                "the checkpoint is of another architecture"
-            )
-        if tuple(own[key].shape) != tuple(value.shape):
-            raise DataError(
-                f"{source}: key '{key}' has shape {tuple(value.shape)} in the checkpoint but "
-                f"{tuple(own[key].shape)} in the model; the checkpoint is of another architecture"
-            )
-    missing = [k for k in own if k not in state]
-    if missing:
-        raise DataError(
-            f"{source}: the checkpoint lacks the key '{missing[0]}'; it is of another architecture"
-        )
-    model.load_state_dict(state, strict=True)
 
 
 def flatten(d: Any, prefix: str = "") -> dict[str, Any]:
@@ -130,7 +109,7 @@ def load_model_from_checkpoint(path: str | os.PathLike) -> tuple[torch.nn.Module
     if not isinstance(model_section, dict):
         raise DataError(f"checkpoint {path} has no model section in its config")
     model = build_model(model_config_from_dict(model_section, source=f"{path} config"))
-    load_model_state(model, ckpt["model"], str(path))
+    load_state_dict_checked(model, ckpt["model"], str(path))
     return model.eval(), ckpt["config"]
 
 

@@ -35,6 +35,7 @@ from planet_nn.config import load_config, require, save_config, to_dict
 from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.models.weights import load_state_dict_checked
 from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
 from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
@@ -214,7 +215,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
     if t.channels_last:
         model = model.to(memory_format=torch.channels_last)
     if state is not None:
-        ckpt_io.load_model_state(model, state["model"], str(last_path))
+        load_state_dict_checked(model, state["model"], str(last_path))
     core = model
     if info.distributed:
         if t.sync_batchnorm and device.type == "cuda":

@@ -1,12 +1,13 @@
-"""The map index on disk, numpy only: the same ``.npz`` keys as ``planet_nn.search.index``.
+"""The map index on disk, numpy only, shared by ``planet_nn.search.index`` (torch side) and
+``planet_nn.runtime`` (onnxruntime side):
 
 - ``proj``: (N, P) float32 projected map vectors, candidates in grid row-major order;
 - ``xy_m``: (N, 2) float64 candidate centres (x east, y north), metres;
 - ``fingerprint``: str, sha256 of what the index was built from;
 - ``meta``: str, JSON (grid, input shape, model, map).
 
-The runtime's fingerprint hashes the ONNX graphs (not torch weights), so indexes built by
-the torch search and by the runtime are the same format but are not interchangeable.
+The fingerprint is the builder's: the runtime's hashes the ONNX graphs, the torch search's
+the weights, so both write the same format but never accept each other's files.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ def save_index_npz(
 
 def load_index_npz(
     path: str | os.PathLike, expected_fingerprint: str | None = None
-) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """(proj, xy_m, meta) of an index file; corrupt, foreign or stale files are DataErrors."""
+) -> tuple[np.ndarray, np.ndarray, str, dict[str, Any]]:
+    """(proj, xy_m, fingerprint, meta) of an index file; corrupt, foreign or stale files are DataErrors."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -56,10 +57,10 @@ def load_index_npz(
     except DataError:
         raise
     except FileNotFoundError:
-        raise DataError(f"map index {path} does not exist") from None
+        raise DataError(f"map index {path} does not exist; build it first") from None
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         raise DataError(
-            f"map index {path} is corrupt ({type(exc).__name__}); delete it and rebuild"
+            f"map index {path} is corrupt ({type(exc).__name__}: {exc}); delete it and rebuild"
         ) from None
     if (
         proj.ndim != 2
@@ -71,6 +72,7 @@ def load_index_npz(
     if expected_fingerprint is not None and fingerprint != expected_fingerprint:
         raise DataError(
             f"map index {path} was built from another model, map or grid "
-            f"({fingerprint[:12]} != {expected_fingerprint[:12]}); delete it or use another --out"
+            f"(fingerprint {fingerprint[:12]} != {expected_fingerprint[:12]}); delete it or build "
+            "into another folder"
         )
-    return proj, xy, meta
+    return proj, xy, fingerprint, meta
