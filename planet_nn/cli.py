@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     """The parser; only the ``selected`` subcommand's module is imported (torch is slow)."""
-    parser = argparse.ArgumentParser(prog="planet-nn", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="planet-nn", description=__doc__.splitlines()[0].replace("``", ""))
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
