@@ -39,9 +39,7 @@ def value_noise(x: torch.Tensor, y: torch.Tensor, wavelength_m: float, seed: int
     fv = (v - j0).to(torch.float32)
     i0 = i0.to(torch.int64)
     j0 = j0.to(torch.int64)
-    # Quintic fade: continuous slope and curvature across lattice cells (no creases in shading).
-    su = fu * fu * fu * (fu * (fu * 6 - 15) + 10)
-    sv = fv * fv * fv * (fv * (fv * 6 - 15) + 10)
+    su, sv = _fade(fu), _fade(fv)
     a = hash_uniform(seed, salt, i0, j0)
     b = hash_uniform(seed, salt, i0 + 1, j0)
     c = hash_uniform(seed, salt, i0, j0 + 1)
@@ -57,14 +55,7 @@ def fbm(
     Octaves shorter than ``min_wavelength_m`` are skipped (they would alias on a coarse grid).
     """
     out = torch.zeros(x.shape, dtype=torch.float32, device=x.device)
-    if cfg.amplitude_m == 0:
-        return out
-    n = int(math.floor(math.log2(cfg.wavelength_max_m / cfg.wavelength_min_m) + 1e-9)) + 1
-    for k in range(n):
-        lam = cfg.wavelength_max_m / 2**k
-        if lam < min_wavelength_m:
-            break
-        amp = cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)
+    for k, lam, amp in _octaves(cfg, min_wavelength_m):
         out += amp * value_noise(x, y, lam, seed, salt * 64 + k)
     return out
 
@@ -85,8 +76,7 @@ def value_noise_grid(
     fv = (v - j0).to(torch.float32)
     i0 = i0.to(torch.int64)
     j0 = j0.to(torch.int64)
-    su = fu * fu * fu * (fu * (fu * 6 - 15) + 10)  # (W,)
-    sv = fv * fv * fv * (fv * (fv * 6 - 15) + 10)  # (H,)
+    su, sv = _fade(fu), _fade(fv)  # (W,), (H,)
     ilo, jlo = int(i0.min()), int(j0.min())
     li = torch.arange(ilo, int(i0.max()) + 2, dtype=torch.int64)
     lj = torch.arange(jlo, int(j0.max()) + 2, dtype=torch.int64)
@@ -104,13 +94,26 @@ def fbm_grid(
 ) -> torch.Tensor:
     """:func:`fbm` on the grid ``ys`` (H,) x ``xs`` (W,) -> (H, W) float32."""
     out = torch.zeros(len(ys), len(xs), dtype=torch.float32)
+    for k, lam, amp in _octaves(cfg, min_wavelength_m):
+        out += amp * value_noise_grid(xs, ys, lam, seed, salt * 64 + k)
+    return out
+
+
+def _fade(t: torch.Tensor) -> torch.Tensor:
+    """Quintic fade: continuous slope and curvature across lattice cells (no creases in shading)."""
+    return t * t * t * (t * (t * 6 - 15) + 10)
+
+
+def _octaves(cfg: NoiseConfig, min_wavelength_m: float) -> list[tuple[int, float, float]]:
+    """(octave k, wavelength m, amplitude m) from ``wavelength_max_m`` halving down to
+    ``wavelength_min_m``, stopping before ``min_wavelength_m``; none when the amplitude is 0."""
     if cfg.amplitude_m == 0:
-        return out
+        return []
     n = int(math.floor(math.log2(cfg.wavelength_max_m / cfg.wavelength_min_m) + 1e-9)) + 1
+    octaves = []
     for k in range(n):
         lam = cfg.wavelength_max_m / 2**k
         if lam < min_wavelength_m:
             break
-        amp = cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)
-        out += amp * value_noise_grid(xs, ys, lam, seed, salt * 64 + k)
-    return out
+        octaves.append((k, lam, cfg.amplitude_m * 2.0 ** (-k * cfg.hurst)))
+    return octaves
