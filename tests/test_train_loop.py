@@ -11,6 +11,7 @@ import torch
 from planet_nn.config import from_dict
 from planet_nn.data.datasets import PairDataset, make_loader, synthetic_zone
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.models.config import PRESETS
 from planet_nn.train.checkpoint import load_checkpoint, load_model_from_checkpoint, save_checkpoint
 from planet_nn.train.config import RunConfig
 from planet_nn.train.loop import autocast_context, evaluate, train
@@ -27,14 +28,7 @@ def one_thread():
     torch.set_num_threads(before)
 
 
-TINY_MODEL = {
-    "name": "matchnet",
-    "depth": 18,
-    "width": 0.25,
-    "in_channels": 1,
-    "input_hw": [64, 64],
-    "head_dim": 64,
-}
+TINY_MODEL = PRESETS["v0_tiny"]  # the recommended tiny v0 block
 
 
 def tiny_cfg(**train) -> RunConfig:

@@ -31,15 +31,8 @@ def hash_uniform(seed: int, salt: int, i: torch.Tensor, j: torch.Tensor) -> torc
 
 def value_noise(x: torch.Tensor, y: torch.Tensor, wavelength_m: float, seed: int, salt: int) -> torch.Tensor:
     """One octave of smooth value noise in [-1, 1] at world points ``x``, ``y`` (same shape)."""
-    u = x.to(torch.float64) / wavelength_m
-    v = y.to(torch.float64) / wavelength_m
-    i0 = torch.floor(u)
-    j0 = torch.floor(v)
-    fu = (u - i0).to(torch.float32)
-    fv = (v - j0).to(torch.float32)
-    i0 = i0.to(torch.int64)
-    j0 = j0.to(torch.int64)
-    su, sv = _fade(fu), _fade(fv)
+    i0, su = _lattice(x, wavelength_m)
+    j0, sv = _lattice(y, wavelength_m)
     a = hash_uniform(seed, salt, i0, j0)
     b = hash_uniform(seed, salt, i0 + 1, j0)
     c = hash_uniform(seed, salt, i0, j0 + 1)
@@ -68,15 +61,8 @@ def value_noise_grid(
     Hashes only the lattice nodes under the grid, then interpolates along x and along y;
     the same values as the point-wise function up to float rounding.
     """
-    u = xs.to(torch.float64) / wavelength_m
-    v = ys.to(torch.float64) / wavelength_m
-    i0 = torch.floor(u)
-    j0 = torch.floor(v)
-    fu = (u - i0).to(torch.float32)
-    fv = (v - j0).to(torch.float32)
-    i0 = i0.to(torch.int64)
-    j0 = j0.to(torch.int64)
-    su, sv = _fade(fu), _fade(fv)  # (W,), (H,)
+    i0, su = _lattice(xs, wavelength_m)  # (W,)
+    j0, sv = _lattice(ys, wavelength_m)  # (H,)
     ilo, jlo = int(i0.min()), int(j0.min())
     li = torch.arange(ilo, int(i0.max()) + 2, dtype=torch.int64)
     lj = torch.arange(jlo, int(j0.max()) + 2, dtype=torch.int64)
@@ -97,6 +83,13 @@ def fbm_grid(
     for k, lam, amp in _octaves(cfg, min_wavelength_m):
         out += amp * value_noise_grid(xs, ys, lam, seed, salt * 64 + k)
     return out
+
+
+def _lattice(coord_m: torch.Tensor, wavelength_m: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Lattice cell index (int64) and faded position in the cell (float32) of world coordinates."""
+    u = coord_m.to(torch.float64) / wavelength_m
+    cell = torch.floor(u)
+    return cell.to(torch.int64), _fade((u - cell).to(torch.float32))
 
 
 def _fade(t: torch.Tensor) -> torch.Tensor:
