@@ -121,6 +121,71 @@ class PairDataset(Dataset):
         }
 
 
+def part_seed(seed: int, part: int) -> int:
+    """Seed of the ``part``-th world of a multi-world dataset (part 0 keeps ``seed``)."""
+    return (
+        int(seed)
+        if part == 0
+        else int(np.random.SeedSequence([int(seed), int(part), 31]).generate_state(1)[0])
+    )
+
+
+class ConcatPairDataset(Dataset):
+    """The pairs of several zones (one per world) as one dataset.
+
+    Each part draws its pairs, negatives included, inside its own world, so a negative is
+    never "another world" (too easy); a batch mixes worlds. ``index`` is the global row.
+    """
+
+    def __init__(self, parts: list[PairDataset]) -> None:
+        if not parts:
+            raise ValueError("ConcatPairDataset needs at least one part")
+        self.parts = parts
+        self._offsets = np.zeros(len(parts) + 1, np.int64)
+        self._count()
+
+    def _count(self) -> None:
+        self._offsets[1:] = np.cumsum([len(p) for p in self.parts])
+
+    def set_epoch(self, epoch: int) -> None:
+        for p in self.parts:
+            p.set_epoch(epoch)
+        self._count()
+
+    def __len__(self) -> int:
+        return int(self._offsets[-1])
+
+    def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
+        part = int(np.searchsorted(self._offsets, k, side="right")) - 1
+        item = self.parts[part][k - int(self._offsets[part])]
+        item["index"] = torch.tensor(k, dtype=torch.long)
+        return item
+
+
+def pair_dataset(
+    zones: list[ZoneArrays],
+    mode: str,
+    pairs: PairConfig,
+    image_hw: tuple[int, int],
+    seed: int,
+    augment: AugmentConfig | None = None,
+    max_pairs: int | None = None,
+) -> PairDataset | ConcatPairDataset:
+    """One zone's PairDataset, or a ConcatPairDataset over several (``max_pairs`` split evenly)."""
+    if len(zones) == 1:
+        return PairDataset(zones[0], mode, pairs, image_hw, seed=seed, augment=augment, max_pairs=max_pairs)
+    n = len(zones)
+    shares = (
+        [None] * n if max_pairs is None else [max(1, max_pairs // n + (i < max_pairs % n)) for i in range(n)]
+    )
+    return ConcatPairDataset(
+        [
+            PairDataset(z, mode, pairs, image_hw, seed=part_seed(seed, i), augment=augment, max_pairs=m)
+            for i, (z, m) in enumerate(zip(zones, shares, strict=True))
+        ]
+    )
+
+
 class ShardSampler(Sampler[int]):
     """``DistributedSampler`` arithmetic with an epoch seed and a start offset for resuming.
 
@@ -171,7 +236,7 @@ class ShardSampler(Sampler[int]):
 
 
 def make_loader(
-    dataset: PairDataset,
+    dataset: PairDataset | ConcatPairDataset,
     batch_size: int,
     *,
     shuffle: bool,

@@ -67,7 +67,7 @@ class TrainConfig:
 class TrainDataConfig:
     """Where the pairs come from (the ``data:`` section)."""
 
-    root: str = "data/luna_tiny"  # dataset folder written by `planet-nn generate`
+    root: str | list[str] = "data/luna_tiny"  # dataset folder, suite folder (multi-world) or a list of them
     train_zone: str = "train"  # zone whose locations are trained on
     val_zone: str = "val"  # zone whose locations are validated on
     verify: bool = True  # check every shard's sha256 when loading
@@ -80,7 +80,7 @@ class TrainDataConfig:
     synthetic_locations: int = 256  # locations per synthetic zone
 
     def __post_init__(self) -> None:
-        require(bool(self.root), "data.root must name the dataset folder")
+        require(bool(self.root), "data.root must name the dataset folder (or a list of folders)")
         require(self.num_workers >= 0, "data.num_workers must be >= 0")
         require(
             self.max_train_pairs is None or self.max_train_pairs >= 1, "data.max_train_pairs must be >= 1"

@@ -12,7 +12,8 @@ the losses an unstopped run logs, and an N-rank run does exactly the arithmetic 
 1-process run with ``grad_accum_steps = N`` (rank r's batch is the strided slice r::N of the
 global batch, and so is micro-batch r; batch-norm statistics are per micro-batch in both).
 
-Run folder: ``config.yaml`` (resolved), ``metrics.jsonl``, ``last.pt``, ``best.pt``.
+Run folder: ``config.yaml`` (resolved), ``metrics.jsonl``, ``curves.png`` (redrawn at every
+validation; ``planet-nn curves RUN`` redraws it), ``last.pt``, ``best.pt``.
 """
 
 from __future__ import annotations
@@ -32,12 +33,14 @@ from tqdm import tqdm
 
 import planet_nn
 from planet_nn.config import load_config, require, save_config, to_dict
-from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
+from planet_nn.data.datasets import make_loader, pair_dataset, set_loader_epoch, synthetic_zone
+from planet_nn.data.suite import training_roots
 from planet_nn.data.zone_arrays import ZoneArrays
-from planet_nn.errors import ConfigError, DataError
+from planet_nn.errors import ConfigError
 from planet_nn.models.weights import load_state_dict_checked
 from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
+from planet_nn.train.curves import plot_run
 from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
 from planet_nn.train.metrics_log import MetricsLog, accuracy, roc_auc
 from planet_nn.train.schedule import lr_at
@@ -107,25 +110,26 @@ def _to_device(batch: dict[str, torch.Tensor], device: torch.device, channels_la
     return out
 
 
-def load_zones(cfg: RunConfig) -> tuple[ZoneArrays, ZoneArrays]:
-    """(train zone, val zone) from ``data.root`` (or synthetic ones with ``data.synthetic``)."""
+def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
+    """(train zones, val zones), one per world behind ``data.root`` (or synthetic ones).
+
+    ``data.root`` is a dataset folder, a suite (its members) or a list of either; an
+    evaluation-only dataset is a DataError before anything is loaded.
+    """
     d = cfg.data
     if d.synthetic:
         h, w = cfg.model.input_hw
         kw = dict(n_locations=d.synthetic_locations, square_px=max(h, w), view_hw=(h, w))
         return (
-            synthetic_zone(d.train_zone, seed=cfg.seed, **kw),
-            synthetic_zone(d.val_zone, seed=cfg.seed + 1, **kw),
-        )
-    root = Path(d.root)
-    if not root.is_dir():
-        raise DataError(
-            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
-            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
+            [synthetic_zone(d.train_zone, seed=cfg.seed, **kw)],
+            [synthetic_zone(d.val_zone, seed=cfg.seed + 1, **kw)],
         )
     from planet_nn.data.shards import load_zone
 
-    return load_zone(root, d.train_zone, verify=d.verify), load_zone(root, d.val_zone, verify=d.verify)
+    folders = training_roots(d.root)
+    train_zones = [load_zone(f, d.train_zone, verify=d.verify) for f in folders]
+    val_zones = [load_zone(f, d.val_zone, verify=d.verify) for f in folders]
+    return train_zones, val_zones
 
 
 @torch.no_grad()
@@ -173,7 +177,8 @@ def train(
 ) -> Path:
     """Train ``cfg`` into ``out_dir``; return the path of ``best.pt`` (``last.pt`` if no best).
 
-    ``zones`` = (train, val) ZoneArrays replaces loading ``data.root`` (tests, notebooks).
+    ``zones`` = (train, val) ZoneArrays (or lists of them, one per world) replaces loading
+    ``data.root`` (tests, notebooks).
     ``stop_at_step`` ends this process after that step with a checkpoint, as a pre-emption
     would; ``resume=True`` continues it.
     """
@@ -211,7 +216,9 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
 
     torch.manual_seed(cfg.seed)
     model = build_model(cfg.model).to(device)  # before the data: a bad model config fails fast
-    train_zone, val_zone = zones if zones is not None else load_zones(cfg)
+    train_zones, val_zones = zones if zones is not None else load_zones(cfg)
+    if isinstance(train_zones, ZoneArrays):
+        train_zones, val_zones = [train_zones], [val_zones]
     if t.channels_last:
         model = model.to(memory_format=torch.channels_last)
     if state is not None:
@@ -234,8 +241,8 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         torch.set_rng_state(state["rng"]["torch"])
 
     hw = tuple(cfg.model.input_hw)
-    train_ds = PairDataset(
-        train_zone,
+    train_ds = pair_dataset(
+        train_zones,
         cfg.mode,
         cfg.data.pairs,
         hw,
@@ -244,8 +251,8 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         max_pairs=cfg.data.max_train_pairs,
     )
     val_pairs = dataclasses.replace(cfg.data.pairs, fixed=True)
-    val_ds = PairDataset(
-        val_zone, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs
+    val_ds = pair_dataset(
+        val_zones, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs
     )
     per_rank = t.batch_size // info.world_size
     loader = make_loader(
@@ -268,7 +275,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
     steps_per_epoch = (len(train_ds) // info.world_size) // per_rank
     if steps_per_epoch == 0:
         raise ConfigError(
-            f"zone {train_zone.zone!r} gives {len(train_ds)} training pairs, fewer than one global batch "
+            f"zone {train_zones[0].zone!r} gives {len(train_ds)} training pairs, fewer than one global batch "
             f"of {t.batch_size}; lower train.batch_size or raise data.pairs.pairs_per_location"
         )
 
@@ -367,6 +374,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             if validate and info.is_main:
                 last_val = evaluate(core, val_loader, device, amp_ctx, t.channels_last)
                 log.write({"step": step, "split": "val", **last_val})
+                plot_run(out)
                 if _better(t.best_metric, last_val.get(t.best_metric), best["value"]):
                     best = {"metric": t.best_metric, "value": float(last_val[t.best_metric]), "step": step}
                     ckpt_io.save_checkpoint(best_path, snapshot())

@@ -1,0 +1,106 @@
+"""Multi-world datasets (suites) and which dataset folders training may read.
+
+A *suite* is a folder holding ``suite.json`` and one ordinary dataset folder per member
+(each with its own ``manifest.json``)::
+
+    SUITE/suite.json   {"format": "planet_nn.suite/1", "members": ["w000", ...],
+                        "eval_only": bool, "config_hash": str,
+                        "worlds": [{"name": "w000", ...drawn parameters...}, ...]}
+    SUITE/w000/        a dataset folder as ``planet-nn generate`` writes it
+
+A plain dataset's ``manifest.json`` may carry ``"eval_only": true`` as well (absent means
+false). Evaluation-only data (the held-out worlds and suns) must never reach training:
+:func:`training_roots` refuses it with a :class:`~planet_nn.errors.DataError`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from planet_nn.errors import DataError
+
+SUITE_NAME = "suite.json"
+SUITE_FORMAT = "planet_nn.suite/1"
+
+
+def read_suite(root: str | Path) -> dict[str, Any] | None:
+    """The parsed ``suite.json`` of ``root``, or None when ``root`` is not a suite."""
+    path = Path(root) / SUITE_NAME
+    if not path.is_file():
+        return None
+    try:
+        suite = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise DataError(f"{path} is unreadable ({exc}); regenerate the suite") from None
+    if not isinstance(suite, dict) or suite.get("format") != SUITE_FORMAT:
+        raise DataError(f"{path} is not a {SUITE_FORMAT} file (format {suite.get('format')!r})")
+    members = suite.get("members")
+    if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
+        raise DataError(f"{path} lists no members; a suite needs at least one member dataset")
+    return suite
+
+
+def is_eval_only(root: str | Path) -> bool:
+    """True when ``root`` (a suite or a dataset folder) is marked evaluation-only."""
+    root = Path(root)
+    suite = read_suite(root)
+    if suite is not None:
+        return bool(suite.get("eval_only", False)) or any(is_eval_only(p) for p in expand_root(root))
+    manifest = root / "manifest.json"
+    if not manifest.is_file():
+        return False
+    try:
+        return bool(json.loads(manifest.read_text()).get("eval_only", False))
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return False  # an unreadable manifest is reported by the loader, with its own message
+
+
+def expand_root(root: str | Path) -> list[Path]:
+    """The dataset folders behind ``root``: a suite's members in order, else ``[root]``."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(
+            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
+            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
+        )
+    suite = read_suite(root)
+    if suite is None:
+        return [root]
+    folders = [root / m for m in suite["members"]]
+    missing = [str(p) for p in folders if not p.is_dir()]
+    if missing:
+        raise DataError(f"suite {root} lists members that are missing: {', '.join(missing)}")
+    return folders
+
+
+def world_params(root: str | Path) -> list[dict[str, Any]]:
+    """One dict of drawn parameters per dataset folder behind ``root`` (``{}`` if unknown)."""
+    root = Path(root)
+    suite = read_suite(root)
+    if suite is None:
+        return [{"name": root.name}]
+    by_name = {w.get("name"): w for w in suite.get("worlds", []) if isinstance(w, dict)}
+    return [by_name.get(m, {"name": m}) for m in suite["members"]]
+
+
+def training_roots(root: str | Sequence[str]) -> list[Path]:
+    """The dataset folders training reads from ``data.root`` (a folder, a suite or a list).
+
+    A DataError when any of them is evaluation-only: held-out worlds stay held out.
+    """
+    roots = [root] if isinstance(root, (str, Path)) else list(root)
+    if not roots:
+        raise DataError("data.root is an empty list; name at least one dataset folder or suite")
+    folders: list[Path] = []
+    for r in roots:
+        members = expand_root(r)
+        if is_eval_only(r):  # a suite is evaluation-only when it or any member says so
+            raise DataError(
+                f"{r} is evaluation-only (eval_only: true) and training must never see it; "
+                "train on a training dataset or suite (e.g. data.root=/work/data/luna_worlds_tiny)"
+            )
+        folders += members
+    return folders

@@ -1,0 +1,120 @@
+"""Training on several worlds (suites, lists of roots), refusing evaluation-only data, and the
+training-curve figure; on real dataset folders and real subprocesses."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from dataset_files import write_dataset, write_suite
+
+from planet_nn.data.datasets import ConcatPairDataset, pair_dataset, synthetic_zone
+from planet_nn.data.pairs import PairConfig
+from planet_nn.data.suite import is_eval_only, training_roots, world_params
+from planet_nn.errors import DataError
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = [
+    "data.max_val_pairs=16",
+    "train.batch_size=8",
+    "train.val_every=2",
+    "train.ckpt_every=2",
+    "train.log_every=1",
+    "train.progress=false",
+    "train.threads=1",
+]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "planet_nn.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        timeout=300,
+    )
+
+
+def one_line_error(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    return lines[0]
+
+
+def test_roots_expand_suites_and_lists(tmp_path):
+    suite = write_suite(tmp_path / "family", {"w000": 1, "w001": 2})
+    single = write_dataset(tmp_path / "one", seed=3, eval_only=False)
+    assert training_roots(str(suite)) == [suite / "w000", suite / "w001"]
+    assert training_roots([str(single), str(suite)]) == [single, suite / "w000", suite / "w001"]
+    assert [w["seed"] for w in world_params(suite)] == [1, 2]
+    assert not is_eval_only(suite) and not is_eval_only(single)
+    with pytest.raises(DataError, match="empty list"):
+        training_roots([])
+
+
+def test_eval_only_data_is_refused(tmp_path):
+    held_suite = write_suite(tmp_path / "heldout_world", {"w000": 5}, eval_only=True)
+    held_one = write_dataset(tmp_path / "heldout_sun", seed=6, eval_only=True)
+    ok = write_dataset(tmp_path / "ok", seed=7)
+    assert is_eval_only(held_suite) and is_eval_only(held_suite / "w000") and is_eval_only(held_one)
+    for root in (str(held_suite), [str(ok), str(held_one)]):
+        with pytest.raises(DataError, match="evaluation-only"):
+            training_roots(root)
+    # a member marked eval-only inside a suite that is not marked is still refused
+    mixed = write_suite(tmp_path / "mixed", {"a": 8, "b": 9})
+    manifest = json.loads((mixed / "b" / "manifest.json").read_text())
+    (mixed / "b" / "manifest.json").write_text(json.dumps({**manifest, "eval_only": True}))
+    with pytest.raises(DataError, match="evaluation-only"):
+        training_roots(str(mixed))
+
+
+def test_concat_pairs_stay_inside_their_world():
+    zones = [synthetic_zone("train", n_locations=12, square_px=32, seed=s) for s in (0, 1)]
+    ds = pair_dataset(zones, "v0", PairConfig(), (32, 32), seed=0, max_pairs=10)
+    assert isinstance(ds, ConcatPairDataset) and len(ds) == 10  # 5 pairs from each world
+    assert [len(p) for p in ds.parts] == [5, 5]
+    for k in range(len(ds)):
+        part, local = (0, k) if k < 5 else (1, k - 5)
+        q, _ = ds.parts[part].images(local)
+        np.testing.assert_array_equal(ds[k]["query"].numpy() > 0, q > 0)
+        assert int(ds[k]["index"]) == k
+    ds.set_epoch(1)
+    assert len(ds) == 10
+
+
+def test_train_cli_on_a_suite_and_a_list_and_refuses_held_out(tmp_path):
+    family = write_suite(tmp_path / "family", {"w000": 1, "w001": 2})
+    extra = write_dataset(tmp_path / "extra", seed=3)
+    held = write_suite(tmp_path / "heldout", {"w000": 4}, eval_only=True)
+    cfg = "configs/model/v0_tiny.yaml"
+
+    out = tmp_path / "run"
+    roots = f"data.root=[{family}, {extra}]"
+    proc = run_cli("train", "--config", cfg, "--out", str(out), "train.steps=2", roots, *SMALL)
+    assert proc.returncode == 0, proc.stderr
+    val = [json.loads(ln) for ln in (out / "metrics.jsonl").read_text().splitlines() if '"val"' in ln]
+    assert val and val[-1]["pairs"] == 16  # max_val_pairs split over the 3 worlds: 6 + 5 + 5
+    png = out / "curves.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    png.unlink()
+    proc = run_cli("curves", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert png.is_file() and Path(proc.stdout.strip()) == png
+
+    for root in (str(held), f"[{extra}, {held}]"):
+        err = one_line_error(
+            run_cli("train", "--config", cfg, "--out", str(tmp_path / "no"), f"data.root={root}", *SMALL)
+        )
+        assert "evaluation-only" in err and "heldout" in err
+    assert not (tmp_path / "no" / "last.pt").exists()
+
+    err = one_line_error(run_cli("curves", str(tmp_path / "missing_run")))
+    assert "missing_run" in err
