@@ -9,7 +9,7 @@ import numpy as np
 
 from planet_nn.data import shards
 from planet_nn.data.datasets import synthetic_zone
-from planet_nn.data.suite import SUITE_FORMAT, SUITE_NAME
+from planet_nn.data.roots import SUITE_FILE, SUITE_FORMAT
 from planet_nn.fileio import save_image_atomic
 
 
@@ -62,5 +62,5 @@ def write_suite(root: Path, members: dict[str, int], eval_only: bool = False, **
         "config_hash": "test",
         "worlds": [{"name": n, "seed": s} for n, s in members.items()],
     }
-    (root / SUITE_NAME).write_text(json.dumps(suite))
+    (root / SUITE_FILE).write_text(json.dumps(suite))
     return root

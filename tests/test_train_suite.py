@@ -12,22 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dataset_files import write_dataset, write_suite
+from test_train_cli import SMALL as TRAIN_SMALL
+from test_train_cli import one_line_error
 
 from planet_nn.data.datasets import ConcatPairDataset, pair_dataset, synthetic_zone
 from planet_nn.data.pairs import PairConfig
-from planet_nn.data.suite import is_eval_only, training_roots, world_params
+from planet_nn.data.roots import is_eval_only, training_roots, world_params
 from planet_nn.errors import DataError
 
 REPO = Path(__file__).resolve().parents[1]
-SMALL = [
-    "data.max_val_pairs=16",
-    "train.batch_size=8",
-    "train.val_every=2",
-    "train.ckpt_every=2",
-    "train.log_every=1",
-    "train.progress=false",
-    "train.threads=1",
-]
+SMALL = [a for a in TRAIN_SMALL if not a.startswith("data.synthetic")]  # real folders instead
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
@@ -39,13 +33,6 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
         env={**os.environ, "OMP_NUM_THREADS": "1"},
         timeout=300,
     )
-
-
-def one_line_error(proc: subprocess.CompletedProcess) -> str:
-    assert proc.returncode == 2, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    return lines[0]
 
 
 def test_roots_expand_suites_and_lists(tmp_path):

@@ -25,6 +25,9 @@ class ModelConfig:
     grey_to_rgb: bool = False  # v0: replicate the grey channel to 3 (ImageNet weights expect RGB)
     input_mean: float = 0.5  # images in [0, 1] are standardised as (x - mean) / std before the net
     input_std: float = 0.25  # see input_mean
+    # "fixed": (x - input_mean) / input_std; "image": each image to zero mean, unit std over
+    # its imaged (non-zero) pixels, unimaged pixels to 0, so exposure and contrast drop out
+    input_norm: Literal["fixed", "image"] = "fixed"
     shared_towers: bool = False  # one backbone for query and map (True) or one per side (False)
     pool_grid: int = 1  # final pooling: 1 = global average (thesis); g = g x g layout kept (D = C g^2)
     head_dim: int = 256  # hidden units of the head's first layer (thesis: 256)

@@ -52,12 +52,27 @@ class ViewStem(nn.Module):
         return self.proj(x)
 
 
+def standardise_per_image(x: torch.Tensor, eps: float = 1e-3) -> torch.Tensor:
+    """(B, C, H, W) in [0, 1] -> each image at zero mean and unit std over its non-zero pixels.
+
+    Exact zeros mean "not imaged" (the unseen square of a top-down image, a view's sky):
+    they are left out of the statistics and come out as 0, the mean. ``eps`` keeps a flat
+    image finite (added to the std, in [0, 1] units).
+    """
+    seen = (x > 0).to(x.dtype)
+    n = seen.sum(dim=(1, 2, 3), keepdim=True).clamp_min(1.0)
+    mean = (x * seen).sum(dim=(1, 2, 3), keepdim=True) / n
+    var = (((x - mean) * seen) ** 2).sum(dim=(1, 2, 3), keepdim=True) / n
+    return (x - mean) * seen / (var.sqrt() + eps)
+
+
 class Tower(nn.Module):
     """Standardise -> (grey to RGB | learned stem) -> ResNetV2 -> (B, D) pooled features."""
 
     def __init__(self, cfg: ModelConfig, use_stem: bool) -> None:
         super().__init__()
         self.mean, self.std = cfg.input_mean, cfg.input_std
+        self.per_image = cfg.input_norm == "image"
         self.grey_to_rgb = cfg.grey_to_rgb and not use_stem
         self.stem = (
             ViewStem(cfg.in_channels, cfg.stem_channels, cfg.stem_out_channels, cfg.stem_stride)
@@ -68,7 +83,7 @@ class Tower(nn.Module):
         self.num_features = self.backbone.num_features
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
-        x = (x - self.mean) / self.std
+        x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
         if self.grey_to_rgb:
             x = x.expand(-1, 3, -1, -1)
         if self.stem is not None:

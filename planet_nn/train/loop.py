@@ -34,7 +34,7 @@ from tqdm import tqdm
 import planet_nn
 from planet_nn.config import load_config, require, save_config, to_dict
 from planet_nn.data.datasets import make_loader, pair_dataset, set_loader_epoch, synthetic_zone
-from planet_nn.data.suite import training_roots
+from planet_nn.data.roots import training_roots
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError
 from planet_nn.models.weights import load_state_dict_checked

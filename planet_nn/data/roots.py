@@ -1,4 +1,4 @@
-"""Multi-world datasets (suites) and which dataset folders training may read.
+"""Which dataset folders a ``data.root`` names, and which of them training may read.
 
 A *suite* is a folder holding ``suite.json`` and one ordinary dataset folder per member
 (each with its own ``manifest.json``)::
@@ -22,13 +22,13 @@ from typing import Any
 
 from planet_nn.errors import DataError
 
-SUITE_NAME = "suite.json"
+SUITE_FILE = "suite.json"
 SUITE_FORMAT = "planet_nn.suite/1"
 
 
 def read_suite(root: str | Path) -> dict[str, Any] | None:
     """The parsed ``suite.json`` of ``root``, or None when ``root`` is not a suite."""
-    path = Path(root) / SUITE_NAME
+    path = Path(root) / SUITE_FILE
     if not path.is_file():
         return None
     try:
