@@ -8,11 +8,15 @@
 4. localise it with the rover runtime (``planet_nn.runtime``: onnxruntime + numpy only)
    and the ONNX model shipped in ``models/``: the top N places on the map;
 5. print how far each of the top N is from the truth and draw them on the map.
+
+``--world-seed``, ``--crater-density`` and the sun options put the rover on a world (and
+under a light) of the user's choosing; they are checked before any rendering starts.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -41,31 +45,100 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step-m", type=float, default=5.0, help="candidate spacing on the map, metres")
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
+    world = parser.add_argument_group("world and light (default: the data config's own)")
+    world.add_argument("--world-seed", type=int, default=None, help="seed of another procedural world")
+    world.add_argument(
+        "--crater-density", type=float, default=None, help="crater density as a multiple of the config's K"
+    )
+    world.add_argument(
+        "--sun-elevation", type=float, default=None, help="the rover's sun elevation, degrees in (0, 90]"
+    )
+    world.add_argument(
+        "--sun-azimuth",
+        type=float,
+        default=None,
+        help="the rover's sun azimuth, degrees from north",
+    )
+    world.add_argument(
+        "--orbital-sun-elevation", type=float, default=None, help="the orbital image's sun elevation, degrees"
+    )
+    world.add_argument(
+        "--orbital-sun-azimuth", type=float, default=None, help="the orbital image's sun azimuth, degrees"
+    )
+
+
+def world_overrides(args: argparse.Namespace, base_k: float) -> list[str]:
+    """World-config overrides for the demo's world options; InputError on a value out of range."""
+    over = []
+    if args.world_seed is not None:
+        if args.world_seed < 0:
+            raise InputError(f"--world-seed must be >= 0, got {args.world_seed}")
+        over.append(f"seed={args.world_seed}")
+    if args.crater_density is not None:
+        if not 0 < args.crater_density <= 10:
+            raise InputError(
+                f"--crater-density must be in (0, 10] (x the config's K), got {args.crater_density}"
+            )
+        over.append(f"craters.K={base_k * args.crater_density!r}")
+    for name in ("sun_elevation", "orbital_sun_elevation"):
+        v = getattr(args, name)
+        if v is not None and not 0 < v <= 90:
+            raise InputError(f"--{name.replace('_', '-')} must be in (0, 90] degrees, got {v}")
+    for name in ("sun_azimuth", "orbital_sun_azimuth"):
+        v = getattr(args, name)
+        if v is not None and not math.isfinite(v):
+            raise InputError(f"--{name.replace('_', '-')} must be a finite angle in degrees, got {v}")
+    if args.orbital_sun_elevation is not None:
+        over.append(f"sun.elevation_deg={args.orbital_sun_elevation!r}")
+    if args.orbital_sun_azimuth is not None:
+        over.append(f"sun.azimuth_deg={args.orbital_sun_azimuth % 360.0!r}")
+    return over
+
+
+def rover_sun(args: argparse.Namespace, orbital_sun):
+    """The rover's sun: the orbital one unless --sun-elevation / --sun-azimuth say otherwise."""
+    sun = orbital_sun
+    if args.sun_elevation is not None:
+        sun = dataclasses.replace(sun, elevation_deg=float(args.sun_elevation))
+    if args.sun_azimuth is not None:
+        sun = dataclasses.replace(sun, azimuth_deg=float(args.sun_azimuth) % 360.0)
+    return sun
 
 
 def run(args: argparse.Namespace) -> int:
+    from planet_nn.config import load_config
+    from planet_nn.data.config import DataConfig, resolve_path
+    from planet_nn.world.config import WorldConfig
+
+    model = Path(args.model)
+    if not (model / "query_tower.onnx").is_file():
+        raise InputError(f"{model} holds no exported model (query_tower.onnx); run planet-nn export first")
+    cfg = load_config(DataConfig, args.config)
+    base = load_config(WorldConfig, resolve_path(cfg.world, "world config"), cfg.world_overrides)
+    extra = world_overrides(args, base.craters.K)  # every option checked before the slow imports
+    cfg = dataclasses.replace(cfg, world_overrides=[*cfg.world_overrides, *extra])
+
     import torch
 
-    from planet_nn.config import load_config
-    from planet_nn.data.config import DataConfig
     from planet_nn.data.generate import LunaPipeline
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise
 
-    model = Path(args.model)
-    if not (model / "query_tower.onnx").is_file():
-        raise InputError(f"{model} holds no exported model (query_tower.onnx); run planet-nn export first")
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()
 
-    pipe = LunaPipeline(load_config(DataConfig, args.config))
+    pipe = LunaPipeline(cfg)
+    sun = rover_sun(args, pipe.world_cfg.sun)
     pipe.check_zones([args.zone])
     zone = pipe.world.zones[args.zone]
+    o = pipe.world_cfg.sun
     print(
-        f"[1/4] world {pipe.world_path.name}: {pipe.world_cfg.size_m:g} m square, "
-        f"{args.zone} zone {zone.size_m:g} m"
+        f"[1/4] world {pipe.world_path.name} (seed {pipe.world_cfg.seed}, craters K "
+        f"{pipe.world_cfg.craters.K:.3g}): {pipe.world_cfg.size_m:g} m square, {args.zone} zone "
+        f"{zone.size_m:g} m; orbital sun {o.elevation_deg:g}/{o.azimuth_deg:g} deg, rover sun "
+        f"{sun.elevation_deg:g}/{sun.azimuth_deg:g} deg (elevation/azimuth)"
     )
 
     geo = pipe.orbital_geo(args.zone)
@@ -78,8 +151,8 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     (x, y), yaw = zone.sample_positions(1, rng, pipe.cfg.location_margin_m)[0], 0.0
     x, y = float(x), float(y)
-    terrain = prepare_terrain(pipe.world.rover_terrain(x, y), pipe.world_cfg.sun, pipe.render_api.rover_cfg)
-    views, topdown, _ = pipe.render_api.rover(terrain, x, y, yaw, args.seed, pipe.world_cfg.sun)
+    terrain = prepare_terrain(pipe.world.rover_terrain(x, y), sun, pipe.render_api.rover_cfg)
+    views, topdown, _ = pipe.render_api.rover(terrain, x, y, yaw, args.seed, sun)
     for name, view in zip(("front", "right", "rear", "left"), views, strict=True):
         save_image_atomic(out / f"view_{name}.png", view)
     query_path = save_image_atomic(out / "query_topdown.png", topdown)

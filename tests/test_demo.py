@@ -9,6 +9,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "models" / "v0_tiny"
@@ -57,3 +58,33 @@ def test_demo_without_a_model_is_one_line_exit_2(tmp_path):
     assert proc.returncode == 2
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and "planet-nn export" in lines[0]
+
+
+def test_demo_world_and_sun_options_are_checked_before_any_work(tmp_path):
+    for bad, words in (
+        (["--sun-elevation", "0"], "--sun-elevation"),
+        (["--orbital-sun-elevation", "95"], "--orbital-sun-elevation"),
+        (["--crater-density", "-1"], "--crater-density"),
+        (["--world-seed", "-3"], "--world-seed"),
+        (["--sun-azimuth", "nan"], "--sun-azimuth"),
+    ):
+        out = tmp_path / "out"
+        proc = run_cli("demo", "--out", str(out), *bad)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert proc.returncode == 2 and len(lines) == 1 and words in lines[0], proc.stderr
+        assert not out.exists()  # nothing rendered, nothing written
+
+
+@pytest.mark.slow
+def test_demo_on_a_world_and_sun_of_the_users_choosing(tmp_path):
+    args = ["--world-seed", "7", "--crater-density", "2", "--sun-elevation", "20", "--sun-azimuth", "200"]
+    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", *args)
+    assert proc.returncode == 0, proc.stderr
+    assert "seed 7" in proc.stdout and "rover sun 20/200 deg" in proc.stdout
+    default = run_cli("demo", "--out", str(tmp_path / "default"), "--top", "3")
+    assert default.returncode == 0, default.stderr
+    # another world and another light: other pixels in the rover's views and on the map
+    for name in ("view_front.png", "orbital_test.png"):
+        a = cv2.imread(str(tmp_path / name), cv2.IMREAD_UNCHANGED)
+        b = cv2.imread(str(tmp_path / "default" / name), cv2.IMREAD_UNCHANGED)
+        assert a.shape == b.shape and np.abs(a.astype(int) - b.astype(int)).mean() > 5, name
