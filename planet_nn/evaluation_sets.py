@@ -1,0 +1,266 @@
+"""One table over several evaluation sets: the in-distribution zone and every held-out set.
+
+``python evaluate.py --config configs/search/eval_heldout_tiny.yaml --onnx MODEL`` runs the
+Best-N protocol of :mod:`planet_nn.evaluation` (the ``base`` config's grid, search, methods
+and distances, the whole test zone as the region) on each set of ``sets``. A set is a
+dataset folder or a suite of worlds (its members' queries are pooled); evaluation-only data
+is welcome here, it is what it is for. Writes::
+
+    OUT/config.yaml            the resolved EvalSetsConfig
+    OUT/results.json           per set and method: the pooled summary (planet_nn.metrics),
+                               Best N as % of candidates, the targets, the sun slice
+    OUT/table.md               the two tables below, in Markdown
+    OUT/<set>/<member>/        each member's own evaluation folder (results, figures)
+
+Table 1, one row per set and method: Best N @ 5 m and @ 10 m (mean rank, and as % of the
+candidates), R@1 within 5 m, median top-1 error, and for the model whether it meets the
+held-out targets (R@1 at least ``target_recall_ratio`` x the in-distribution set's, Best N @
+10 m at most ``target_best_n_10m_pct`` % of candidates, better than NCC and random).
+Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.config import load_config, read_yaml, require, save_config, to_dict
+from planet_nn.fileio import write_bytes_atomic, write_json_atomic
+
+
+@dataclasses.dataclass
+class EvalSetConfig:
+    """One row group of the table: a dataset folder or suite, and its zone."""
+
+    name: str = "in-distribution"  # row label (the first set is the in-distribution reference)
+    dataset: str = "DATA"  # dataset folder or suite folder
+    zone: str = "test"  # zone of each member to evaluate on
+
+    def __post_init__(self) -> None:
+        require(bool(self.name.strip()), "sets[].name must not be empty")
+
+
+@dataclasses.dataclass
+class EvalSetsConfig:
+    """``evaluate.py`` over several sets (a config with ``sets:``)."""
+
+    base: str = "configs/search/eval_tiny.yaml"  # EvalConfig YAML: grid, search, methods, distances
+    base_overrides: list[str] = dataclasses.field(default_factory=list)  # key=value for the base config
+    out: str = "runs/eval_sets"  # output folder
+    num_queries: int = 200  # test locations per set (split evenly over a suite's members)
+    sets: list[EvalSetConfig] = dataclasses.field(default_factory=list)  # first = in-distribution
+    sun_bins_deg: list[float] = dataclasses.field(default_factory=lambda: [10.0, 20.0, 40.0, 60.0])
+    target_recall_ratio: float = 0.8  # held-out R@1 5 m >= this x the in-distribution R@1
+    target_best_n_10m_pct: float = 2.5  # held-out Best N @ 10 m <= this % of the candidates
+
+    def __post_init__(self) -> None:
+        require(len(self.sets) >= 1, "sets must list at least one evaluation set (dataset + name)")
+        names = [s.name for s in self.sets]
+        require(len(set(names)) == len(names), f"sets[].name must be unique, got {names}")
+        require(self.num_queries >= 1, "num_queries must be >= 1")
+        b = self.sun_bins_deg
+        require(len(b) >= 2 and all(np.diff(b) > 0), "sun_bins_deg must be increasing edges")
+
+
+def is_sets_config(path: str) -> bool:
+    """True when the YAML at ``path`` is an EvalSetsConfig (it has ``sets:``)."""
+    return "sets" in read_yaml(path)
+
+
+def slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "set"
+
+
+# ----------------------------------------------------------------------------- data
+
+
+def location_sun_deg(root: str | Path, zone: str) -> dict[int, float]:
+    """Location id -> the rover's sun elevation (degrees) from the shards' ``sun_rad``."""
+    from planet_nn.data import shards
+
+    out: dict[int, float] = {}
+    for e in shards.zone_entries(shards.read_manifests(root), zone):
+        a = shards.read_shard(Path(root) / e["path"])
+        if "sun_rad" in a:
+            out.update(zip(a["index"].tolist(), np.degrees(a["sun_rad"][:, 0]).tolist(), strict=True))
+    return out
+
+
+def _member_config(base: Any, s: EvalSetConfig, member: Path, n_queries: int, out: Path):
+    """The base EvalConfig aimed at one member's zone, the whole zone as the one region."""
+    from planet_nn.search.config import RegionConfig
+
+    return dataclasses.replace(
+        base,
+        dataset=str(member),
+        zone=s.zone,
+        out=str(out),
+        regions=[RegionConfig(name="zone", size_m=None, num_queries=n_queries)],
+        index_dir=None,
+    )
+
+
+# ----------------------------------------------------------------------------- protocol
+
+
+def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True) -> dict:
+    """Evaluate every set, pool each suite's members, write and print the tables."""
+    from planet_nn.data.roots import expand_root
+    from planet_nn.evaluation import evaluate
+    from planet_nn.search.config import EvalConfig
+
+    base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
+    distances = [float(d) for d in base.distances_m]
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, out / "config.yaml")
+    pooled: dict[str, dict[str, Any]] = {}
+    for s in cfg.sets:
+        members = expand_root(s.dataset)
+        k = len(members)
+        shares = [cfg.num_queries // k + (i < cfg.num_queries % k) for i in range(k)]
+        per_method: dict[str, dict[str, list]] = {}
+        sun: list[float] = []
+        for member, n in zip(members, shares, strict=True):
+            if n == 0:
+                continue
+            mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
+            region = evaluate(mcfg, scorer=scorer, progress=progress)["regions"]["zone"]
+            if "per_query" not in region:
+                raise DataError(
+                    "the evaluation did not return per-query results; update planet_nn.evaluation"
+                )
+            suns = location_sun_deg(member, s.zone)
+            sun += [suns.get(int(i), float("nan")) for i in region["query_ids"]]
+            for method, pq in region["per_query"].items():
+                d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
+                best = np.asarray(pq["best_n"], np.float64)
+                d["best_n"].append(best)
+                d["frac"].append(best / region["n_candidates"])
+                d["err"].append(np.asarray(pq["top1_error_m"], np.float64))
+        pooled[s.name] = {
+            "dataset": s.dataset,
+            "members": [m.name for m in members],
+            "methods": {
+                m: _pool(*(np.concatenate(v[k]) for k in ("best_n", "frac", "err")), distances)
+                for m, v in per_method.items()
+            },
+            "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
+        }
+    results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
+    write_json_atomic(out / "results.json", results)
+    text = format_tables(results)
+    write_bytes_atomic(out / "table.md", (text + "\n").encode())
+    print(text)
+    print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
+    return results
+
+
+def _pool(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances: list[float]) -> dict[str, Any]:
+    """Summary of pooled per-query Best N (Q, D), Best N / candidates (Q, D), top-1 errors (Q,)."""
+    from planet_nn.metrics import recall_at
+
+    d5, d10 = distances.index(5.0), distances.index(10.0)
+    with np.errstate(invalid="ignore"):
+        return {
+            "n_queries": int(len(best)),
+            "best_n_5m": float(np.nanmean(best[:, d5])) if len(best) else None,
+            "best_n_10m": float(np.nanmean(best[:, d10])) if len(best) else None,
+            "best_n_5m_pct": float(100 * np.nanmean(frac[:, d5])) if len(best) else None,
+            "best_n_10m_pct": float(100 * np.nanmean(frac[:, d10])) if len(best) else None,
+            "recall@1_5m": recall_at(best[:, d5], 1) if len(best) else None,
+            "recall@5_5m": recall_at(best[:, d5], 5) if len(best) else None,
+            "top1_error_median_m": float(np.median(err)) if len(err) else None,
+        }
+
+
+def _sun_slice(model: dict | None, sun_deg: np.ndarray, edges: list[float], distances: list[float]) -> list:
+    if model is None:
+        return []
+    best, frac, err = (np.concatenate(model[k]) for k in ("best_n", "frac", "err"))
+    rows = []
+    for lo, hi in zip(edges, edges[1:], strict=False):
+        sel = (sun_deg >= lo) & (sun_deg < hi)
+        rows.append({"sun_elevation_deg": [lo, hi], **_pool(best[sel], frac[sel], err[sel], distances)})
+    return rows
+
+
+def _targets(cfg: EvalSetsConfig, pooled: dict) -> dict[str, dict[str, Any]]:
+    """Per held-out set: does the model meet the issue's targets? (None without a model row)."""
+    names = list(pooled)
+    ref = pooled[names[0]]["methods"].get("model")
+    out = {}
+    for name in names[1:]:
+        methods = pooled[name]["methods"]
+        m = methods.get("model")
+        if m is None or ref is None:
+            continue
+        ratio = m["recall@1_5m"] / ref["recall@1_5m"] if ref["recall@1_5m"] else None
+        beats = {
+            b: m["best_n_10m"] < methods[b]["best_n_10m"] and m["recall@1_5m"] >= methods[b]["recall@1_5m"]
+            for b in ("ncc", "random")
+            if b in methods
+        }
+        checks = {
+            "recall_ratio": ratio,
+            "recall_ok": ratio is not None and ratio >= cfg.target_recall_ratio,
+            "best_n_10m_ok": m["best_n_10m_pct"] <= cfg.target_best_n_10m_pct,
+            "beats": beats,
+        }
+        checks["all_ok"] = checks["recall_ok"] and checks["best_n_10m_ok"] and all(beats.values())
+        out[name] = checks
+    return out
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def _num(v: Any, fmt: str) -> str:
+    return format(v, fmt) if v is not None and np.isfinite(v) else "-"
+
+
+def format_tables(results: dict) -> str:
+    """The set x method table, then the model's sun-elevation slice, in Markdown."""
+    lines = [
+        "| set | method | queries | Best N @5 m | Best N @10 m | @5 m % cand. | @10 m % cand. "
+        "| R@1 5 m | median top-1 error | targets |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    targets = results.get("targets", {})
+    for name, s in results["sets"].items():
+        for method, m in s["methods"].items():
+            t = targets.get(name) if method == "model" else None
+            verdict = "" if t is None else ("met" if t["all_ok"] else "missed: " + _misses(t))
+            lines.append(
+                f"| {name} | {method} | {m['n_queries']} | {_num(m['best_n_5m'], '.1f')} | "
+                f"{_num(m['best_n_10m'], '.1f')} | {_num(m['best_n_5m_pct'], '.1f')} | "
+                f"{_num(m['best_n_10m_pct'], '.1f')} | {_num(m['recall@1_5m'], '.2f')} | "
+                f"{_num(m['top1_error_median_m'], '.1f')} m | {verdict} |"
+            )
+    lines += [
+        "",
+        "| set | rover sun elevation | queries | R@1 5 m | Best N @10 m % cand. | median top-1 error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, s in results["sets"].items():
+        for row in s["sun_slice"]:
+            lo, hi = row["sun_elevation_deg"]
+            lines.append(
+                f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
+                f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
+            )
+    return "\n".join(lines)
+
+
+def _misses(t: dict) -> str:
+    miss = []
+    if not t["recall_ok"]:
+        miss.append(f"R@1 ratio {_num(t['recall_ratio'], '.2f')}")
+    if not t["best_n_10m_ok"]:
+        miss.append("Best N @10 m %")
+    miss += [f"vs {b}" for b, ok in t["beats"].items() if not ok]
+    return ", ".join(miss)
