@@ -130,10 +130,6 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
                 continue
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
             region = evaluate(mcfg, scorer=scorer, progress=progress)["regions"]["zone"]
-            if "per_query" not in region:
-                raise DataError(
-                    "the evaluation did not return per-query results; update planet_nn.evaluation"
-                )
             suns = location_sun_deg(member, s.zone)
             sun += [suns.get(int(i), float("nan")) for i in region["query_ids"]]
             for method, pq in region["per_query"].items():
