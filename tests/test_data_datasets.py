@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 
-from planet_nn.data.augment import AugmentConfig, photometric
+from planet_nn.data.augment import AugmentConfig, dihedral, photometric
 from planet_nn.data.datasets import PairDataset, ShardSampler, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.pairs import PairConfig, orbital_square
 
@@ -145,3 +147,22 @@ class TestSampler:
         for _ in loader:
             pass
         assert torch.equal(before, torch.get_rng_state())
+
+
+def test_paired_dihedral_turns_both_sides_of_a_pair_alike():
+    zone = synthetic_zone("train", n_locations=16, square_px=32, seed=3)
+    plain = AugmentConfig(brightness=0, contrast=0, gamma=0, blur_probability=0, noise_std=0)
+    turned = dataclasses.replace(plain, paired_dihedral=True)
+    a = PairDataset(zone, "v0", PairConfig(), (32, 32), seed=0, augment=plain)
+    b = PairDataset(zone, "v0", PairConfig(), (32, 32), seed=0, augment=turned)
+    seen = set()
+    for k in range(len(a)):
+        ra, rb = a[k], b[k]
+        turns = [t for t in range(8) if torch.equal(dihedral(ra["query"], t), rb["query"])]
+        assert turns and torch.equal(dihedral(ra["map"], turns[0]), rb["map"]), k
+        seen.add(turns[0])
+    assert len(seen) >= 4  # the 8 symmetries are drawn, not one
+    # the group: 4 quarter turns are the identity, a mirror twice is the identity
+    x = torch.arange(9.0).reshape(1, 3, 3)
+    assert torch.equal(dihedral(dihedral(x, 1), 3), x) and torch.equal(dihedral(dihedral(x, 4), 4), x)
+    assert len({tuple(dihedral(x, t).flatten().tolist()) for t in range(8)}) == 8

@@ -1,7 +1,11 @@
 """Photometric augmentation with kornia: brightness, contrast, gamma, blur, noise.
 
-No geometric augmentation: the rover's heading is known and the maps are north up, so a
-rotation or flip would teach the network an invariance it must not have. Every parameter is
+Geometry: the rover's heading is known and the maps are north up, so rotating or flipping one
+side alone would teach the network an invariance it must not have. ``paired_dihedral``
+instead turns *both* sides of a v0 pair by the same one of the 8 rotations / mirrorings of
+the square: the pair stays a true pair, and the light in it now comes from another
+azimuth, so a model trained under suns from the east also sees them from the west (the
+rover rig's 4 views are symmetric under quarter turns). Every parameter is
 drawn from a ``torch.Generator`` the caller seeds (the dataset seeds one per sample from
 ``(seed, epoch, index, side)``), so an augmented sample is the same bytes in any worker.
 Pixels that are exactly 0 (the unseen square of a top-down image, the black sky of a view)
@@ -30,6 +34,7 @@ class AugmentConfig:
     blur_sigma_px: float = 1.0  # blur sigma drawn from [0.3, this], pixels
     noise_std: float = 0.02  # Gaussian noise std drawn from [0, this]
     map_side: bool = True  # also augment the map-side image (independently of the query)
+    paired_dihedral: bool = False  # v0: turn/mirror query and map together (8 ways): sun azimuth variety
 
     def __post_init__(self) -> None:
         require(0 <= self.brightness <= 1, "data.augment.brightness must be in [0, 1]")
@@ -60,3 +65,15 @@ def photometric(image: torch.Tensor, cfg: AugmentConfig, g: torch.Generator) -> 
         x = x + std * torch.randn(x.shape, generator=g)
     out = x[0].clamp(0, 1)
     return out.masked_fill(black, 0.0)
+
+
+def dihedral(image: torch.Tensor, k: int) -> torch.Tensor:
+    """(C, H, W) square image under the ``k``-th (0-7) element of the square's symmetry group:
+    ``k % 4`` quarter turns counter-clockwise, then a left-right mirror when ``k >= 4``."""
+    out = torch.rot90(image, k % 4, dims=(-2, -1))
+    return out.flip(-1) if k >= 4 else out
+
+
+def draw_dihedral(g: torch.Generator) -> int:
+    """One of the 8 symmetries, uniformly."""
+    return int(torch.randint(0, 8, (), generator=g))

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from planet_nn.data.augment import AugmentConfig, photometric
+from planet_nn.data.augment import AugmentConfig, dihedral, draw_dihedral, photometric
 from planet_nn.data.pairs import PairConfig, PairTable, orbital_square, sample_pairs
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.geometry.mapgeo import MapGeo
@@ -112,6 +112,9 @@ class PairDataset(Dataset):
             query = photometric(query, self.augment, sample_generator(self.seed, self.epoch, k, 0))
             if self.augment.map_side:
                 cand = photometric(cand, self.augment, sample_generator(self.seed, self.epoch, k, 1))
+            if self.augment.paired_dihedral and self.mode == "v0":
+                turn = draw_dihedral(sample_generator(self.seed, self.epoch, k, 2))
+                query, cand = dihedral(query, turn), dihedral(cand, turn)
         return {
             "query": query,
             "map": cand,

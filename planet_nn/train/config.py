@@ -99,6 +99,10 @@ class RunConfig:
     data: TrainDataConfig = dataclasses.field(default_factory=TrainDataConfig)  # the pairs
 
     def __post_init__(self) -> None:
+        require(
+            not (self.data.augment.paired_dihedral and self.mode == "v1"),
+            "data.augment.paired_dihedral turns top-down squares (v0); v1 pairs are perspective views",
+        )
         want = 1 if self.mode == "v0" else 4
         require(
             self.model.in_channels == want,
