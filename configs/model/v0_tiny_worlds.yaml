@@ -1,0 +1,54 @@
+# v0 MatchNet, tiny, for worlds it has never seen (issue 10): trained on many procedural
+# worlds and suns, with the pair turned as a whole and photometric noise on both sides.
+# python train.py --config configs/model/v0_tiny_worlds.yaml --out runs/v0_tiny_worlds
+# Ablation and held-out results: README "Measured" and models/v0_tiny_worlds/model_card.md.
+seed: 0
+model:
+  name: matchnet
+  depth: 18
+  width: 0.25
+  in_channels: 1
+  input_hw: [64, 64]         # 50 m square at 0.78 m/px
+  head_dim: 64
+  pool_grid: 2               # 2 x 2 layout of the final features
+  objective: contrastive     # InfoNCE over in-batch negatives
+  input_norm: image          # each image to zero mean, unit std: exposure and albedo level drop out
+train:
+  steps: 4000
+  batch_size: 32
+  lr: 2.0e-3
+  min_lr: 1.0e-5
+  warmup_steps: 200
+  weight_decay: 0.05
+  grad_clip: 1.0
+  amp: none
+  channels_last: false
+  device: cpu
+  threads: 1                 # measured on the shared 2 cores: 0.18 s per step with 1 thread, 0.8-6 s with 2
+  val_every: 250
+  val_batch_size: 64
+  ckpt_every: 250
+  log_every: 10
+  best_metric: auc
+data:
+  root:                      # training family only; the heldout_* sets are refused (eval_only)
+    - data/luna_tiny         # configs/data/luna_tiny.yaml: the thesis world, sun 30 deg from the east
+    - data/luna_worlds_tiny  # configs/data/luna_worlds_tiny.yaml: 8 worlds, suns 25-60 deg from 45-135 deg
+  train_zone: train
+  val_zone: val
+  max_val_pairs: 400         # split evenly over the worlds
+  pairs:
+    positive_fraction: 0.5
+    near_fraction: 0.0
+    lookalike_fraction: 0.0
+    pairs_per_location: 1
+  augment:
+    enabled: true
+    brightness: 0.2
+    contrast: 0.4
+    gamma: 0.4
+    blur_probability: 0.5
+    blur_sigma_px: 1.5
+    noise_std: 0.04
+    map_side: true
+    paired_dihedral: true    # query and map turned / mirrored together: light from every azimuth
