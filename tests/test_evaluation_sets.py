@@ -1,0 +1,69 @@
+"""The held-out table: pooling, targets and the sun slice (pure parts), and the end-to-end run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planet_nn.errors import ConfigError
+from planet_nn.evaluation_sets import (
+    EvalSetConfig,
+    EvalSetsConfig,
+    _pool,
+    _sun_slice,
+    _targets,
+    format_tables,
+)
+
+D = [0.0, 5.0, 10.0]
+
+
+def _summary(best_5, best_10, n_cand=100, err=3.0):
+    best = np.stack([np.zeros(len(best_5)), best_5, best_10], 1).astype(float)
+    return _pool(best, best / n_cand, np.full(len(best_5), err), D)
+
+
+def test_pool_reports_ranks_percent_recall_and_median():
+    s = _summary(np.array([1.0, 1.0, 3.0, np.nan]), np.array([1.0, 1.0, 2.0, 4.0]), n_cand=200)
+    assert s["n_queries"] == 4 and s["best_n_5m"] == pytest.approx(5 / 3)
+    assert s["best_n_10m_pct"] == pytest.approx(100 * 2 / 200)
+    assert s["recall@1_5m"] == 0.5 and s["top1_error_median_m"] == 3.0
+
+
+def test_targets_compare_each_held_out_set_with_the_first():
+    cfg = EvalSetsConfig(sets=[EvalSetConfig("in"), EvalSetConfig("out_a"), EvalSetConfig("out_b")])
+    ones = np.ones(10)
+    pooled = {
+        "in": {"methods": {"model": _summary(ones, ones)}},
+        # R@1 0.9 of in-distribution, Best N @10 m 2% of 100, beats random: met
+        "out_a": {
+            "methods": {
+                "model": _summary(np.r_[np.ones(9), 5.0], 2 * ones),
+                "random": _summary(50 * ones, 20 * ones),
+            }
+        },
+        # R@1 half of in-distribution and Best N @10 m 5%: missed
+        "out_b": {"methods": {"model": _summary(np.r_[np.ones(5), 9 * np.ones(5)], 5 * ones)}},
+    }
+    t = _targets(cfg, pooled)
+    assert t["out_a"]["all_ok"] and t["out_a"]["beats"] == {"random": True}
+    assert not t["out_b"]["all_ok"] and t["out_b"]["recall_ratio"] == pytest.approx(0.5)
+    text = format_tables({"sets": {k: {**v, "sun_slice": []} for k, v in pooled.items()}, "targets": t})
+    assert "| out_a | model | 10 |" in text and "met" in text and "missed: R@1 ratio 0.50" in text
+
+
+def test_sun_slice_bins_by_elevation():
+    best = np.stack([np.zeros(4), [1.0, 1.0, 1.0, 9.0], [1.0, 1.0, 1.0, 9.0]], 1)
+    model = {"best_n": [best], "frac": [best / 10], "err": [np.array([1.0, 2.0, 3.0, 40.0])]}
+    rows = _sun_slice(model, np.array([12.0, 15.0, 30.0, 50.0]), [10.0, 20.0, 40.0, 60.0], D)
+    assert [r["n_queries"] for r in rows] == [2, 1, 1]
+    assert [r["recall@1_5m"] for r in rows] == [1.0, 1.0, 0.0]
+
+
+def test_config_checks():
+    with pytest.raises(ConfigError):
+        EvalSetsConfig(sets=[])
+    with pytest.raises(ConfigError):
+        EvalSetsConfig(sets=[EvalSetConfig("a"), EvalSetConfig("a")])
+    with pytest.raises(ConfigError):
+        EvalSetsConfig(sets=[EvalSetConfig("a")], sun_bins_deg=[20.0, 10.0])
