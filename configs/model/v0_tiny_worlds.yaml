@@ -36,12 +36,13 @@ data:
     - data/luna_worlds_tiny  # configs/data/luna_worlds_tiny.yaml: 8 worlds, suns 25-60 deg from 45-135 deg
   train_zone: train
   val_zone: val
-  max_val_pairs: 400         # split evenly over the worlds
+  max_val_pairs: 1024        # split evenly over the worlds
+  val_pairs_per_location: 8  # the family's val zones are small (8 locations per world): more negatives each
   pairs:
     positive_fraction: 0.5
     near_fraction: 0.0
     lookalike_fraction: 0.0
-    pairs_per_location: 1
+    pairs_per_location: 4      # an epoch draws 4 pairs per location (new negatives each time)
   augment:
     enabled: true
     brightness: 0.2

@@ -73,6 +73,7 @@ class TrainDataConfig:
     verify: bool = True  # check every shard's sha256 when loading
     max_train_pairs: int | None = None  # use only the first N pairs of each epoch (null = all)
     max_val_pairs: int | None = 1024  # validate on the first N pairs of the fixed val table (null = all)
+    val_pairs_per_location: int | None = None  # pairs per val location (null = pairs.pairs_per_location)
     num_workers: int = 0  # DataLoader worker processes per rank
     pairs: PairConfig = dataclasses.field(default_factory=PairConfig)  # pair sampling
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
@@ -87,6 +88,10 @@ class TrainDataConfig:
         )
         require(self.max_val_pairs is None or self.max_val_pairs >= 1, "data.max_val_pairs must be >= 1")
         require(self.synthetic_locations >= 2, "data.synthetic_locations must be >= 2")
+        require(
+            self.val_pairs_per_location is None or self.val_pairs_per_location >= 1,
+            "data.val_pairs_per_location must be >= 1 (or null)",
+        )
 
 
 @dataclasses.dataclass

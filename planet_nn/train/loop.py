@@ -250,7 +250,11 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         augment=cfg.data.augment,
         max_pairs=cfg.data.max_train_pairs,
     )
-    val_pairs = dataclasses.replace(cfg.data.pairs, fixed=True)
+    val_pairs = dataclasses.replace(
+        cfg.data.pairs,
+        fixed=True,
+        pairs_per_location=cfg.data.val_pairs_per_location or cfg.data.pairs.pairs_per_location,
+    )
     val_ds = pair_dataset(
         val_zones, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs
     )
