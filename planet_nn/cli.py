@@ -1,4 +1,4 @@
-"""``planet-nn`` command line: world | generate | train | evaluate | export | localise | demo.
+"""``planet-nn`` command line: world | generate | train | evaluate | export | validate | localise | demo.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
     "evaluate": ("planet_nn.evaluation", "Best-N evaluation of a model against baselines"),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
+    "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),
     "demo": ("planet_nn.demo", "from nothing to a localised rover with the shipped model"),
 }

@@ -41,30 +41,22 @@ def generate(out, *extra, timeout=300):
     return subprocess.run([*cmd, *extra], capture_output=True, text=True, timeout=timeout, env=env, cwd=REPO)
 
 
-def assert_one_line_error(proc, *words):
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-
-
 # ----------------------------------------------------------------------------- bad input
 
 
 @pytest.mark.parametrize("part, word", [("0/0", "at least 1"), ("2/2", "K must be in 0..1"), ("a/b", "K/N")])
-def test_bad_shard_spec(tmp_path, part, word):
-    assert_one_line_error(generate(tmp_path / "d", "--shard", part), word)
+def test_bad_shard_spec(tmp_path, part, word, one_line_error):
+    one_line_error(generate(tmp_path / "d", "--shard", part), word)
     assert not (tmp_path / "d").exists()
 
 
-def test_zone_that_does_not_exist(tmp_path):
-    assert_one_line_error(generate(tmp_path / "d", "--zone", "moon"), "zone 'moon'")
-    assert_one_line_error(generate(tmp_path / "e", "zones={moon: 3}"), "zone 'moon' does not exist")
+def test_zone_that_does_not_exist(tmp_path, one_line_error):
+    one_line_error(generate(tmp_path / "d", "--zone", "moon"), "zone 'moon'")
+    one_line_error(generate(tmp_path / "e", "zones={moon: 3}"), "zone 'moon' does not exist")
 
 
-def test_bad_override_names_the_key(tmp_path):
-    assert_one_line_error(generate(tmp_path / "d", "shard_sise=3"), "shard_size")
+def test_bad_override_names_the_key(tmp_path, one_line_error):
+    one_line_error(generate(tmp_path / "d", "shard_sise=3"), "shard_size")
 
 
 # ----------------------------------------------------------------------------- datasets
@@ -164,8 +156,8 @@ def test_zones_never_leak(clean):
         assert (xy[:, 1] >= y0 + margin).all() and (xy[:, 1] <= y1 - margin).all()
 
 
-def test_another_config_is_refused(clean):
-    assert_one_line_error(generate(clean, *SMALL, "seed=5"), "another configuration")
+def test_another_config_is_refused(clean, one_line_error):
+    one_line_error(generate(clean, *SMALL, "seed=5"), "another configuration")
 
 
 def test_resume_after_sigkill(clean, tmp_path):

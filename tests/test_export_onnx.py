@@ -61,20 +61,13 @@ def test_runtime_scorer_ranks_like_the_plain_forward(tmp_path):
     assert list(np.argsort(-got)) == list(np.argsort(-plain.numpy()))
 
 
-def write_checkpoint(path, model, step=3):
-    config = {"seed": 0, "model": to_dict(model.cfg), "train": {}, "data": {"root": "data/luna_tiny"}}
-    best = {"metric": "auc", "value": 0.75, "step": step}
-    state = {"config": config, "model": model.state_dict(), "step": step, "best": best, "val": {"auc": 0.75}}
-    save_checkpoint(path, state)
-
-
 def cli(*args, cwd=None):
     return subprocess.run(
         [sys.executable, "-m", "planet_nn.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd
     )
 
 
-def test_export_command_end_to_end(tmp_path):
+def test_export_command_end_to_end(tmp_path, write_checkpoint):
     model = tiny("v0_tiny")
     write_checkpoint(tmp_path / "best.pt", model)
     res = cli("export", "--checkpoint", tmp_path / "best.pt", "--out", tmp_path / "onnx")

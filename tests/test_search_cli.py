@@ -23,15 +23,6 @@ def index_cli(*args: str) -> subprocess.CompletedProcess:
     return run("-m", "planet_nn.search.index", *args)
 
 
-def assert_one_line_error(p: subprocess.CompletedProcess, *words: str) -> None:
-    assert p.returncode == 2, p.stderr
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
-    assert "Traceback" not in p.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
-
-
 @pytest.fixture(scope="module")
 def map_files(tmp_path_factory):
     d = tmp_path_factory.mktemp("map")
@@ -84,26 +75,24 @@ def test_build_query_roundtrip_and_parts(map_files, capsys):
     assert "K/N" in capsys.readouterr().err
 
 
-def test_step_of_zero(map_files):
+def test_step_of_zero(map_files, one_line_error):
     d, _ = map_files
-    assert_one_line_error(build(d, "--step-m", "0", "--out", str(d / "x.npz")), "step")
+    one_line_error(build(d, "--step-m", "0", "--out", str(d / "x.npz")), "step")
     assert not (d / "x.npz").exists()
 
 
-def test_map_smaller_than_one_window(map_files):
+def test_map_smaller_than_one_window(map_files, one_line_error):
     d, _ = map_files
     p = index_cli("build", "--map", str(d / "small.png"), "--input-px", "50", "--out", str(d / "x.npz"))
-    assert_one_line_error(p, "smaller than one 50 m window")
+    one_line_error(p, "smaller than one 50 m window")
 
 
-def test_region_outside_the_map(map_files):
+def test_region_outside_the_map(map_files, one_line_error):
     d, _ = map_files
-    assert_one_line_error(
-        build(d, "--region", "200,200,300,300", "--out", str(d / "x.npz")), "outside the map"
-    )
+    one_line_error(build(d, "--region", "200,200,300,300", "--out", str(d / "x.npz")), "outside the map")
 
 
-def test_corrupt_index(map_files):
+def test_corrupt_index(map_files, one_line_error):
     d, _ = map_files
     build_here(d, "--out", str(d / "bad.npz"))
     data = bytearray((d / "bad.npz").read_bytes())
@@ -112,10 +101,10 @@ def test_corrupt_index(map_files):
     q = index_cli(
         "query", "--map", str(d / "map.png"), "--index", str(d / "bad.npz"), "--query", str(d / "query.png")
     )
-    assert_one_line_error(q, "corrupt")
+    one_line_error(q, "corrupt")
 
 
-def test_stale_index_from_another_scorer(map_files):
+def test_stale_index_from_another_scorer(map_files, one_line_error):
     d, _ = map_files
     build_here(d, "--out", str(d / "ncc.npz"))
     q = index_cli(
@@ -129,10 +118,10 @@ def test_stale_index_from_another_scorer(map_files):
         "--scorer",
         "sad",
     )
-    assert_one_line_error(q, "another model, map or grid")
+    one_line_error(q, "another model, map or grid")
 
 
-def test_query_of_the_wrong_size(map_files):
+def test_query_of_the_wrong_size(map_files, one_line_error):
     d, _ = map_files
     build_here(d, "--out", str(d / "ok.npz"))
     q = index_cli(
@@ -144,13 +133,13 @@ def test_query_of_the_wrong_size(map_files):
         "--query",
         str(d / "query_small.png"),
     )
-    assert_one_line_error(q, "query has shape")
+    one_line_error(q, "query has shape")
 
 
-def test_evaluate_cli_bad_input(tmp_path):
+def test_evaluate_cli_bad_input(tmp_path, one_line_error):
     cfg = str(ROOT / "configs" / "search" / "eval_tiny.yaml")
-    assert_one_line_error(run("-m", "planet_nn.cli", "evaluate", "--config", cfg, "grid.step_m=0"), "step_m")
-    assert_one_line_error(run("evaluate.py", "--config", cfg), "--checkpoint")
+    one_line_error(run("-m", "planet_nn.cli", "evaluate", "--config", cfg, "grid.step_m=0"), "step_m")
+    one_line_error(run("evaluate.py", "--config", cfg), "--checkpoint")
     p = run(
         "-m", "planet_nn.cli", "evaluate", "--config", cfg, f"dataset={tmp_path / 'none'}", "methods=[ncc]"
     )

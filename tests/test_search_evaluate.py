@@ -6,7 +6,6 @@ import cv2
 import numpy as np
 import pytest
 import torch
-import torch.nn.functional as F
 
 from planet_nn.config import from_dict
 from planet_nn.data.zone_arrays import ZoneArrays
@@ -18,16 +17,7 @@ from planet_nn.models.registry import build_model
 from planet_nn.search.config import EvalConfig
 
 
-def texture(n: int, seed: int) -> np.ndarray:
-    g = torch.Generator().manual_seed(seed)
-    tex = torch.zeros(1, 1, n, n)
-    for s in (4, 16, 64):
-        tex += F.interpolate(torch.rand(1, 1, s, s, generator=g), size=(n, n), mode="bicubic") / s**0.3
-    tex = (tex - tex.min()) / (tex.max() - tex.min())
-    return (tex[0, 0].numpy() * 255).round().astype(np.uint8)
-
-
-def make_zone(n_loc: int = 8, side_px: int = 64) -> ZoneArrays:
+def make_zone(texture, n_loc: int = 8, side_px: int = 64) -> ZoneArrays:
     """A 150 m zone inside a 250 m map (50 m margin) at 1 m/px; queries = noisy true crops."""
     geo = MapGeo(x_min_m=0.0, y_max_m=250.0, res_m=1.0, width_px=250, height_px=250)
     image = texture(250, 0)
@@ -74,9 +64,9 @@ def model():
     return build_model(preset("v0_tiny")).eval()
 
 
-def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
+def test_evaluate_writes_results_and_figures(tmp_path, model, capsys, texture):
     cfg = config(tmp_path)
-    res = evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    res = evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
     out = tmp_path / "eval"
     for name in ("config.yaml", "results.json", "best_n.png", "overlay_sub.png", "heatmap_zone.png"):
         assert (out / name).stat().st_size > 0, name
@@ -92,7 +82,7 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
     assert "BestN@5m" in table and "random" in table
     assert res["regions"]["zone"]["query_ids"] == saved["regions"]["zone"]["query_ids"]
     # Second run: the map indexes are reused, and the numbers are the same.
-    again = evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    again = evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
     assert "reused" in capsys.readouterr().out
     assert (
         again["regions"]["zone"]["methods"]["model"]["best_n_mean"]
@@ -100,14 +90,14 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys):
     )
 
 
-def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model):
+def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model, texture):
     cfg = config(tmp_path, methods=["model"], regions=[{"name": "sub", "size_m": 100.0, "num_queries": 3}])
-    evaluate(cfg, scorer=model, zone=make_zone(), progress=False)
+    evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
     other = build_model(preset("v0_tiny")).eval()
     with pytest.raises(DataError, match="another model"):
-        evaluate(cfg, scorer=other, zone=make_zone(), progress=False)
+        evaluate(cfg, scorer=other, zone=make_zone(texture), progress=False)
     with pytest.raises(InputError, match="cover"):
-        zone = make_zone()
+        zone = make_zone(texture)
         zone.square_m = 40.0
         evaluate(config(tmp_path, methods=["ncc"]), zone=zone, progress=False)
     with pytest.raises(InputError, match="does not fit"):

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import torch
-import torch.nn.functional as F
 
 from planet_nn.errors import DataError
 from planet_nn.geometry.mapgeo import MapGeo
@@ -23,22 +22,12 @@ from planet_nn.search.index import (
 from planet_nn.search.sliding import sliding_search
 
 
-def texture(n: int, seed: int) -> np.ndarray:
-    """(n, n) uint8 multi-octave noise: a map with structure at many scales."""
-    g = torch.Generator().manual_seed(seed)
-    tex = torch.zeros(1, 1, n, n)
-    for s in (4, 16, 48):
-        tex += F.interpolate(torch.rand(1, 1, s, s, generator=g), size=(n, n), mode="bicubic") / s**0.3
-    tex = (tex - tex.min()) / (tex.max() - tex.min())
-    return (tex[0, 0].numpy() * 255).round().astype(np.uint8)
-
-
 @pytest.fixture(scope="module")
-def setup():
+def setup(texture):
     torch.manual_seed(0)
     model = build_model(preset("v0_tiny")).eval()  # MatchNet, 64 px grey input
     geo = MapGeo(x_min_m=0.0, y_max_m=110.0, res_m=1.0, width_px=110, height_px=110)
-    image = texture(110, 1)
+    image = texture(110, 1, scales=(4, 16, 48))
     grid = make_grid(geo, 50.0, 5.0)  # 13 x 13 = 169 candidates
     fp = make_fingerprint(scorer_hash(model), array_hash(image), grid.params(), (1, 64, 64))
     source = orbital_candidates(image, grid, 64)

@@ -35,15 +35,7 @@ def run_train(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def one_line_error(proc: subprocess.CompletedProcess) -> str:
-    assert proc.returncode == 2, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
-    assert "Traceback" not in proc.stderr
-    return lines[0]
-
-
-def test_train_writes_run_folder_then_resume_and_errors(tmp_path):
+def test_train_writes_run_folder_then_resume_and_errors(tmp_path, one_line_error):
     out = tmp_path / "run"
     cfg = "configs/model/v0_tiny.yaml"
     proc = run_train("--config", cfg, "--out", str(out), "train.steps=2", *SMALL)
@@ -69,7 +61,7 @@ def test_train_writes_run_folder_then_resume_and_errors(tmp_path):
     assert "classifier" in err and "architecture" in err
 
 
-def test_unknown_model_name_and_missing_dataset(tmp_path):
+def test_unknown_model_name_and_missing_dataset(tmp_path, one_line_error):
     err = one_line_error(
         run_train(
             "--config", "configs/model/v0_tiny.yaml", "--out", str(tmp_path / "a"), "model.name=matchnot"
