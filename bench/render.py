@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def tune_malloc() -> bool:
-    """glibc: no mmap for big blocks and no trimming; page faults otherwise dominate (DESIGN.md)."""
+    """glibc: no mmap for big blocks and no trimming; page faults otherwise dominate (docs/design.md)."""
     try:
         libc = ctypes.CDLL("libc.so.6")
         m_trim_threshold, m_mmap_max = -1, -4

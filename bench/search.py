@@ -5,7 +5,7 @@
 Prints one JSON object. Naive search (every (query, candidate) pair through the whole
 network) and the index build over 40,401 candidates are extrapolated from a measured batch;
 the index search itself is measured in full over 40,401 projected rows. The baselines are
-measured over 40,401 windows of a 1.05 km map at 0.22 m/px (OpenCV routes of DESIGN.md).
+measured over 40,401 windows of a 1.05 km map at 0.22 m/px (OpenCV routes of docs/design.md).
 """
 
 from __future__ import annotations

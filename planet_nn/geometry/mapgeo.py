@@ -1,6 +1,6 @@
 """Georeferencing of north-up raster maps: metres <-> pixels.
 
-Convention (DESIGN.md): pixel row ``i`` grows south, column ``j`` grows east; world ``x``
+Convention (docs/design.md): pixel row ``i`` grows south, column ``j`` grows east; world ``x``
 east, ``y`` north. Pixel ``(i, j)`` covers the square whose centre is at
 ``x = x_min_m + (j + 0.5) * res_m``, ``y = y_max_m - (i + 0.5) * res_m``.
 """

@@ -2,7 +2,7 @@
 
 Conventions
 -----------
-- World axes: x east, y north, z up (DESIGN.md). Rover heading and camera yaw are measured
+- World axes: x east, y north, z up (docs/design.md). Rover heading and camera yaw are measured
   clockwise from north, so a heading psi looks along (sin psi, cos psi, 0).
 - Camera axes (OpenCV): x right, y down, z forward (the optical axis).
 - Pixel coordinates (u, v) = (column, row) with pixel centres on integers, so the image spans

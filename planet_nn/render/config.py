@@ -199,7 +199,7 @@ class ArtefactConfig:
 
 @dataclasses.dataclass
 class SurfaceRenderConfig:
-    """The column-sweep rover-view renderer (DESIGN.md, "Rendering rover views fast")."""
+    """The column-sweep rover-view renderer (docs/design.md, "Rendering rover views fast")."""
 
     near_m: float = 0.5  # first sample along each column's ground ray, metres (camera depth)
     far_m: float = 1500.0  # last sample, metres; terrain beyond it is sky

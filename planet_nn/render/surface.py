@@ -1,4 +1,4 @@
-"""Rover views of a heightfield by the column sweep of DESIGN.md, batched over locations.
+"""Rover views of a heightfield by the column sweep of docs/design.md, batched over locations.
 
 Method (exact for a level camera, then tilted by a homography):
 

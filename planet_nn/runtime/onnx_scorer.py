@@ -22,7 +22,7 @@ import onnxruntime as ort
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import sha256_file
 
-SCORE_CHUNK_ROWS = 2048  # rows per head.onnx call: keeps temporaries in cache (DESIGN.md)
+SCORE_CHUNK_ROWS = 2048  # rows per head.onnx call: keeps temporaries in cache (docs/design.md)
 GRAPHS = ("query_tower", "map_tower", "head")
 
 

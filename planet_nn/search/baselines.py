@@ -6,7 +6,7 @@ Two routes compute the same scores (higher is better; distances are negated):
   in this room drives it exactly as it drives a learned model (index, sliding, hybrid);
   its "index" holds whole windows, which is fine for small maps only;
 - :func:`opencv_scores` is the fast route over a map: a loop of ``cv2.norm`` over the
-  candidate windows (DESIGN.md: faster than whole-map ``matchTemplate`` for L1/L2) and, for
+  candidate windows (docs/design.md: faster than whole-map ``matchTemplate`` for L1/L2) and, for
   NCC, ``cv2.matchTemplate(TM_CCOEFF_NORMED)`` over the whole map (default; measured by
   bench/search.py at ~0.6 s for 40,401 windows against ~39 s for a per-window loop).
 

@@ -30,7 +30,7 @@ class SlidingConfig:
 
     top_n: int = 100  # number of places returned per query
     nms_radius_m: float = 0.0  # returned places are at least this far apart; 0 = no suppression
-    chunk_rows: int = 2048  # candidates scored per chunk (DESIGN.md: ~2048 avoids big temporaries)
+    chunk_rows: int = 2048  # candidates scored per chunk (docs/design.md: ~2048 avoids big temporaries)
     batch_size: int = 32  # candidate windows per forward when building an index
 
     def __post_init__(self) -> None:

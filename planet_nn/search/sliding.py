@@ -1,6 +1,6 @@
 """Sliding-window search: one query encode, then every indexed candidate scored in one pass.
 
-The pass runs in chunks of about 2,048 rows (DESIGN.md: one-shot products over 40,401 rows
+The pass runs in chunks of about 2,048 rows (docs/design.md: one-shot products over 40,401 rows
 spend most of their time allocating temporaries).
 """
 
