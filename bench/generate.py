@@ -90,11 +90,11 @@ def real_pit_sheet(path: Path) -> Path:
     import cv2
     import numpy as np
 
+    from planet_nn.base.camera import load_rig
+    from planet_nn.base.sun import SunConfig
     from planet_nn.data.generate import _label, _to_uint8
     from planet_nn.fileio import save_image_atomic
-    from planet_nn.render.camera import load_rig
     from planet_nn.render.config import SurfaceRenderConfig
-    from planet_nn.render.sun import SunConfig
     from planet_nn.render.surface import render_views
     from planet_nn.world.twin import twin_from_real
 

@@ -51,14 +51,15 @@ def main() -> int:
 
     import torch
 
+    from planet_nn.base.camera import load_rig
+    from planet_nn.base.mapgeo import MapGeo
+    from planet_nn.base.raster import RasterStack
     from planet_nn.config import load_config
-    from planet_nn.geometry.mapgeo import MapGeo
+    from planet_nn.geometry.config import ReprojectConfig
     from planet_nn.geometry.reproject import reproject_to_ground
-    from planet_nn.render.camera import load_rig
-    from planet_nn.render.config import ReprojectConfig, SurfaceRenderConfig
+    from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import prepare_terrain, render_views
     from planet_nn.world.config import WorldConfig
-    from planet_nn.world.raster import RasterStack
     from planet_nn.world.terrain import World
 
     world = World(load_config(WorldConfig, ROOT / "configs" / "world" / "tiny.yaml"))
@@ -135,8 +136,8 @@ def main() -> int:
     print(json.dumps(result))
 
     if args.sheet:
-        from planet_nn.render.orbital import render_orbital
         from planet_nn.render.sheet import save_contact_sheet
+        from planet_nn.world.orbital import render_orbital
 
         x, y = float(pos[0, 0]), float(pos[0, 1])
         crop_geo = MapGeo(

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import torch
 
-from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
 from planet_nn.search.baselines import opencv_scores

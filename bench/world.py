@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import load_config
-from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.render.orbital import render_orbital
 from planet_nn.world.build import build_world
 from planet_nn.world.config import WorldConfig
+from planet_nn.world.orbital import render_orbital
 from planet_nn.world.terrain import World
 
 ROOT = Path(__file__).resolve().parents[1]

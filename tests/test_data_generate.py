@@ -122,11 +122,12 @@ def test_zone_arrays_are_consistent(clean):
     # the twin views are the twin world's renders at the rover's pose: load_twin reproduces them
     import torch
 
+    from planet_nn.base.camera import Rig
+    from planet_nn.base.rig_config import RigConfig
+    from planet_nn.base.sun import SunConfig
     from planet_nn.config import from_dict
     from planet_nn.data.generate import load_twin
-    from planet_nn.render.camera import Rig
-    from planet_nn.render.config import RigConfig, SurfaceRenderConfig
-    from planet_nn.render.sun import SunConfig
+    from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import render_views
 
     cfg = _cfg()

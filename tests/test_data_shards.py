@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.data import shards
 from planet_nn.errors import DataError
 from planet_nn.fileio import save_image_atomic
-from planet_nn.geometry.mapgeo import MapGeo
 
 
 def _arrays(first_id: int, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:

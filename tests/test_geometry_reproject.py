@@ -9,15 +9,16 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.camera import load_rig
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.photometry import PhotometryConfig
+from planet_nn.base.raster import Raster
+from planet_nn.base.sun import SunConfig
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.geometry.config import ReprojectConfig
 from planet_nn.geometry.reproject import _blend_cpu, _blend_torch, reproject_to_ground
-from planet_nn.render.camera import load_rig
-from planet_nn.render.config import ReprojectConfig, SurfaceRenderConfig
-from planet_nn.render.photometry import PhotometryConfig
-from planet_nn.render.sun import SunConfig
+from planet_nn.render.config import SurfaceRenderConfig
 from planet_nn.render.surface import render_views
-from planet_nn.world.raster import Raster
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = load_rig(ROOT / "configs" / "rig" / "tiny.yaml")

@@ -7,17 +7,17 @@ import math
 import pytest
 import torch
 
+from planet_nn.base.camera import Rig
+from planet_nn.base.rig_config import RigConfig
 from planet_nn.config import from_dict
 from planet_nn.errors import ConfigError
 from planet_nn.render.artefacts import apply_artefacts
-from planet_nn.render.camera import Rig
 from planet_nn.render.config import (
     ArtefactConfig,
     BlurArtefact,
     DistortionArtefact,
     ExposureArtefact,
     NoiseArtefact,
-    RigConfig,
     VignettingArtefact,
 )
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.export.onnx import export_onnx
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
 

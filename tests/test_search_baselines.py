@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer, NCCOffsetScorer, opencv_scores
 from planet_nn.search.grid import crop_windows, make_grid, to_model_input
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.fileio import save_image_atomic
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.index import main as index_main
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,11 +8,11 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import from_dict
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import DataError, InputError
 from planet_nn.evaluation import evaluate, region_bounds, select_queries
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
 from planet_nn.search.config import EvalConfig

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.grid import centred_region, crop_windows, make_grid, to_model_input
 
 

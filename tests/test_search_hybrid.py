@@ -10,13 +10,13 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.raster import Raster
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer, NCCOffsetScorer
 from planet_nn.search.config import HybridConfig
 from planet_nn.search.hybrid import _Evaluator, hybrid_search, refine, topdown_renderer, uniform_positions
 from planet_nn.search.index import build_index
-from planet_nn.world.raster import Raster
 
 RADIUS_M = 1.0  # the stated convergence radius
 TRUTH = np.array([101.3, 88.7])  # off every grid

@@ -5,8 +5,8 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import DataError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
 from planet_nn.search.grid import make_grid, orbital_candidates, to_model_input

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer
 from planet_nn.search.grid import make_grid, orbital_candidates, to_model_input
 from planet_nn.search.index import build_index

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import load_config
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
 from planet_nn.world.noise import value_noise, value_noise_grid
 from planet_nn.world.terrain import World

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.world import twin
 
 REPO = Path(__file__).resolve().parents[1]
@@ -124,8 +124,8 @@ SPARSE = ["craters.K=0.005", "rocks.k=0.002"]  # fewer features: same code, chea
 @pytest.fixture(scope="module")
 def synthetic_twin():
     from planet_nn.config import load_config
-    from planet_nn.render.orbital import render_orbital
     from planet_nn.world.config import WorldConfig
+    from planet_nn.world.orbital import render_orbital
     from planet_nn.world.terrain import World
 
     world = World(load_config(WorldConfig, TINY_WORLD, SPARSE))
@@ -159,7 +159,7 @@ def test_twin_from_world_products(synthetic_twin):
 
 
 def test_twin_from_world_renders_views(synthetic_twin):
-    from planet_nn.render.camera import load_rig
+    from planet_nn.base.camera import load_rig
     from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import render_views
 
@@ -187,9 +187,9 @@ def test_twin_from_world_renders_views(synthetic_twin):
 
 @needs_pit
 def test_real_pair_renders_views():
-    from planet_nn.render.camera import load_rig
+    from planet_nn.base.camera import load_rig
+    from planet_nn.base.sun import SunConfig
     from planet_nn.render.config import SurfaceRenderConfig
-    from planet_nn.render.sun import SunConfig
     from planet_nn.render.surface import render_views
 
     r = twin.twin_from_real(PIT_DEM, 119.0, PIT_ORTHO, footprint_m=514.0)

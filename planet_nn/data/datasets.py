@@ -25,10 +25,10 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.data.augment import AugmentConfig, photometric
 from planet_nn.data.pairs import PairConfig, PairTable, orbital_square, sample_pairs
 from planet_nn.data.zone_arrays import ZoneArrays
-from planet_nn.geometry.mapgeo import MapGeo
 
 
 def resize_stack(images: np.ndarray, hw: tuple[int, int]) -> np.ndarray:

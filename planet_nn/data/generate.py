@@ -376,7 +376,7 @@ class LunaPipeline:
         return snapped_geo((x0 - m, y0 - m, x1 + m, y1 + m), self.cfg.orbital_res_m)
 
     def render_orbital(self, geo) -> np.ndarray:
-        from planet_nn.render.orbital import render_orbital
+        from planet_nn.world.orbital import render_orbital
 
         w = self.world_cfg
         image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
@@ -384,7 +384,7 @@ class LunaPipeline:
 
     def shade_raster(self, raster: Any) -> np.ndarray:
         """The orbital image of an already evaluated raster (no tiling, no halo)."""
-        from planet_nn.render.orbital import render_orbital_raster
+        from planet_nn.world.orbital import render_orbital_raster
 
         w = self.world_cfg
         image = render_orbital_raster(raster, w.sun, w.orbital, w.seed, w.photometry, w.albedo.base)
@@ -438,8 +438,8 @@ class LunaPipeline:
         Only the last zone is kept, so memory holds one zone's fields at a time.
         """
         if zone not in self._rover_cache:
+            from planet_nn.base.raster import RasterStack
             from planet_nn.render.surface import prepare_terrain
-            from planet_nn.world.raster import RasterStack
             from planet_nn.world.twin import snapped_geo
 
             self._rover_cache.clear()
@@ -524,7 +524,7 @@ def load_twin_products(root: str | Path, zone: str):
     """A zone's twin-world products from a dataset folder (for search and the loaders)."""
     import cv2
 
-    from planet_nn.geometry.mapgeo import MapGeo
+    from planet_nn.base.mapgeo import MapGeo
     from planet_nn.world.twin import TwinProducts
 
     zdir = Path(root) / "zones"
@@ -626,9 +626,10 @@ class _RenderAPI:
     """The rover renderer, camera artefacts and reprojection (render room), configured once."""
 
     def __init__(self, rig_path: Path, cfg: DataConfig) -> None:
+        from planet_nn.base.camera import load_rig
         from planet_nn.config import from_dict
-        from planet_nn.render.camera import load_rig
-        from planet_nn.render.config import ArtefactConfig, ReprojectConfig, SurfaceRenderConfig
+        from planet_nn.geometry.config import ReprojectConfig
+        from planet_nn.render.config import ArtefactConfig, SurfaceRenderConfig
 
         self.rig = load_rig(rig_path)
         src = "data config"

@@ -43,10 +43,10 @@ from typing import Any
 
 import numpy as np
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import DataError
 from planet_nn.fileio import sha256_file, write_bytes_atomic, write_json_atomic
-from planet_nn.geometry.mapgeo import MapGeo
 
 DATASET_VERSION = 1  # bump when the shard layout changes
 SHARD_ARRAYS = ("index", "xy_m", "z_m", "yaw_rad", "views", "topdown", "orbital", "twin_views")

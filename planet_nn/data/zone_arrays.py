@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from planet_nn.geometry.mapgeo import MapGeo
+from planet_nn.base.mapgeo import MapGeo
 
 
 @dataclasses.dataclass

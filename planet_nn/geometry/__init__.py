@@ -1,1 +1,1 @@
-"""Geometry: map georeferencing and the reprojection of rover views onto the ground."""
+"""Geometry: the reprojection of rover views onto the ground."""

@@ -23,9 +23,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.camera import Rig
+from planet_nn.base.rig_config import RigConfig
 from planet_nn.errors import InputError
-from planet_nn.render.camera import Rig
-from planet_nn.render.config import ReprojectConfig, RigConfig
+from planet_nn.geometry.config import ReprojectConfig
 
 
 def ground_homographies(rig: Rig, cfg: ReprojectConfig, heading_rad: torch.Tensor) -> torch.Tensor:
@@ -51,7 +52,7 @@ def view_weights(rig: Rig, cfg: ReprojectConfig) -> torch.Tensor:
     cos(horizontal angle off the optical axis)^blend_power, so the quadrant seams are smooth.
     Independent of the heading: the rig turns with the rover.
     """
-    from planet_nn.render.camera import pixel_grid, tilt_rotation
+    from planet_nn.base.camera import pixel_grid, tilt_rotation
 
     H, W = rig.size
     uv1 = torch.cat([pixel_grid(H, W), torch.ones(H, W, 1, dtype=torch.float64)], -1)  # (H, W, 3)

@@ -1,1 +1,1 @@
-"""Rendering: cameras, lunar photometry, orbital images and rover-camera views."""
+"""Rendering: the rover cameras' views of a world, and their camera artefacts."""

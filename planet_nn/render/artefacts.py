@@ -54,7 +54,7 @@ def apply_artefacts(
     """Randomised camera artefacts on ``images`` (B, V, H, W) in [0, 1]; same shape and device.
 
     ``generator``: a CPU generator; None uses a generator seeded with 0 (still deterministic).
-    ``rig``: the :class:`~planet_nn.render.camera.Rig` (for the intrinsics of vignetting and
+    ``rig``: the :class:`~planet_nn.base.camera.Rig` (for the intrinsics of vignetting and
     distortion); None assumes a 90 deg horizontal field of view and square pixels.
     With every artefact off the input is returned unchanged and no random number is drawn.
     """
@@ -113,7 +113,7 @@ def apply_artefacts(
 
 
 def _distortion(x: torch.Tensor, on: torch.Tensor, k1: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
-    from planet_nn.render.camera import distortion_grids, resample
+    from planet_nn.base.camera import distortion_grids, resample
 
     idx = on.nonzero()[:, 0]
     H, W = x.shape[-2:]

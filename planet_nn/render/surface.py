@@ -33,13 +33,14 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.camera import Rig, pixel_grid, tilt_rotation
+from planet_nn.base.photometry import cast_shadow, reflectance, surface_normals
+from planet_nn.base.raster import Raster, RasterStack, sample_grid
+from planet_nn.base.rig_config import RigConfig
+from planet_nn.base.sun import SunConfig
 from planet_nn.errors import InputError
 from planet_nn.render.artefacts import apply_artefacts
-from planet_nn.render.camera import Rig, pixel_grid, tilt_rotation
-from planet_nn.render.config import RigConfig, SurfaceRenderConfig
-from planet_nn.render.photometry import cast_shadow, reflectance, surface_normals
-from planet_nn.render.sun import SunConfig
-from planet_nn.world.raster import Raster, RasterStack, sample_grid
+from planet_nn.render.config import SurfaceRenderConfig
 
 # ----------------------------------------------------------------------------- terrain
 

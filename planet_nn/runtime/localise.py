@@ -30,9 +30,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.index_file import load_index_npz, save_index_npz
 from planet_nn.runtime.onnx_scorer import OnnxScorer
 

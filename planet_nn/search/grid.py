@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 import torch
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 
 Region = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max) metres
 

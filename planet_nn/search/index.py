@@ -241,7 +241,7 @@ def load_or_build(
 def _read_map(path: str, geo_path: str | None):
     import cv2
 
-    from planet_nn.geometry.mapgeo import MapGeo
+    from planet_nn.base.mapgeo import MapGeo
 
     image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
     if image is None:

@@ -1,1 +1,1 @@
-"""The virtual Moon's terrain: craters, rocks, regolith, albedo, zones and the twin world."""
+"""The virtual Moon: terrain (craters, rocks, regolith, albedo), zones, orbital maps and the twin world."""

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import config_hash, load_config, save_config, to_dict
 from planet_nn.errors import ConfigError, DataError, PlanetNNError
 from planet_nn.fileio import atomic_open, save_image_atomic, sha256_file, write_json_atomic
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
 
 
@@ -172,7 +172,7 @@ def _zone_jobs(cfg: WorldConfig, out: Path, zone) -> list:
         def job(world, i=i, j=j, n=n, path=path):
             if path.exists():
                 return
-            from planet_nn.render.orbital import render_orbital
+            from planet_nn.world.orbital import render_orbital
 
             sub = geo.sub(i, j, min(tp, geo.height_px - i), min(tp, geo.width_px - j))
             img = render_orbital(
@@ -197,7 +197,7 @@ def _tile_seed(seed: int, name: str, n: int) -> int:
 def _assemble_zone(cfg: WorldConfig, out: Path, zone) -> None:
     import cv2
 
-    from planet_nn.render.orbital import write_orbital
+    from planet_nn.world.orbital import write_orbital
 
     if (out / f"orbital_{zone.name}.json").exists():
         return
@@ -228,13 +228,13 @@ def _preview(cfg: WorldConfig, out: Path, world) -> None:
 
     import cv2
 
-    from planet_nn.render.orbital import write_orbital
+    from planet_nn.world.orbital import write_orbital
 
     if (out / "preview.json").exists():
         return
     geo = world_geo(cfg, cfg.preview_res_m)
     sensor = dataclasses.replace(cfg.orbital, res_m=cfg.preview_res_m, noise_sigma=0.0)
-    from planet_nn.render.orbital import render_orbital
+    from planet_nn.world.orbital import render_orbital
 
     grey = render_orbital(world, geo, cfg.sun, sensor, cfg.seed, cfg.photometry, progress=False)
     if grey.dtype != np.uint8:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
+from planet_nn.base.photometry import PhotometryConfig
+from planet_nn.base.sun import SunConfig
 from planet_nn.config import require
-from planet_nn.render.photometry import PhotometryConfig
-from planet_nn.render.sun import SunConfig
 
 
 @dataclasses.dataclass

@@ -21,12 +21,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.raster import Raster, RasterStack
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.world.config import WorldConfig
 from planet_nn.world.craters import CraterArrays, ProfileTable, craters_near
 from planet_nn.world.noise import fbm_grid
-from planet_nn.world.raster import Raster, RasterStack
 from planet_nn.world.rocks import RockArrays, rock_profile, rocks_near
 from planet_nn.world.zones import Zone, make_zones
 

@@ -28,9 +28,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.raster import Raster, RasterStack, sample_grid
 from planet_nn.errors import DataError, InputError
-from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.world.raster import Raster, RasterStack, sample_grid
 
 
 @dataclasses.dataclass
@@ -111,7 +111,7 @@ def build_twin_products(
 
     ``near_geo`` / ``near_texture``: the zone's orbital map (already rendered).
     ``render_texture(geo) -> np.ndarray``: renders the orbital image of any window (used for
-    the far field), e.g. a closure over :func:`planet_nn.render.orbital.render_orbital`.
+    the far field), e.g. a closure over :func:`planet_nn.world.orbital.render_orbital`.
     ``shade_raster(raster) -> np.ndarray``: optional; when the far texture shares the DEM's
     grid it is rendered from the DEM raster already evaluated (no second world evaluation).
     """
@@ -178,7 +178,7 @@ def twin_from_world(
     """
     full_scale = None
     if render_texture is None:
-        from planet_nn.render.orbital import render_orbital, render_orbital_raster
+        from planet_nn.world.orbital import render_orbital, render_orbital_raster
 
         c = world.cfg
         full_scale = float(2**c.orbital.bits - 1)  # 12-bit images come as uint16 holding 0..4095

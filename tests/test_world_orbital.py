@@ -7,12 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.sun import SunConfig
 from planet_nn.config import load_config
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.render.orbital import read_orbital, render_orbital, write_orbital
-from planet_nn.render.sun import SunConfig
 from planet_nn.world.config import WorldConfig
+from planet_nn.world.orbital import read_orbital, render_orbital, write_orbital
 from planet_nn.world.terrain import World
 
 GEO = MapGeo(x_min_m=200.0, y_max_m=300.0, res_m=0.5, width_px=140, height_px=120)

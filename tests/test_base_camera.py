@@ -11,9 +11,9 @@ import pytest
 import torch
 import yaml
 
+from planet_nn.base.camera import Rig, distortion_grids, intrinsics, load_rig, world_to_camera
+from planet_nn.base.rig_config import DistortionConfig, RigConfig, ViewConfig
 from planet_nn.errors import ConfigError
-from planet_nn.render.camera import Rig, distortion_grids, intrinsics, load_rig, world_to_camera
-from planet_nn.render.config import DistortionConfig, RigConfig, ViewConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -136,7 +136,7 @@ def test_distortion_matches_opencv_and_round_trips():
     # Distorting a pinhole image and undistorting it again gives it back (inside the image).
     img = torch.rand(1, 1, H, W, generator=torch.Generator().manual_seed(0))
     img = torch.nn.functional.avg_pool2d(img, 5, 1, 2)
-    from planet_nn.render.camera import Camera
+    from planet_nn.base.camera import Camera
 
     cam = Camera(view)
     back = cam.undistort_images(cam.distort_images(img))

@@ -12,8 +12,8 @@ import dataclasses
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.mapgeo import MapGeo
 from planet_nn.errors import InputError
-from planet_nn.geometry.mapgeo import MapGeo
 
 
 @dataclasses.dataclass

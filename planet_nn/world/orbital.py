@@ -16,12 +16,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.photometry import PhotometryConfig, cast_shadow, reflectance, surface_normals
+from planet_nn.base.raster import Raster
+from planet_nn.base.sun import SunConfig
 from planet_nn.fileio import save_image_atomic
-from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.render.photometry import PhotometryConfig, cast_shadow, reflectance, surface_normals
-from planet_nn.render.sun import SunConfig
 from planet_nn.world.config import SensorConfig
-from planet_nn.world.raster import Raster
 
 
 def shade(raster: Raster, sun: SunConfig, photometry: PhotometryConfig) -> torch.Tensor:

@@ -29,9 +29,9 @@ from collections.abc import Iterable
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.rig_config import DistortionConfig, RigConfig, ViewConfig
 from planet_nn.config import load_config, read_yaml
 from planet_nn.errors import ConfigError
-from planet_nn.render.config import DistortionConfig, RigConfig, ViewConfig
 
 
 def intrinsics(view: ViewConfig) -> torch.Tensor:

@@ -9,8 +9,8 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING, Literal
 
+from planet_nn.base.sun import SunConfig
 from planet_nn.config import require
-from planet_nn.render.sun import SunConfig
 
 if TYPE_CHECKING:
     import torch

@@ -7,9 +7,8 @@ import math
 import pytest
 import torch
 
-from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.render.orbital import shade
-from planet_nn.render.photometry import (
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.photometry import (
     PhotometryConfig,
     cast_shadow,
     lunar_lambert,
@@ -17,8 +16,9 @@ from planet_nn.render.photometry import (
     reflectance,
     surface_normals,
 )
-from planet_nn.render.sun import SunConfig
-from planet_nn.world.raster import Raster
+from planet_nn.base.raster import Raster
+from planet_nn.base.sun import SunConfig
+from planet_nn.world.orbital import shade
 
 
 class TestLunarLambert:
