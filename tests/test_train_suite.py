@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from dataset_files import write_dataset, write_suite
 from test_train_cli import SMALL as TRAIN_SMALL
-from test_train_cli import one_line_error
 
 from planet_nn.data.datasets import ConcatPairDataset, pair_dataset, synthetic_zone
 from planet_nn.data.pairs import PairConfig
@@ -76,7 +75,7 @@ def test_concat_pairs_stay_inside_their_world():
     assert len(ds) == 10
 
 
-def test_train_cli_on_a_suite_and_a_list_and_refuses_held_out(tmp_path):
+def test_train_cli_on_a_suite_and_a_list_and_refuses_held_out(tmp_path, one_line_error):
     family = write_suite(tmp_path / "family", {"w000": 1, "w001": 2})
     extra = write_dataset(tmp_path / "extra", seed=3)
     held = write_suite(tmp_path / "heldout", {"w000": 4}, eval_only=True)

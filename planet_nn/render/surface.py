@@ -1,4 +1,4 @@
-"""Rover views of a heightfield by the column sweep of DESIGN.md, batched over locations.
+"""Rover views of a heightfield by the column sweep of docs/design.md, batched over locations.
 
 Method (exact for a level camera, then tilted by a homography):
 
@@ -33,13 +33,14 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
+from planet_nn.base.camera import Rig, pixel_grid, tilt_rotation
+from planet_nn.base.photometry import cast_shadow, reflectance, surface_normals
+from planet_nn.base.raster import Raster, RasterStack, sample_grid
+from planet_nn.base.rig_config import RigConfig
+from planet_nn.base.sun import SunConfig
 from planet_nn.errors import InputError
 from planet_nn.render.artefacts import apply_artefacts
-from planet_nn.render.camera import Rig, pixel_grid, tilt_rotation
-from planet_nn.render.config import RigConfig, SurfaceRenderConfig
-from planet_nn.render.photometry import cast_shadow, reflectance, surface_normals
-from planet_nn.render.sun import SunConfig
-from planet_nn.world.raster import Raster, RasterStack, sample_grid
+from planet_nn.render.config import SurfaceRenderConfig
 
 # ----------------------------------------------------------------------------- terrain
 
