@@ -14,7 +14,7 @@ model:
   objective: contrastive     # InfoNCE over in-batch negatives
   input_norm: image          # each image to zero mean, unit std: exposure and albedo level drop out
 train:
-  steps: 4000
+  steps: 3000
   batch_size: 32
   lr: 2.0e-3
   min_lr: 1.0e-5
@@ -31,9 +31,9 @@ train:
   log_every: 10
   best_metric: auc
 data:
-  root:                      # training family only; the heldout_* sets are refused (eval_only)
-    - data/luna_tiny         # configs/data/luna_tiny.yaml: the thesis world, sun 30 deg from the east
-    - data/luna_worlds_tiny  # configs/data/luna_worlds_tiny.yaml: 8 worlds, suns 25-60 deg from 45-135 deg
+  # the training family (configs/data/luna_worlds_tiny.yaml): 8 worlds, orbital and rover suns
+  # 25-60 deg from 45-135 deg; a list of roots works too, and heldout_* sets are refused
+  root: data/luna_worlds_tiny
   train_zone: train
   val_zone: val
   max_val_pairs: 1024        # split evenly over the worlds
