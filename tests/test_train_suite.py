@@ -104,3 +104,13 @@ def test_train_cli_on_a_suite_and_a_list_and_refuses_held_out(tmp_path, one_line
 
     err = one_line_error(run_cli("curves", str(tmp_path / "missing_run")))
     assert "missing_run" in err
+
+
+def test_describe_roots_gives_the_drawn_ranges(tmp_path):
+    from planet_nn.data.roots import describe_roots
+
+    suite = write_suite(tmp_path / "family", {"w000": 1, "w001": 5})
+    single = write_dataset(tmp_path / "one", seed=3)
+    d = describe_roots([str(suite), str(single)])
+    assert d[0]["worlds"] == 2 and d[0]["ranges"]["seed"] == [1.0, 5.0]
+    assert d[1] == {"root": str(single)}

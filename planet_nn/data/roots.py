@@ -104,3 +104,33 @@ def training_roots(root: str | Sequence[str]) -> list[Path]:
             )
         folders += members
     return folders
+
+
+def describe_roots(root: str | Sequence[str]) -> list[dict[str, Any]]:
+    """What a ``data.root`` held, for a model card: per root its folder, worlds and ranges.
+
+    For a suite, every numeric parameter its worlds were drawn with becomes ``[min, max]``
+    (nested ones, such as ``orbital_sun.elevation_deg``, by dotted name).
+    """
+    roots = [root] if isinstance(root, (str, Path)) else list(root)
+    out = []
+    for r in roots:
+        entry: dict[str, Any] = {"root": str(r)}
+        suite = read_suite(r) if Path(r).is_dir() else None
+        if suite is not None:
+            entry["worlds"] = len(suite["members"])
+            values: dict[str, list[float]] = {}
+            for world in suite.get("worlds", []):
+                for key, v in _flatten(world):
+                    values.setdefault(key, []).append(v)
+            entry["ranges"] = {k: [min(v), max(v)] for k, v in sorted(values.items())}
+        out.append(entry)
+    return out
+
+
+def _flatten(d: dict[str, Any], prefix: str = ""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, f"{prefix}{k}.")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            yield f"{prefix}{k}", float(v)

@@ -30,7 +30,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from planet_nn.config import save_config, to_dict
-from planet_nn.errors import DataError
+from planet_nn.errors import DataError, PlanetNNError
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 
 CARD_FORMAT = 1
@@ -219,6 +219,7 @@ def card_markdown(card: dict[str, Any]) -> str:
         f"- Query features: {card['query_dim']}; map-index vector: {card['projected_dim']}",
         f"- Outputs of head.onnx: score (higher = match){offset}",
         f"- Trained on: {card.get('trained_on', 'not recorded')}",
+        *_training_lines(card.get("training_data")),
         f"- Metrics: {json.dumps(card.get('metrics')) if card.get('metrics') else 'not recorded'}",
         f"- ONNX vs eager max abs diff: {parity}",
         f"- Files: {', '.join(card['files'])} (opset {card['opset']}); config in model_config.yaml",
@@ -229,6 +230,17 @@ def card_markdown(card: dict[str, Any]) -> str:
     if card.get("notes"):
         lines += ["## Notes", "", card["notes"], ""]
     return "\n".join(lines)
+
+
+def _training_lines(data: list[dict[str, Any]] | None) -> list[str]:
+    lines = []
+    for entry in data or []:
+        if "worlds" not in entry:
+            continue
+        lines.append(f"  - {entry['root']}: {entry['worlds']} worlds drawn from")
+        for key, (lo, hi) in entry["ranges"].items():
+            lines.append(f"    - {key}: {lo:g}" + (f" to {hi:g}" if hi != lo else ""))
+    return lines
 
 
 def validate_onnx(
@@ -307,6 +319,18 @@ def load_checkpoint_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str,
     return model.eval(), ckpt
 
 
+def _training_data(root: Any) -> list[dict[str, Any]] | None:
+    """The worlds and drawn ranges behind the checkpoint's data.root, when still on disk."""
+    from planet_nn.data.roots import describe_roots
+
+    if not root:
+        return None
+    try:
+        return describe_roots(root)
+    except PlanetNNError:
+        return None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
     parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
@@ -328,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
     card = {
         "window_m": float(args.window_m),
         "trained_on": data.get("root", "not recorded"),
+        "training_data": _training_data(data.get("root")),
         "checkpoint": {
             "path": str(args.checkpoint),
             "step": ckpt.get("step"),
