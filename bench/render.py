@@ -1,6 +1,6 @@
 """Benchmark of rover views + reprojection on the tiny rig; prints one JSON object.
 
-    python bench/render.py [--device cpu|cuda] [--batch 8] [--repeats 3] [--sheet PNG]
+    python bench/render.py [--device cpu|cuda] [--batch-size 8] [--repeats 3] [--sheet PNG]
 
 Two figures:
 - ``locations_per_s``: 4 shaded views of 256 x 144 + the 224 px reprojection per location,
@@ -39,7 +39,7 @@ def tune_malloc() -> bool:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--batch-size", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument(
         "--work-res-m", type=float, default=0.05, help="reprojection work pixel (0.05 m = 1000 px)"
@@ -82,7 +82,7 @@ def main() -> int:
     t_prepare = time.perf_counter() - t0
 
     g = torch.Generator().manual_seed(0)
-    B = args.batch
+    B = args.batch_size
 
     def batch():
         pos = torch.stack(

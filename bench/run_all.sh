@@ -13,8 +13,8 @@ run() {
   echo "   rc=$? in $((SECONDS - t0)) s -> $out/$name.json" >&2
 }
 run world bench/world.py --threads 2
-run render bench/render.py --batch 8 --repeats 3
+run render bench/render.py --batch-size 8 --repeats 3
 run generate bench/generate.py --locations 24
 run train bench/train.py --threads 2
-run search_v0 bench/search.py --preset v0 --repeat 3 --batch 4
-run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch 16 --no-baselines
+run search_v0 bench/search.py --preset v0 --repeat 3 --batch-size 4
+run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch-size 16 --no-baselines

@@ -51,7 +51,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="v0", help="model preset (v0 = thesis ResNet-50 at 224 px)")
     ap.add_argument("--candidates", type=int, default=40_401, help="candidates per query")
-    ap.add_argument("--batch", type=int, default=16, help="batch of the measured naive / build sample")
+    ap.add_argument("--batch-size", type=int, default=16, help="batch of the measured naive / build sample")
     ap.add_argument("--repeat", type=int, default=5, help="timed repetitions (median)")
     ap.add_argument("--no-baselines", action="store_true", help="skip the OpenCV baselines")
     ap.add_argument("--ncc-window", action="store_true", help="also time NCC as a per-window loop (~40 s)")
@@ -62,13 +62,13 @@ def main() -> None:
     c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
     g = torch.Generator().manual_seed(0)
     query = torch.rand(1, c, h, w, generator=g)
-    batch = torch.rand(args.batch, c, h, w, generator=g)
+    batch = torch.rand(args.batch_size, c, h, w, generator=g)
     n = args.candidates
 
     with torch.inference_mode():
         query_forward_s = timed(lambda: model.encode_query(query), 4 * args.repeat, "query_tower_forward_s")
         pair_batch_s = timed(
-            lambda: model(query.expand(args.batch, -1, -1, -1), batch), max(2, args.repeat // 2)
+            lambda: model(query.expand(args.batch_size, -1, -1, -1), batch), max(2, args.repeat // 2)
         )
         build_batch_s = timed(lambda: model.project_map(model.encode_map(batch)), max(2, args.repeat // 2))
     proj = torch.randn(n, model.projected_dim, generator=g).numpy().astype(np.float32)
@@ -82,7 +82,7 @@ def main() -> None:
         f_q = model.encode_query(query)
         score_only_s = timed(lambda: model.score_projected(f_q, p_t), 4 * args.repeat, "index_score_only_s")
 
-    naive_s = pair_batch_s / args.batch * n
+    naive_s = pair_batch_s / args.batch_size * n
     out = {
         "preset": args.preset,
         "input": [c, h, w],
@@ -95,10 +95,10 @@ def main() -> None:
         "index_score_only_s": score_only_s,
         "index_search_over_query_forward": index_search_s / query_forward_s,
         "naive_s_per_query_extrapolated": naive_s,
-        "naive_measured_pairs": args.batch,
+        "naive_measured_pairs": args.batch_size,
         "speedup": naive_s / index_search_s,
-        "index_build_s_extrapolated": build_batch_s / args.batch * n,
-        "index_build_measured_windows": args.batch,
+        "index_build_s_extrapolated": build_batch_s / args.batch_size * n,
+        "index_build_measured_windows": args.batch_size,
         "minimum_s": dict(MINIMA),
         "index_search_over_query_forward_min": MINIMA["index_search_s_per_query"]
         / MINIMA["query_tower_forward_s"],

@@ -1,4 +1,4 @@
-"""``planet-nn`` command line: world | generate | train | evaluate | export | localise | demo.
+"""``planet-nn`` command line: world | generate | train | index | evaluate | export | localise | demo.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "world": ("planet_nn.world.build", "make a world: DEM, orbital map of each zone, preview"),
     "generate": ("planet_nn.data.generate", "render a LUNA-style dataset into shards"),
     "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
+    "index": ("planet_nn.search.index_command", "build, merge and query map indexes"),
     "evaluate": ("planet_nn.evaluation", "Best-N evaluation of a model against baselines"),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),

@@ -27,6 +27,7 @@ from planet_nn.config import load_config, save_config, to_dict
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.search.config import EvalConfig, RegionConfig
+from planet_nn.search.scorer import SiameseScorer
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,10 +50,18 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give either --checkpoint or --onnx, not both")
     scorer = None
     if "model" in cfg.methods:
+        from planet_nn.search.adapters import load_model, torch_api
+
         if args.checkpoint:
-            scorer = load_checkpoint_scorer(args.checkpoint)
+            if Path(args.checkpoint).is_dir():
+                raise InputError(
+                    f"--checkpoint takes a .pt file; give the exported folder {args.checkpoint} with --onnx"
+                )
+            scorer = load_model(args.checkpoint)
         elif args.onnx:
-            scorer = load_onnx_scorer(args.onnx)
+            if not Path(args.onnx).is_dir():
+                raise InputError(f"ONNX model folder {args.onnx} does not exist")
+            scorer = torch_api(load_model(args.onnx))
         else:
             raise InputError(
                 "methods include 'model': pass --checkpoint CKPT or --onnx DIR, "
@@ -62,68 +71,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-# ----------------------------------------------------------------------------- scorers
+# ----------------------------------------------------------------------------- model input
 
 
-def load_checkpoint_scorer(path: str | Path) -> Any:
-    """The model of a training checkpoint (M2's format, ``planet_nn.train.checkpoint``), in eval mode."""
-    from planet_nn.train.checkpoint import load_model_from_checkpoint
-
-    model, _ = load_model_from_checkpoint(path)
-    return model
-
-
-class _NumpyScorerAdapter:
-    """Presents a numpy-in/numpy-out scorer (the ONNX runtime) with the torch Siamese API."""
-
-    def __init__(self, inner: Any, fingerprint: str) -> None:
-        self.inner, self._fingerprint = inner, fingerprint
-        self.input_hw = tuple(getattr(inner, "input_hw", ()) or ())
-        self.in_channels = int(getattr(inner, "in_channels", 1))
-
-    def fingerprint(self) -> str:
-        return self._fingerprint
-
-    def _call(self, name: str, *arrays):
-        import torch
-
-        out = getattr(self.inner, name)(
-            *(a.detach().cpu().numpy() if hasattr(a, "detach") else a for a in arrays)
-        )
-        return torch.as_tensor(np.asarray(out))
-
-    def encode_query(self, q):
-        return self._call("encode_query", q)
-
-    def encode_map(self, m):
-        return self._call("encode_map", m)
-
-    def project_map(self, f):
-        return self._call("project_map", f)
-
-    def score_projected(self, fq, p):
-        return self._call("score_projected", fq, p)
-
-    def offset_projected(self, fq, p):
-        return self._call("offset_projected", fq, p)
-
-
-def load_onnx_scorer(folder: str | Path) -> Any:
-    """M1's ``planet_nn.runtime.onnx_scorer.OnnxScorer`` (numpy) behind the torch API."""
-    try:
-        from planet_nn.runtime.onnx_scorer import OnnxScorer
-    except ModuleNotFoundError:
-        raise InputError(
-            "--onnx needs planet_nn.runtime.onnx_scorer, which this build lacks; use --checkpoint"
-        ) from None
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise InputError(f"ONNX model folder {folder} does not exist")
-    inner = OnnxScorer(folder)
-    return _NumpyScorerAdapter(inner, inner.fingerprint())
-
-
-def _model_input_px(scorer: Any, default: int) -> int:
+def _model_input_px(scorer: SiameseScorer, default: int) -> int:
     cfg = getattr(scorer, "cfg", None)
     hw = tuple(getattr(cfg, "input_hw", ()) or getattr(scorer, "input_hw", ()) or ())
     if hw and hw[0] != hw[1]:
@@ -181,7 +132,9 @@ def _dataset_margin(cfg: EvalConfig) -> float:
     return float((data or {}).get("orbital_margin_m", 0.0))
 
 
-def evaluate(cfg: EvalConfig, scorer: Any = None, zone: Any = None, progress: bool = True) -> dict:
+def evaluate(
+    cfg: EvalConfig, scorer: SiameseScorer | None = None, zone: Any = None, progress: bool = True
+) -> dict:
     """Run the protocol and write the outputs; returns the results dict (also in results.json).
 
     ``zone`` is a :class:`ZoneArrays`; by default the config's dataset zone is loaded.
@@ -225,7 +178,7 @@ def _evaluate_region(
     from planet_nn.metrics import best_n_batch, summarise, top1_error
     from planet_nn.search.baselines import opencv_scores
     from planet_nn.search.grid import make_grid
-    from planet_nn.search.sliding import rank, select_top
+    from planet_nn.search.ranking import rank, select_top
 
     bounds = region_bounds(zone_bounds, region.size_m)
     grid = make_grid(zone.orbital_geo, cfg.grid.window_m, region.step_m or cfg.grid.step_m, bounds)
@@ -281,8 +234,8 @@ def _evaluate_region(
 
 
 def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress):
-    from planet_nn.search.grid import orbital_candidates
-    from planet_nn.search.index import array_hash, build_index, load_or_build, make_fingerprint, scorer_hash
+    from planet_nn.search.index import array_hash, load_or_build, make_fingerprint
+    from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash
 
     input_shape = (1, input_px, input_px)
     fp = make_fingerprint(scorer_hash(scorer), array_hash(zone.orbital_map), grid.params(), input_shape)
@@ -311,8 +264,8 @@ def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress):
 def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
     from tqdm import tqdm
 
-    from planet_nn.search.grid import to_model_input
     from planet_nn.search.sliding import sliding_search
+    from planet_nn.search.torch_index import to_model_input
 
     rows, times = [], []
     for q in tqdm(queries, desc="model queries", disable=not progress):
@@ -324,7 +277,7 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
 
 
 def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
-    from planet_nn.search.sliding import rank, select_top
+    from planet_nn.search.ranking import rank, select_top
     from planet_nn.viz import plot_heatmap, plot_topn_overlay
 
     shown = "model" if "model" in scores else next(iter(scores))

@@ -59,14 +59,22 @@ def localise_cmd(root, *extra, check_torch=False):
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True)
 
 
-def test_runtime_modules_never_import_torch():
-    code = (
-        "import sys; import planet_nn.runtime.onnx_scorer, planet_nn.runtime.localise, "
-        "planet_nn.index_file; bad = [m for m in ('torch', 'kornia') if m in sys.modules]; print(bad)"
+def test_runtime_and_every_module_it_imports_never_import_torch():
+    # import every runtime module, then each planet_nn module that pulled in, in a fresh process
+    walk = (
+        "import importlib, pkgutil, sys, planet_nn.runtime as r; "
+        "[importlib.import_module(m.name) for m in pkgutil.walk_packages(r.__path__, 'planet_nn.runtime.')]; "
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('planet_nn'))))"
     )
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-c", walk], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.strip() == "[]"
+    modules = res.stdout.split()
+    assert "planet_nn.runtime.localise" in modules and "planet_nn.search.index" in modules
+    for module in modules:
+        code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
+        one = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert one.returncode == 0, one.stderr
+        assert one.stdout.strip() == "[]", f"{module} imports {one.stdout.strip()}"
 
 
 def test_localise_end_to_end_and_cached_index(world):
@@ -212,7 +220,7 @@ def test_v1_views_against_prerendered_candidates(tmp_path):
 
 def test_onnx_scorer_checks_inputs_and_files(world, tmp_path):
     from planet_nn.errors import DataError, InputError
-    from planet_nn.runtime.onnx_scorer import OnnxScorer
+    from planet_nn.search.onnx_scorer import OnnxScorer
 
     scorer = OnnxScorer(world["root"] / "model")
     with pytest.raises(InputError, match=r"shape \(1, 1, 32, 64\).*\(B, 1, 64, 64\)"):
@@ -232,24 +240,24 @@ def test_onnx_scorer_checks_inputs_and_files(world, tmp_path):
         OnnxScorer(tmp_path / "model")
 
 
-class TestDistinctTop:
-    """Non-maximum suppression of the runtime's top N (numpy only)."""
+class TestTopPlaces:
+    """Non-maximum suppression of the top N the runtime prints (numpy only)."""
 
     xy = np.array([[0.0, 0.0], [5.0, 0.0], [50.0, 0.0], [10.0, 0.0], [100.0, 0.0]])
     scores = np.array([5.0, 4.0, 3.0, 2.0, 1.0])
 
     def test_off_is_the_plain_top_n(self):
-        from planet_nn.runtime.localise import distinct_top
+        from planet_nn.search.ranking import top_places
 
-        assert distinct_top(self.scores, self.xy, 3).tolist() == [0, 1, 2]
+        assert top_places(self.scores, self.xy, 3).tolist() == [0, 1, 2]
 
     def test_skips_places_closer_than_the_radius(self):
-        from planet_nn.runtime.localise import distinct_top
+        from planet_nn.search.ranking import top_places
 
         # 1 (5 m) and 3 (10 m) lie within 12 m of candidate 0; 2 and 4 are distinct places
-        assert distinct_top(self.scores, self.xy, 3, nms_m=12.0).tolist() == [0, 2, 4]
+        assert top_places(self.scores, self.xy, 3, nms_m=12.0).tolist() == [0, 2, 4]
 
     def test_radius_exactly_between_is_kept(self):
-        from planet_nn.runtime.localise import distinct_top
+        from planet_nn.search.ranking import top_places
 
-        assert distinct_top(self.scores, self.xy, 2, nms_m=5.0).tolist() == [0, 1]
+        assert top_places(self.scores, self.xy, 2, nms_m=5.0).tolist() == [0, 1]

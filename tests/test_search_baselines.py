@@ -7,7 +7,8 @@ import torch
 from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer, NCCOffsetScorer, opencv_scores
-from planet_nn.search.grid import crop_windows, make_grid, to_model_input
+from planet_nn.search.grid import crop_windows, make_grid
+from planet_nn.search.torch_index import to_model_input
 
 
 @pytest.fixture(scope="module")

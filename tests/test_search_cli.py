@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planet_nn.cli import main as cli_main
 from planet_nn.fileio import save_image_atomic
 from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.search.index import main as index_main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,7 +20,11 @@ def run(*args: str) -> subprocess.CompletedProcess:
 
 
 def index_cli(*args: str) -> subprocess.CompletedProcess:
-    return run("-m", "planet_nn.search.index", *args)
+    return run("-m", "planet_nn.cli", "index", *args)
+
+
+def index_main(argv: list[str]) -> int:
+    return cli_main(["index", *argv])
 
 
 def assert_one_line_error(p: subprocess.CompletedProcess, *words: str) -> None:
@@ -65,14 +69,14 @@ def test_build_query_roundtrip_and_parts(map_files, capsys):
     assert json.loads(capsys.readouterr().out)["candidates"] == 121
     q = index_cli(
         "query", "--map", str(d / "map.png"), "--index", str(d / "idx.npz"), "--query", str(d / "query.png"),
-        "--top-n", "3", "--score-map", str(d / "scores.png"),
+        "--top", "3", "--score-map", str(d / "scores.png"),
     )  # fmt: skip
     assert q.returncode == 0, q.stderr
     top = json.loads(q.stdout)["top"]
     assert top[0][:2] == [55.0, 55.0] and top[0][2] == pytest.approx(1.0, abs=1e-5)
     assert (d / "scores.png").stat().st_size > 0
     for k in range(2):
-        build_here(d, "--part", f"{k}/2", "--out", str(d / f"part{k}.npz"))
+        build_here(d, "--shard", f"{k}/2", "--out", str(d / f"part{k}.npz"))
     capsys.readouterr()
     assert (
         index_main(["merge", str(d / "part1.npz"), str(d / "part0.npz"), "--out", str(d / "merged.npz")]) == 0
@@ -80,7 +84,7 @@ def test_build_query_roundtrip_and_parts(map_files, capsys):
     assert json.loads(capsys.readouterr().out)["candidates"] == 121
     a, b = np.load(d / "idx.npz"), np.load(d / "merged.npz")
     assert np.array_equal(a["proj"], b["proj"]) and str(a["fingerprint"]) == str(b["fingerprint"])
-    assert index_main(build_args(d, "--part", "2/2", "--out", str(d / "x.npz"))) == 2  # K must be < N
+    assert index_main(build_args(d, "--shard", "2/2", "--out", str(d / "x.npz"))) == 2  # K must be < N
     assert "K/N" in capsys.readouterr().err
 
 

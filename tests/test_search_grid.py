@@ -5,7 +5,8 @@ import pytest
 
 from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.search.grid import centred_region, crop_windows, make_grid, to_model_input
+from planet_nn.search.grid import centred_region, crop_windows, make_grid
+from planet_nn.search.torch_index import to_model_input
 
 
 def test_thesis_counts():

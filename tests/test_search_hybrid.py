@@ -14,8 +14,8 @@ from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer, NCCOffsetScorer
 from planet_nn.search.config import HybridConfig
-from planet_nn.search.hybrid import _Evaluator, hybrid_search, refine, topdown_renderer, uniform_positions
-from planet_nn.search.index import build_index
+from planet_nn.search.hybrid import _Evaluator, hybrid_search, refine, topdown_renderer, uniform_candidates
+from planet_nn.search.torch_index import build_index
 from planet_nn.world.raster import Raster
 
 RADIUS_M = 1.0  # the stated convergence radius
@@ -66,14 +66,14 @@ def test_hybrid_search_over_a_region(world):
     result = hybrid_search(scorer, query, render, cfg, region=(25.0, 25.0, 175.0, 175.0))
     assert np.hypot(*(result.xy_m - TRUTH)) < RADIUS_M
     assert result.spread_m < 2.0 and result.score > 0.9
-    first_pass = len(uniform_positions((25.0, 25.0, 175.0, 175.0), 15.0))
+    first_pass = len(uniform_candidates((25.0, 25.0, 175.0, 175.0), 15.0))
     assert result.n_rendered > first_pass  # the renderer ran inside the loop
     assert len(result.tracks) == 3 and result.tracks[0].score >= result.tracks[-1].score
 
 
 def test_hybrid_first_pass_from_a_prerendered_index(world):
     render, scorer, query = world
-    xy = uniform_positions((25.0, 25.0, 175.0, 175.0), 15.0)
+    xy = uniform_candidates((25.0, 25.0, 175.0, 175.0), 15.0)
     index = build_index(scorer, lambda idx: render(xy[idx]), xy, "fp", progress=False)
     result = hybrid_search(scorer, query, render, HybridConfig(top_n=2), index=index)
     assert np.hypot(*(result.xy_m - TRUTH)) < RADIUS_M

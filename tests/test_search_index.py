@@ -9,18 +9,17 @@ from planet_nn.errors import DataError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
-from planet_nn.search.grid import make_grid, orbital_candidates, to_model_input
+from planet_nn.search.grid import make_grid
 from planet_nn.search.index import (
     array_hash,
-    build_index,
     load_index,
     load_or_build,
     make_fingerprint,
     merge_parts,
     save_index,
-    scorer_hash,
 )
 from planet_nn.search.sliding import sliding_search
+from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash, to_model_input
 
 
 def texture(n: int, seed: int) -> np.ndarray:

@@ -7,9 +7,10 @@ import torch
 from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.search.baselines import ClassicalScorer
-from planet_nn.search.grid import make_grid, orbital_candidates, to_model_input
-from planet_nn.search.index import build_index
-from planet_nn.search.sliding import rank, score_all, score_map_image, select_top, sliding_search, top_order
+from planet_nn.search.grid import make_grid
+from planet_nn.search.ranking import rank, select_top, top_order
+from planet_nn.search.sliding import score_all, score_map_image, sliding_search
+from planet_nn.search.torch_index import build_index, orbital_candidates, to_model_input
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +54,8 @@ def test_nms_returns_distinct_places(ncc_index):
 def test_chunking_does_not_change_scores(ncc_index):
     scorer, image, geo, grid, index = ncc_index
     fq = scorer.encode_query(to_model_input(geo.crop(image, 50.0, 70.0, 40.0)[None], 40))
-    a = score_all(scorer, fq, index.proj_tensor, chunk_rows=7)
-    b = score_all(scorer, fq, index.proj_tensor, chunk_rows=4096)
+    a = score_all(scorer, fq, torch.from_numpy(index.proj), chunk_rows=7)
+    b = score_all(scorer, fq, torch.from_numpy(index.proj), chunk_rows=4096)
     assert torch.allclose(a, b)
     assert select_top(np.array([3, 1, 2]), grid.xy_m, 2).tolist() == [3, 1]
 

@@ -12,7 +12,7 @@ from planet_nn.config import from_dict
 from planet_nn.data.datasets import PairDataset, make_loader, synthetic_zone
 from planet_nn.errors import ConfigError, DataError
 from planet_nn.models.config import PRESETS
-from planet_nn.train.checkpoint import load_checkpoint, load_model_from_checkpoint, save_checkpoint
+from planet_nn.train.checkpoint import load_checkpoint, load_checkpoint_model, save_checkpoint
 from planet_nn.train.config import RunConfig
 from planet_nn.train.loop import autocast_context, evaluate, train
 from planet_nn.train.metrics_log import MetricsLog, read_jsonl, roc_auc
@@ -85,7 +85,7 @@ def test_tiny_v0_overfits_64_pairs(tmp_path):
     )
     zone = synthetic_zone("train", n_locations=32, seed=0)
     train(cfg, tmp_path / "run", zones=(zone, zone))
-    model, _ = load_model_from_checkpoint(tmp_path / "run" / "last.pt")
+    model, _ = load_checkpoint_model(tmp_path / "run" / "last.pt")
     pairs = PairDataset(zone, "v0", cfg.data.pairs, (64, 64), seed=cfg.seed, max_pairs=64)
     assert len(pairs) == 64 and 0 < pairs.table.label.sum() < 64
     cpu = torch.device("cpu")

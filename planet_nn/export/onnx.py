@@ -16,7 +16,6 @@ onnxruntime and eager torch and reports the largest differences, like timm's onn
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import time
@@ -30,8 +29,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from planet_nn.config import save_config, to_dict
-from planet_nn.errors import DataError
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
+from planet_nn.models.modes import eval_mode
 
 CARD_FORMAT = 1
 FILES = ("query_tower.onnx", "map_tower.onnx", "head.onnx")
@@ -56,7 +55,7 @@ class MapTowerGraph(nn.Module):
         self.model = model
 
     def forward(self, map_images: torch.Tensor) -> torch.Tensor:
-        return self.model.project_map(self.model._map_side(map_images))
+        return self.model.project_map(self.model.map_side(map_images))
 
 
 class HeadGraph(nn.Module):
@@ -118,8 +117,6 @@ def export_onnx(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     shapes = {**default_shapes(model), **(example_shapes or {})}
-    was_training = model.training
-    model.eval()
     gen = torch.Generator().manual_seed(0)
     rand = lambda shape: torch.rand(shape, generator=gen)  # noqa: E731
     has_offset = bool(model.has_offset)
@@ -134,26 +131,23 @@ def export_onnx(
         ("head", HeadGraph(model), head_args, ["f_query", "p_map"], head_outputs, head_axes),
     ]
     paths: dict[str, Path] = {}
-    try:
-        with torch.no_grad(), warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # legacy-exporter deprecation notes are not actionable here
-            for name, module, args, in_names, out_names, axes in jobs:
-                path = out / f"{name}.onnx"
-                with atomic_open(path, "wb") as f:
-                    torch.onnx.export(
-                        module,
-                        args,
-                        f,
-                        input_names=in_names,
-                        output_names=out_names,
-                        dynamic_axes=axes,
-                        opset_version=opset,
-                        dynamo=False,
-                        do_constant_folding=True,
-                    )
-                paths[name] = path
-    finally:
-        model.train(was_training)
+    with eval_mode(model), torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # legacy-exporter deprecation notes are not actionable here
+        for name, module, args, in_names, out_names, axes in jobs:
+            path = out / f"{name}.onnx"
+            with atomic_open(path, "wb") as f:
+                torch.onnx.export(
+                    module,
+                    args,
+                    f,
+                    input_names=in_names,
+                    output_names=out_names,
+                    dynamic_axes=axes,
+                    opset_version=opset,
+                    dynamo=False,
+                    do_constant_folding=True,
+                )
+            paths[name] = path
     cfg = model.cfg
     paths["config"] = save_config(cfg, out / "model_config.yaml")
     card_data = {
@@ -251,8 +245,7 @@ def validate_onnx(
     rng = np.random.default_rng(seed)
     query = rng.random((2, c, h, w), dtype=np.float32)
     maps = rng.random((n_map, c, h, w), dtype=np.float32)
-    model.eval()
-    with torch.no_grad():
+    with eval_mode(model), torch.no_grad():
         f_q = model.encode_query(torch.from_numpy(query)).numpy()
         p_m = model.project_map(model.encode_map(torch.from_numpy(maps))).numpy()
         ref_score = model.score_projected(torch.from_numpy(f_q[:1]), torch.from_numpy(p_m)).numpy()
@@ -279,34 +272,6 @@ def validate_onnx(
     return diffs
 
 
-# ----------------------------------------------------------------------------- checkpoints
-
-
-def load_checkpoint_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str, Any]]:
-    """Model and raw checkpoint dict from a training checkpoint (weights_only=True).
-
-    Reads the format of ``planet_nn.train.checkpoint`` (``{"model": state_dict, "config":
-    {"model": {...}, ...}, "step": ...}``); ``pretrained`` is dropped (the checkpoint holds
-    the weights, the file may not exist here). A state dict of another architecture is a DataError naming the
-    first offending key.
-    """
-    from planet_nn.models.config import model_config_from_dict
-    from planet_nn.models.registry import build_model
-    from planet_nn.models.weights import load_state_dict_checked
-    from planet_nn.train.checkpoint import load_checkpoint
-
-    ckpt = load_checkpoint(path)  # format and keys checked; a DataError otherwise
-    if not isinstance(ckpt.get("model"), dict) or not isinstance(ckpt.get("config"), dict):
-        raise DataError(f"{path} is not a planet_nn training checkpoint (needs 'model' and 'config' dicts)")
-    config = ckpt["config"]
-    model_section = config.get("model", config)
-    cfg = model_config_from_dict(dict(model_section), source=f"{path} config")
-    cfg = dataclasses.replace(cfg, pretrained=None)  # the checkpoint holds the weights
-    model = build_model(cfg)
-    load_state_dict_checked(model, ckpt["model"], f"checkpoint {path}")
-    return model.eval(), ckpt
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
     parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
@@ -323,6 +288,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.window_m > 0:
         raise InputError(f"--window-m must be positive, got {args.window_m}")
+    from planet_nn.train.checkpoint import load_checkpoint_model
+
     model, ckpt = load_checkpoint_model(args.checkpoint)
     data = ckpt["config"].get("data") if isinstance(ckpt["config"].get("data"), dict) else {}
     card = {

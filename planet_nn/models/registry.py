@@ -36,6 +36,6 @@ def build_model(cfg: ModelConfig) -> nn.Module:
     if cfg.pretrained is not None:
         from planet_nn.models.weights import load_backbone_weights
 
-        reports = [load_backbone_weights(tower.backbone, cfg.pretrained) for tower in model._towers()]
+        reports = [load_backbone_weights(tower.backbone, cfg.pretrained) for tower in model.towers()]
         model.pretrained_report = reports[0]
     return model

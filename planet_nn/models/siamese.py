@@ -107,11 +107,13 @@ class SiameseMatcher(nn.Module):
 
     # ------------------------------------------------------------------ towers
 
-    def _towers(self) -> list[Tower]:
+    def towers(self) -> list[Tower]:
+        """The distinct towers: [query] when shared, else [query, map]."""
         return [self.query_tower] if self.map_tower is None else [self.query_tower, self.map_tower]
 
     @property
-    def _map_side(self) -> Tower:
+    def map_side(self) -> Tower:
+        """The tower that encodes map candidates (the query tower when shared), without input checks."""
         return self.query_tower if self.map_tower is None else self.map_tower
 
     @property
@@ -124,7 +126,7 @@ class SiameseMatcher(nn.Module):
     def train(self, mode: bool = True) -> SiameseMatcher:
         super().train(mode)
         if self.backbone_frozen:  # a frozen extractor keeps its BatchNorm statistics
-            for tower in self._towers():
+            for tower in self.towers():
                 tower.backbone.eval()
         return self
 
@@ -151,7 +153,7 @@ class SiameseMatcher(nn.Module):
     def encode_map(self, candidates: torch.Tensor) -> torch.Tensor:
         """(N, C, H, W) map-side images in [0, 1] -> (N, Dm) features."""
         self.check_input(candidates, "map")
-        return self._map_side(candidates)
+        return self.map_side(candidates)
 
     # ------------------------------------------------------------------ head, plain form
 

@@ -205,7 +205,7 @@ def freeze_backbone(model: nn.Module) -> int:
     Stems and heads stay trainable. Returns the number of frozen parameters.
     """
     count = 0
-    for tower in model._towers():
+    for tower in model.towers():
         tower.backbone.requires_grad_(False)
         tower.backbone.eval()
         count += sum(p.numel() for p in tower.backbone.parameters())

@@ -1,1 +1,2 @@
-"""Rover-side localisation with onnxruntime: imports numpy, onnxruntime, cv2, yaml only."""
+"""Rover-side localisation with onnxruntime: numpy, onnxruntime, cv2 and the numpy core of
+``planet_nn.search``; never torch."""

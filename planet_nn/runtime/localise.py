@@ -3,8 +3,8 @@
 1. load the exported model (``OnnxScorer``) and the orbital map (grey image + JSON sidecar
    with the ``MapGeo`` fields: x_min_m, y_max_m, res_m, width_px, height_px);
 2. build the map index (``map_tower.onnx`` over every window of ``window_m`` at ``step_m``,
-   row-major from the map's north-west corner, as ``planet_nn.search.grid``) or load it from
-   the cached ``OUT/index_<fingerprint>.npz``;
+   row-major from the map's north-west corner: ``planet_nn.search.grid``) or load it from
+   the cached ``OUT/index_<fingerprint>.npz`` (``planet_nn.search.index``);
 3. encode the query (the square top-down reprojection of the rover's views, resized to the
    model input), score every candidate through ``head.onnx``, print the top N as
    (x, y, score) in map metres and write ``OUT/localise.json``.
@@ -14,13 +14,14 @@ torch code that does not run here, so the candidates come pre-rendered (thesis 4
 "a dataset of uniformly distributed locations should be rendered beforehand") in an
 ``.npz`` with ``views`` (N, 4, H, W) and ``xy_m`` (N, 2); ``--views`` gives the rover's 4
 images and each of the top N also reports the predicted offset and candidate + offset.
+
+The grid, the windows, the index and the ranking are the numpy core of ``planet_nn.search``;
+this module adds the image files, the ONNX scorer's checks and the command.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import json
 import time
 import zipfile
 from collections.abc import Callable
@@ -33,10 +34,10 @@ import numpy as np
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.geometry.mapgeo import MapGeo
-from planet_nn.index_file import load_index_npz, save_index_npz
-from planet_nn.runtime.onnx_scorer import OnnxScorer
-
-INDEX_FORMAT = 1
+from planet_nn.search.grid import make_grid, orbital_windows
+from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
+from planet_nn.search.onnx_scorer import OnnxScorer
+from planet_nn.search.ranking import top_places
 
 
 def read_grey(path: str | Path, what: str) -> np.ndarray:
@@ -59,41 +60,6 @@ def read_grey(path: str | Path, what: str) -> np.ndarray:
     return img
 
 
-def grid_centres(geo: MapGeo, window_m: float, step_m: float) -> tuple[np.ndarray, tuple[int, int]]:
-    """(N, 2) window centres (x, y), row-major from the north-west corner, and (rows, cols)."""
-    if not step_m > 0:
-        raise InputError(f"--step-m must be positive (e.g. 5), got {step_m:g}")
-    x0, y0, x1, y1 = geo.bounds
-    if min(x1 - x0, y1 - y0) < window_m - 1e-6:
-        raise InputError(
-            f"the map ({x1 - x0:.1f} m x {y1 - y0:.1f} m) is smaller than one {window_m:g} m window; "
-            "use a larger map"
-        )
-    cols = int(np.floor((x1 - x0 - window_m) / step_m + 1e-9)) + 1
-    rows = int(np.floor((y1 - y0 - window_m) / step_m + 1e-9)) + 1
-    xs = x0 + window_m / 2 + step_m * np.arange(cols)
-    ys = y1 - window_m / 2 - step_m * np.arange(rows)
-    xx, yy = np.meshgrid(xs, ys)
-    return np.stack([xx.ravel(), yy.ravel()], axis=1), (rows, cols)
-
-
-def map_windows(image: np.ndarray, geo: MapGeo, xy_m: np.ndarray, window_m: float, size_hw: tuple[int, int]):
-    """(k, 1, H, W) float32 model inputs of the windows centred at ``xy_m`` (k, 2)."""
-    n = int(round(window_m / geo.res_m))
-    j0 = np.clip(
-        np.rint((xy_m[:, 0] - window_m / 2 - geo.x_min_m) / geo.res_m).astype(int), 0, geo.width_px - n
-    )
-    i0 = np.clip(
-        np.rint((geo.y_max_m - (xy_m[:, 1] + window_m / 2)) / geo.res_m).astype(int), 0, geo.height_px - n
-    )
-    h, w = size_hw
-    out = np.empty((len(xy_m), 1, h, w), np.float32)
-    for k in range(len(xy_m)):
-        crop = image[i0[k] : i0[k] + n, j0[k] : j0[k] + n]
-        out[k, 0] = crop if crop.shape == (h, w) else cv2.resize(crop, (w, h), interpolation=cv2.INTER_AREA)
-    return out
-
-
 def query_input(image: np.ndarray, size_hw: tuple[int, int], path: str) -> np.ndarray:
     """(1, 1, H, W) model input from a square top-down query image of any side."""
     h, w = image.shape
@@ -108,55 +74,31 @@ def query_input(image: np.ndarray, size_hw: tuple[int, int], path: str) -> np.nd
     return out[None, None].astype(np.float32)
 
 
-def index_fingerprint(scorer: OnnxScorer, image: np.ndarray, grid: dict[str, Any]) -> str:
-    """sha256 over (model graphs, map pixels or candidate views, grid, input shape)."""
-    h = hashlib.sha256(f"v{INDEX_FORMAT}|{scorer.fingerprint()}|{image.dtype}|{image.shape}".encode())
-    h.update(np.ascontiguousarray(image).tobytes())
-    h.update(json.dumps({**grid, "input": [scorer.in_channels, *scorer.input_hw]}, sort_keys=True).encode())
-    return h.hexdigest()
-
-
-def build_index(
-    scorer: OnnxScorer, n: int, inputs: Callable[[int, int], np.ndarray], batch: int
-) -> np.ndarray:
-    """(n, P) projected map vectors; ``inputs(start, stop)`` gives (k, C, H, W) model inputs."""
-    from tqdm import tqdm  # pure-python progress bar (no torch)
-
-    chunks = []
-    for b0 in tqdm(range(0, n, batch), desc="map index", unit="batch"):
-        chunks.append(scorer.project_map(scorer.encode_map(inputs(b0, min(b0 + batch, n)))))
-    return np.ascontiguousarray(np.concatenate(chunks), dtype=np.float32)
-
-
 def cached_index(
-    out: Path, fingerprint: str, xy_m: np.ndarray, meta: dict[str, Any], build: Callable[[], np.ndarray]
+    scorer: OnnxScorer,
+    out: Path,
+    images: np.ndarray,
+    grid: dict[str, Any],
+    xy_m: np.ndarray,
+    candidates: Callable[[np.ndarray], np.ndarray],
+    meta: dict[str, Any],
+    batch_size: int,
 ) -> tuple[np.ndarray, Path, bool, float]:
-    """(proj, path, built_now, seconds): the index at OUT/index_<fp>.npz, built and saved if absent."""
+    """(proj, path, built_now, seconds): the index at OUT/index_<fp>.npz, built and saved if absent.
+
+    The fingerprint covers the graphs, ``images`` (the map or the candidate views), ``grid``
+    and the model input; ``candidates`` maps indices (k,) to (k, C, H, W) model inputs.
+    """
+    input_shape = (scorer.in_channels, *scorer.input_hw)
+    fingerprint = image_index_fingerprint(scorer.fingerprint(), images, grid, input_shape)
     index_path = out / f"index_{fingerprint[:16]}.npz"
+
+    def build() -> MapIndex:
+        return project_index(scorer, candidates, xy_m, fingerprint, meta, batch_size)
+
     t0 = time.perf_counter()
-    if index_path.exists():
-        proj, _, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
-        return proj, index_path, False, time.perf_counter() - t0
-    proj = build()
-    n = len(proj)
-    meta = {"format": INDEX_FORMAT, "part": [0, 1], "start": 0, "stop": n, "total": n, **meta}
-    save_index_npz(index_path, proj, xy_m, fingerprint, meta)
-    return proj, index_path, True, time.perf_counter() - t0
-
-
-def distinct_top(scores: np.ndarray, xy_m: np.ndarray, top: int, nms_m: float = 0.0) -> np.ndarray:
-    """Indices of the ``top`` best candidates, greedily skipping any within ``nms_m`` metres
-    of one already taken, so the top N are N distinct places (``nms_m`` = 0: plain top N)."""
-    order = np.argsort(-scores, kind="stable")
-    if nms_m <= 0:
-        return order[:top]
-    taken: list[int] = []
-    for i in order:
-        if all(np.hypot(*(xy_m[i] - xy_m[k])) >= nms_m for k in taken):
-            taken.append(int(i))
-            if len(taken) == top:
-                break
-    return np.asarray(taken, dtype=np.int64)
+    index, built = load_or_build(index_path, fingerprint, build)
+    return index.proj, index_path, built, time.perf_counter() - t0
 
 
 def rank(
@@ -168,7 +110,7 @@ def rank(
     scores = scorer.score_projected(f_q, proj)
     offsets = scorer.offset_projected(f_q, proj) if scorer.has_offset else None
     t_query = time.perf_counter() - t0
-    best = distinct_top(scores, xy_m, top, nms_m)
+    best = top_places(scores, xy_m, top, nms_m)
     rows = []
     for r, i in enumerate(best):
         row = {"rank": r + 1, "x_m": float(xy_m[i, 0]), "y_m": float(xy_m[i, 1]), "score": float(scores[i])}
@@ -189,7 +131,7 @@ def localise(
     window_m: float | None = None,
     out_dir: str | Path = "localise_out",
     threads: int = 0,
-    batch: int = 64,
+    batch_size: int = 64,
     nms_m: float = 0.0,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
@@ -226,21 +168,13 @@ def localise(
             f"{geo.width_px} x {geo.height_px}; use the map's own sidecar"
         )
     query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
-    xy_m, (rows, cols) = grid_centres(geo, window_m, step_m)
+    cand = make_grid(geo, window_m, step_m)
+    xy_m, (rows, cols) = cand.xy_m, cand.shape
     grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
-    fingerprint = index_fingerprint(scorer, image, grid)
     out = Path(out_dir)
-    meta = {"grid": grid, "input_shape": [1, *scorer.input_hw], "model": str(model_dir), "map": str(map_path)}
-
-    def build() -> np.ndarray:
-        return build_index(
-            scorer,
-            len(xy_m),
-            lambda a, b: map_windows(image, geo, xy_m[a:b], window_m, scorer.input_hw),
-            batch,
-        )
-
-    proj, index_path, built, t_index = cached_index(out, fingerprint, xy_m, meta, build)
+    meta = {"grid": grid, "model": str(model_dir), "map": str(map_path)}
+    windows = orbital_windows(image, cand, scorer.input_hw)
+    proj, index_path, built, t_index = cached_index(scorer, out, image, grid, xy_m, windows, meta, batch_size)
     result = {
         "model": str(model_dir),
         "map": str(map_path),
@@ -312,7 +246,7 @@ def localise_views(
     top: int = 5,
     out_dir: str | Path = "localise_out",
     threads: int = 0,
-    batch: int = 64,
+    batch_size: int = 64,
 ) -> dict[str, Any]:
     """v1: the 4 rover views against pre-rendered twin-world candidates (thesis 4.4.1.4).
 
@@ -327,11 +261,12 @@ def localise_views(
         )
     query = read_views(view_paths, scorer.input_hw)
     views, xy_m = read_candidates(candidates_path, scorer.input_hw)
-    fingerprint = index_fingerprint(scorer, views, {"candidates": str(Path(candidates_path).name)})
+    grid = {"candidates": str(Path(candidates_path).name)}
     out = Path(out_dir)
-    meta = {"input_shape": [4, *scorer.input_hw], "model": str(model_dir), "candidates": str(candidates_path)}
-    build = lambda: build_index(scorer, len(views), lambda a, b: as_unit_float(views[a:b]), batch)  # noqa: E731
-    proj, index_path, built, t_index = cached_index(out, fingerprint, xy_m, meta, build)
+    meta = {"model": str(model_dir), "candidates": str(candidates_path)}
+    proj, index_path, built, t_index = cached_index(
+        scorer, out, views, grid, xy_m, lambda idx: as_unit_float(views[idx]), meta, batch_size
+    )
     result = {
         "model": str(model_dir),
         "views": [str(p) for p in view_paths],
@@ -377,19 +312,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", default="localise_out", help="folder for localise.json and the cached index")
     parser.add_argument("--threads", type=int, default=0, help="onnxruntime threads (0 = all cores)")
-    parser.add_argument("--batch", type=int, default=64, help="candidates per map_tower call")
+    parser.add_argument(
+        "--batch-size", type=int, default=64, help="candidates per map_tower call (default 64)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.batch < 1:
-        raise InputError(f"--batch must be >= 1, got {args.batch}")
+    if args.batch_size < 1:
+        raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     if args.views is not None:
         if args.candidates is None:
             raise InputError(
                 "--views (v1) needs --candidates CANDIDATES.npz of pre-rendered twin-world views"
             )
         result = localise_views(
-            args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch
+            args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch_size
         )
         where = f"{result['candidates']} pre-rendered candidates"
     else:
@@ -407,7 +344,7 @@ def run(args: argparse.Namespace) -> int:
             window_m=args.window_m,
             out_dir=args.out,
             threads=args.threads,
-            batch=args.batch,
+            batch_size=args.batch_size,
             nms_m=args.nms_m,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"

@@ -3,6 +3,9 @@
 Candidates are numbered row-major: row 0 is the northernmost row of centres, column 0 the
 westernmost, matching the map's own pixel order, so ``scores.reshape(grid.shape)`` is a
 north-up score map.
+
+numpy and OpenCV only: the rover runtime cuts its windows here too. The torch tensors a
+torch model takes come from ``planet_nn.search.torch_index``.
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ from collections.abc import Callable
 
 import cv2
 import numpy as np
-import torch
 
 from planet_nn.errors import InputError
 from planet_nn.geometry.mapgeo import MapGeo
@@ -41,8 +43,7 @@ class CandidateGrid:
     @property
     def xy_m(self) -> np.ndarray:
         """(N, 2) float64 centres (x, y), row-major."""
-        xx, yy = np.meshgrid(self.x_m, self.y_m)
-        return np.stack([xx.ravel(), yy.ravel()], axis=1)
+        return row_major(self.x_m, self.y_m)
 
     @property
     def region(self) -> Region:
@@ -94,11 +95,25 @@ def make_grid(
         raise InputError(
             f"search region ({x1 - x0:.1f} m x {y1 - y0:.1f} m) is smaller than one {window_m:g} m window"
         )
+    x_m, y_m = centre_axes((x0, y0, x1, y1), window_m, step_m)
+    return CandidateGrid(geo=geo, window_m=float(window_m), step_m=float(step_m), x_m=x_m, y_m=y_m)
+
+
+def centre_axes(region: Region, window_m: float, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(cols,) x west to east and (rows,) y north to south of the windows of ``window_m`` every
+    ``step_m`` that fit inside ``region``, the first touching its north-west corner (float64 m)."""
+    x0, y0, x1, y1 = region
     cols = int(np.floor((x1 - x0 - window_m) / step_m + 1e-9)) + 1
     rows = int(np.floor((y1 - y0 - window_m) / step_m + 1e-9)) + 1
     x_m = x0 + window_m / 2 + step_m * np.arange(cols, dtype=np.float64)
     y_m = y1 - window_m / 2 - step_m * np.arange(rows, dtype=np.float64)
-    return CandidateGrid(geo=geo, window_m=float(window_m), step_m=float(step_m), x_m=x_m, y_m=y_m)
+    return x_m, y_m
+
+
+def row_major(x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+    """(rows * cols, 2) float64 centres (x, y), row 0 first: the candidates' numbering."""
+    xx, yy = np.meshgrid(x_m, y_m)
+    return np.stack([xx.ravel(), yy.ravel()], axis=1)
 
 
 def centred_region(geo: MapGeo, size_m: float | None) -> Region:
@@ -133,30 +148,26 @@ def crop_windows(image: np.ndarray, grid: CandidateGrid, indices: np.ndarray) ->
     return np.stack([image[i0[k] : i0[k] + n, j0[k] : j0[k] + n] for k in indices])
 
 
-def to_model_input(windows: np.ndarray, size_px: int) -> torch.Tensor:
-    """(k, h, w) uint8 grey windows -> (k, 1, size_px, size_px) float32 in [0, 1].
+def model_inputs(windows: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """(k, h, w) grey windows -> (k, 1, H, W) float32 model inputs; uint8 is scaled to [0, 1].
 
     ``cv2.INTER_AREA`` is the anti-aliased shrink (the orbital 0.22 m/px window of 227 px
-    becomes the 224 px input).
+    becomes the 224 px input); windows already of the input size are copied as they are.
     """
-    out = np.empty((len(windows), size_px, size_px), np.float32)
-    for k, w in enumerate(windows):
-        w = (
-            w
-            if w.shape == (size_px, size_px)
-            else cv2.resize(w, (size_px, size_px), interpolation=cv2.INTER_AREA)
-        )
-        out[k] = w
+    h, w = size_hw
+    out = np.empty((len(windows), h, w), np.float32)
+    for k, win in enumerate(windows):
+        out[k] = win if win.shape == (h, w) else cv2.resize(win, (w, h), interpolation=cv2.INTER_AREA)
     scale = 255.0 if windows.dtype == np.uint8 else 1.0
-    return torch.from_numpy(out / scale)[:, None]
+    return (out / scale)[:, None]
 
 
-def orbital_candidates(
-    image: np.ndarray, grid: CandidateGrid, size_px: int
-) -> Callable[[np.ndarray], torch.Tensor]:
-    """A candidate source: indices (k,) -> (k, 1, size_px, size_px) windows of the map image."""
+def orbital_windows(
+    image: np.ndarray, grid: CandidateGrid, size_hw: tuple[int, int]
+) -> Callable[[np.ndarray], np.ndarray]:
+    """A candidate source: indices (k,) -> (k, 1, H, W) float32 windows of the map image."""
 
-    def candidates(indices: np.ndarray) -> torch.Tensor:
-        return to_model_input(crop_windows(image, grid, indices), size_px)
+    def candidates(indices: np.ndarray) -> np.ndarray:
+        return model_inputs(crop_windows(image, grid, indices), size_hw)
 
     return candidates

@@ -24,8 +24,9 @@ import torch
 
 from planet_nn.errors import InputError
 from planet_nn.search.config import HybridConfig
-from planet_nn.search.grid import Region
+from planet_nn.search.grid import Region, centre_axes, row_major
 from planet_nn.search.index import MapIndex
+from planet_nn.search.scorer import OffsetScorer
 from planet_nn.search.sliding import check_query
 
 Renderer = Callable[[np.ndarray], torch.Tensor]  # (N, 2) metres -> (N, C, H, W)
@@ -65,17 +66,15 @@ class HybridResult:
     seconds: float
 
 
-def uniform_positions(region: Region, step_m: float) -> np.ndarray:
-    """(N, 2) centres every ``step_m`` over ``region``, row-major north to south."""
+def uniform_candidates(region: Region, step_m: float) -> np.ndarray:
+    """(N, 2) centres of the ``step_m`` cells that tile ``region``, row-major north to south
+    (the candidate grid with window = step)."""
     if not step_m > 0:
         raise InputError(f"hybrid density step must be positive, got {step_m}")
     x0, y0, x1, y1 = region
     if x1 <= x0 or y1 <= y0:
         raise InputError(f"hybrid search region {region} is empty")
-    xs = np.arange(x0 + step_m / 2, x1, step_m)
-    ys = np.arange(y1 - step_m / 2, y0, -step_m)
-    xx, yy = np.meshgrid(xs, ys)
-    return np.stack([xx.ravel(), yy.ravel()], axis=1)
+    return row_major(*centre_axes(region, step_m, step_m))
 
 
 def ring_offsets(ring_m: float, points: int) -> np.ndarray:
@@ -93,7 +92,9 @@ def _clip(offset: np.ndarray, max_m: float) -> np.ndarray:
 class _Evaluator:
     """Renders and scores candidates for one encoded query, counting the work."""
 
-    def __init__(self, scorer: Any, f_query: torch.Tensor, render: Renderer, input_shape: tuple[int, ...]):
+    def __init__(
+        self, scorer: OffsetScorer, f_query: torch.Tensor, render: Renderer, input_shape: tuple[int, ...]
+    ):
         self.scorer, self.f_query, self.render, self.input_shape = scorer, f_query, render, input_shape
         self.n_rendered = self.n_scored = 0
 
@@ -162,7 +163,7 @@ def weighted_spread(track: Track, centre: np.ndarray) -> float:
 
 
 def hybrid_search(
-    scorer: Any,
+    scorer: OffsetScorer,
     query: torch.Tensor,
     render_candidates: Renderer,
     cfg: HybridConfig | None = None,
@@ -191,9 +192,9 @@ def hybrid_search(
     ev = _Evaluator(scorer, f_query, render_candidates, tuple(query.shape[1:]))
     if index is not None:
         xy = index.xy_m
-        scores, offsets = ev.projected(index.proj_tensor)
+        scores, offsets = ev.projected(torch.from_numpy(index.proj))
     else:
-        xy = uniform_positions(region, cfg.density_step_m)
+        xy = uniform_candidates(region, cfg.density_step_m)
         scores, offsets = ev.at(xy)
     order = np.argsort(-scores, kind="stable")[: cfg.top_n]
     tracks = [refine(ev, xy[k], scores[k], offsets[k], cfg) for k in order]

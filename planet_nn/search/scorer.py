@@ -5,32 +5,37 @@ so the search code never knows which one it drives. The head's first layer acts 
 ``concat(f_q, f_m)`` and splits into ``W_q f_q + W_m f_m + b``: ``project_map`` computes
 ``W_m f_m`` once per map candidate (stored in the map index) and ``score_projected``
 finishes the head for one query against many candidates.
+
+Arrays are ``torch.Tensor`` for torch models and the classical baselines, numpy for the
+ONNX runtime (``planet_nn.search.onnx_scorer``); ``planet_nn.search.adapters.torch_api``
+presents a numpy scorer with tensors. This module imports neither, so the rover runtime
+can use the protocol as a type.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
-import torch
+Array = Any  # torch.Tensor or numpy.ndarray, whichever the scorer works in
 
 
 @runtime_checkable
 class SiameseScorer(Protocol):
     """Structural type of anything that can rank map candidates for a query."""
 
-    def encode_query(self, query: torch.Tensor) -> torch.Tensor:
+    def encode_query(self, query: Array) -> Array:
         """(B, C, H, W) query images -> (B, Dq) query features."""
         ...
 
-    def encode_map(self, candidates: torch.Tensor) -> torch.Tensor:
+    def encode_map(self, candidates: Array) -> Array:
         """(N, C, H, W) map-side images -> (N, Dm) map features."""
         ...
 
-    def project_map(self, f_map: torch.Tensor) -> torch.Tensor:
+    def project_map(self, f_map: Array) -> Array:
         """(N, Dm) map features -> (N, P) vectors stored in the map index."""
         ...
 
-    def score_projected(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
+    def score_projected(self, f_query: Array, p_map: Array) -> Array:
         """(1, Dq) or (Dq,) query features, (N, P) projected candidates -> (N,) scores.
 
         Higher is a better match (the match log-odds for the classifier head).
@@ -42,6 +47,6 @@ class SiameseScorer(Protocol):
 class OffsetScorer(SiameseScorer, Protocol):
     """A scorer that also predicts the (dx, dy) offset from candidate to query, in metres."""
 
-    def offset_projected(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
+    def offset_projected(self, f_query: Array, p_map: Array) -> Array:
         """(1, Dq), (N, P) -> (N, 2) offsets (dx east, dy north) in metres."""
         ...

@@ -1,7 +1,8 @@
 """Sliding-window search: one query encode, then every indexed candidate scored in one pass.
 
 The pass runs in chunks of about 2,048 rows (DESIGN.md: one-shot products over 40,401 rows
-spend most of their time allocating temporaries).
+spend most of their time allocating temporaries). The ranking itself is the numpy core in
+``planet_nn.search.ranking``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,10 @@ import numpy as np
 import torch
 
 from planet_nn.errors import InputError
+from planet_nn.models.modes import eval_mode
 from planet_nn.search.index import MapIndex
+from planet_nn.search.ranking import top_places
+from planet_nn.search.scorer import SiameseScorer
 
 
 @dataclasses.dataclass
@@ -55,7 +59,9 @@ def check_query(query: torch.Tensor, input_shape: Any) -> torch.Tensor:
     return query
 
 
-def score_all(scorer: Any, f_query: torch.Tensor, proj: torch.Tensor, chunk_rows: int = 2048) -> torch.Tensor:
+def score_all(
+    scorer: SiameseScorer, f_query: torch.Tensor, proj: torch.Tensor, chunk_rows: int = 2048
+) -> torch.Tensor:
     """(N,) float32 scores of one encoded query against all projected candidates, in chunks."""
     out = torch.empty(len(proj), dtype=torch.float32)
     with torch.inference_mode():
@@ -64,44 +70,8 @@ def score_all(scorer: Any, f_query: torch.Tensor, proj: torch.Tensor, chunk_rows
     return out
 
 
-def rank(scores: np.ndarray) -> np.ndarray:
-    """Candidate numbers from best to worst; ties keep grid order (stable)."""
-    return np.argsort(-np.asarray(scores, dtype=np.float64), kind="stable")
-
-
-def top_order(scores: np.ndarray, k: int) -> np.ndarray:
-    """The ``k`` best candidate numbers, best first, exactly as ``rank(scores)[:k]``.
-
-    A partition finds the k-th best score; only candidates at or above it are sorted
-    (stable, so ties keep grid order), which is ~10x cheaper than ranking all 40,401.
-    """
-    s = np.asarray(scores, dtype=np.float64)
-    if k >= len(s):
-        return rank(s)
-    kth = np.partition(-s, k - 1)[k - 1]
-    sel = np.flatnonzero(-s <= kth)  # every candidate tied with the k-th is kept, in grid order
-    return sel[np.argsort(-s[sel], kind="stable")][:k]
-
-
-def select_top(order: np.ndarray, xy_m: np.ndarray, n: int, nms_radius_m: float = 0.0) -> np.ndarray:
-    """The first ``n`` of ``order``; with NMS, each at least ``nms_radius_m`` from those kept."""
-    if nms_radius_m <= 0:
-        return order[:n]
-    kept: list[int] = []
-    kept_xy = np.empty((n, 2))
-    r2 = nms_radius_m**2
-    for k in order:
-        if kept and (((kept_xy[: len(kept)] - xy_m[k]) ** 2).sum(1) < r2).any():
-            continue
-        kept_xy[len(kept)] = xy_m[k]
-        kept.append(int(k))
-        if len(kept) == n:
-            break
-    return np.asarray(kept, dtype=np.int64)
-
-
 def sliding_search(
-    scorer: Any,
+    scorer: SiameseScorer,
     query: torch.Tensor,
     index: MapIndex,
     top_n: int = 100,
@@ -113,19 +83,13 @@ def sliding_search(
     Returns the ``top_n`` places as (x, y, score) in map metres, best first.
     """
     query = check_query(query, index.meta["input_shape"])
-    was_training = isinstance(scorer, torch.nn.Module) and scorer.training
-    if was_training:
-        scorer.eval()
-    try:
+    with eval_mode(scorer):
         t0 = time.perf_counter()
         with torch.inference_mode():
             f_query = scorer.encode_query(query)
-        scores = score_all(scorer, f_query, index.proj_tensor, chunk_rows).numpy()
-        top = _top_places(scores, index.xy_m, top_n, nms_radius_m)
+        scores = score_all(scorer, f_query, torch.from_numpy(index.proj), chunk_rows).numpy()
+        top = top_places(scores, index.xy_m, top_n, nms_radius_m)
         seconds = time.perf_counter() - t0
-    finally:
-        if was_training:
-            scorer.train()
     return SearchResult(
         indices=top,
         xy_m=index.xy_m[top],
@@ -134,14 +98,6 @@ def sliding_search(
         grid_shape=index.grid_shape,
         seconds=seconds,
     )
-
-
-def _top_places(scores: np.ndarray, xy_m: np.ndarray, n: int, nms_radius_m: float) -> np.ndarray:
-    if nms_radius_m <= 0:
-        return top_order(scores, n)
-    # NMS needs a longer ordered prefix; fall back to the full ranking if it runs short.
-    top = select_top(top_order(scores, min(len(scores), 50 * n)), xy_m, n, nms_radius_m)
-    return top if len(top) == min(n, len(scores)) else select_top(rank(scores), xy_m, n, nms_radius_m)
 
 
 def score_map_image(score_map: np.ndarray, colormap: int = cv2.COLORMAP_VIRIDIS) -> np.ndarray:

@@ -20,12 +20,14 @@ Python types only, with these keys:
 - ``"val"``: the latest validation metrics (floats), ``{}`` before the first validation;
 - ``"rng"``: ``{"torch": ByteTensor, "cuda": [ByteTensor, ...]}`` random states.
 
-:func:`load_model_from_checkpoint` is the one call ``planet-nn export`` needs.
+:func:`load_checkpoint_model` is the one place a checkpoint becomes a model (``planet-nn
+export`` calls it; everything else goes through ``planet_nn.search.adapters.load_model``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -99,18 +101,26 @@ def check_same_config(saved: dict[str, Any], current: dict[str, Any], source: st
         )
 
 
-def load_model_from_checkpoint(path: str | os.PathLike) -> tuple[torch.nn.Module, dict[str, Any]]:
-    """(model in eval mode on the CPU, the checkpoint's plain run config) from ``path``."""
+def load_checkpoint_model(path: str | os.PathLike) -> tuple[torch.nn.Module, dict[str, Any]]:
+    """(model in eval mode on the CPU, the raw checkpoint dict) from a training checkpoint.
+
+    ``model.pretrained`` is dropped: the checkpoint holds the weights, and the pretrained
+    file may not exist here. A state dict of another architecture is a DataError naming the
+    first offending key.
+    """
     from planet_nn.models.config import model_config_from_dict
     from planet_nn.models.registry import build_model
 
-    ckpt = load_checkpoint(path)
+    ckpt = load_checkpoint(path)  # format and keys checked; a DataError otherwise
+    if not isinstance(ckpt.get("model"), dict) or not isinstance(ckpt.get("config"), dict):
+        raise DataError(f"{path} is not a planet_nn training checkpoint (needs 'model' and 'config' dicts)")
     model_section = ckpt["config"].get("model")
     if not isinstance(model_section, dict):
         raise DataError(f"checkpoint {path} has no model section in its config")
-    model = build_model(model_config_from_dict(model_section, source=f"{path} config"))
-    load_state_dict_checked(model, ckpt["model"], str(path))
-    return model.eval(), ckpt["config"]
+    cfg = model_config_from_dict(dict(model_section), source=f"{path} config")
+    model = build_model(dataclasses.replace(cfg, pretrained=None))
+    load_state_dict_checked(model, ckpt["model"], f"checkpoint {path}")
+    return model.eval(), ckpt
 
 
 def clean_stale_tmp(folder: str | os.PathLike) -> list[Path]:

@@ -35,6 +35,7 @@ from planet_nn.config import load_config, require, save_config, to_dict
 from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.models.modes import eval_mode
 from planet_nn.models.weights import load_state_dict_checked
 from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
@@ -131,21 +132,19 @@ def load_zones(cfg: RunConfig) -> tuple[ZoneArrays, ZoneArrays]:
 @torch.no_grad()
 def evaluate(model: torch.nn.Module, loader, device: torch.device, amp_ctx, channels_last: bool) -> dict:
     """Validation loss, accuracy (score > 0) and ROC AUC of ``model`` (unwrapped) over ``loader``."""
-    was_training = model.training
-    model.eval()
     scores, labels, sums, n = [], [], {}, 0
-    for batch in loader:
-        b = _to_device(batch, device, channels_last)
-        with amp_ctx:
-            out = model(b["query"], b["map"])
-        _, metrics = model.loss({k: v.float() for k, v in out.items()}, b)
-        bs = len(b["label"])
-        for k, v in metrics.items():
-            sums[k] = sums.get(k, 0.0) + v * bs
-        n += bs
-        scores.append(model.match_score(out).float().cpu().numpy())
-        labels.append(b["label"].cpu().numpy())
-    model.train(was_training)
+    with eval_mode(model):
+        for batch in loader:
+            b = _to_device(batch, device, channels_last)
+            with amp_ctx:
+                out = model(b["query"], b["map"])
+            _, metrics = model.loss({k: v.float() for k, v in out.items()}, b)
+            bs = len(b["label"])
+            for k, v in metrics.items():
+                sums[k] = sums.get(k, 0.0) + v * bs
+            n += bs
+            scores.append(model.match_score(out).float().cpu().numpy())
+            labels.append(b["label"].cpu().numpy())
     s, y = np.concatenate(scores), np.concatenate(labels)
     result = {k: v / max(n, 1) for k, v in sums.items()}
     result.update(acc=accuracy(s, y), auc=roc_auc(s, y), pairs=int(n))

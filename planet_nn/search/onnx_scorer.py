@@ -5,7 +5,8 @@ Reads a folder written by ``planet-nn export`` (``model_card.json`` + ``query_to
 projection, so ``encode_map`` returns the map-index vectors and ``project_map`` is the
 identity: ``project_map(encode_map(x))`` is what a search index stores, as for torch models.
 
-Imports numpy and onnxruntime only (never torch), so it runs on a rover computer.
+Imports numpy and onnxruntime only (never torch), so it runs on a rover computer; the
+torch-side searches use it through ``planet_nn.search.adapters.torch_api``.
 """
 
 from __future__ import annotations

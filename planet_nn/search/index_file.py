@@ -1,5 +1,4 @@
-"""The map index on disk, numpy only, shared by ``planet_nn.search.index`` (torch side) and
-``planet_nn.runtime`` (onnxruntime side):
+"""The map index on disk, numpy only, shared by the torch searches and ``planet_nn.runtime``:
 
 - ``proj``: (N, P) float32 projected map vectors, candidates in grid row-major order;
 - ``xy_m``: (N, 2) float64 candidate centres (x east, y north), metres;

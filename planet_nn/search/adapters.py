@@ -1,0 +1,79 @@
+"""Loading a model as a scorer, and presenting a numpy scorer to the torch searches.
+
+- :func:`load_model`: a training checkpoint (``.pt``) or an exported ONNX folder becomes a
+  :class:`~planet_nn.search.scorer.SiameseScorer` (a torch model in eval mode on the CPU,
+  or an :class:`~planet_nn.search.onnx_scorer.OnnxScorer`);
+- :func:`torch_api`: an ONNX (numpy in, numpy out) scorer behind the torch Siamese API, so
+  the sliding-window search and the evaluation drive it like a torch model.
+
+Importing this module imports no torch; a checkpoint or a tensor call does.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.search.scorer import SiameseScorer
+
+
+def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
+    """The scorer stored at ``path``: an exported model folder (``model_card.json`` and the
+    three graphs, run with onnxruntime on ``threads`` threads, 0 = all) or a training
+    checkpoint file (the model in eval mode on the CPU, see ``planet_nn.train.checkpoint``)."""
+    path = Path(path)
+    if path.is_dir():
+        from planet_nn.search.onnx_scorer import OnnxScorer
+
+        return OnnxScorer(path, threads=threads)
+    from planet_nn.train.checkpoint import load_checkpoint_model
+
+    model, _ = load_checkpoint_model(path)
+    return model
+
+
+class _NumpyScorerAdapter:
+    """Presents a numpy-in/numpy-out scorer (the ONNX runtime) with the torch Siamese API.
+
+    The class name is part of the map-index fingerprints (``scorer_hash``), so it stays.
+    """
+
+    def __init__(self, inner: Any, fingerprint: str) -> None:
+        self.inner, self._fingerprint = inner, fingerprint
+        self.input_hw = tuple(getattr(inner, "input_hw", ()) or ())
+        self.in_channels = int(getattr(inner, "in_channels", 1))
+
+    def fingerprint(self) -> str:
+        return self._fingerprint
+
+    def _call(self, name: str, *arrays):
+        import torch
+
+        out = getattr(self.inner, name)(
+            *(a.detach().cpu().numpy() if hasattr(a, "detach") else a for a in arrays)
+        )
+        return torch.as_tensor(np.asarray(out))
+
+    def encode_query(self, q):
+        return self._call("encode_query", q)
+
+    def encode_map(self, m):
+        return self._call("encode_map", m)
+
+    def project_map(self, f):
+        return self._call("project_map", f)
+
+    def score_projected(self, fq, p):
+        return self._call("score_projected", fq, p)
+
+    def offset_projected(self, fq, p):
+        return self._call("offset_projected", fq, p)
+
+
+def torch_api(scorer: Any) -> SiameseScorer:
+    """``scorer`` (an :class:`OnnxScorer` or any numpy scorer with ``fingerprint()``) taking
+    and returning torch tensors; the fingerprint is the inner scorer's."""
+    return _NumpyScorerAdapter(scorer, scorer.fingerprint())
