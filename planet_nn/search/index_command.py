@@ -82,9 +82,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
         grid.xy_m,
         fp,
         meta,
-        args.batch_size,
-        part,
-        not args.quiet,
+        batch_size=args.batch_size,
+        part=part,
+        progress=not args.quiet,
     )
     save_index(index, args.out)
     print(

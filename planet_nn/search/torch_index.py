@@ -56,23 +56,14 @@ def build_index(
     xy_m: np.ndarray,
     fingerprint: str,
     meta: dict[str, Any] | None = None,
-    batch_size: int = 32,
-    part: tuple[int, int] = (0, 1),
-    progress: bool = True,
+    **options: Any,
 ) -> MapIndex:
     """:func:`planet_nn.search.index.project_index` for a torch scorer (tensors in and out).
 
-    A ``torch.nn.Module`` scorer is put in eval mode for the build (and restored).
+    ``options`` are project_index's (``batch_size``, ``part``, ``progress``). A
+    ``torch.nn.Module`` scorer is put in eval mode for the build (and restored).
     """
     with eval_mode(scorer), torch.inference_mode():
         return project_index(
-            scorer,
-            candidates,
-            xy_m,
-            fingerprint,
-            meta,
-            batch_size,
-            part,
-            progress,
-            to_numpy=lambda t: t.float().cpu().numpy(),
+            scorer, candidates, xy_m, fingerprint, meta, to_numpy=lambda t: t.float().cpu().numpy(), **options
         )
