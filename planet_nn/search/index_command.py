@@ -42,9 +42,11 @@ def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
 
 def _scorer(args: argparse.Namespace) -> SiameseScorer:
     if args.checkpoint:
-        from planet_nn.search.adapters import load_model
+        from planet_nn.search.adapters import load_model, torch_api
+        from planet_nn.search.onnx_scorer import OnnxScorer
 
-        return load_model(args.checkpoint)
+        scorer = load_model(args.checkpoint)
+        return torch_api(scorer) if isinstance(scorer, OnnxScorer) else scorer
     from planet_nn.search.baselines import ClassicalScorer
 
     return ClassicalScorer(args.scorer, seed=args.seed)
@@ -143,7 +145,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         sp.add_argument(
             "--scorer", default="ncc", choices=["sad", "ssd", "ncc", "random"], help="classical scorer"
         )
-        sp.add_argument("--checkpoint", help="use this trained model instead of a classical scorer")
+        sp.add_argument(
+            "--checkpoint",
+            help="this trained model (.pt checkpoint or exported folder) instead of a classical scorer",
+        )
         sp.add_argument("--seed", type=int, default=0, help="seed of the random scorer")
 
     b = sub.add_parser("build", help="compute the index (or one shard of it)")
