@@ -1,5 +1,5 @@
-"""``planet-nn`` command line: world | generate | train | curves | evaluate | export | validate |
-localise | demo.
+"""``planet-nn``: world | generate | train | curves | index | evaluate | export | validate | localise |
+demo.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -20,7 +20,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "generate": ("planet_nn.data.generate", "render a LUNA-style dataset into shards"),
     "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
     "curves": ("planet_nn.train.curves", "redraw a run's training curves (curves.png) from metrics.jsonl"),
-    "evaluate": ("planet_nn.evaluation", "Best-N evaluation of a model against baselines"),
+    "index": ("planet_nn.search.index_command", "build, merge and query map indexes"),
+    "evaluate": (
+        "planet_nn.evaluation_sets",
+        "Best-N evaluation against baselines (one zone, or sets side by side)",
+    ),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),

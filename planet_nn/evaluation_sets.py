@@ -21,6 +21,7 @@ Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg`
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import re
 from pathlib import Path
@@ -64,6 +65,29 @@ class EvalSetsConfig:
         require(self.num_queries >= 1, "num_queries must be >= 1")
         b = self.sun_bins_deg
         require(len(b) >= 2 and all(np.diff(b) > 0), "sun_bins_deg must be increasing edges")
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from planet_nn.evaluation import add_arguments as add_eval_arguments
+
+    add_eval_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``planet-nn evaluate``: a config with ``sets:`` gives the table over sets, else one zone."""
+    from planet_nn import evaluation
+    from planet_nn.search.config import EvalConfig
+
+    if not is_sets_config(args.config):
+        return evaluation.run(args)
+    overrides = list(args.overrides) + ([f"out={args.out}"] if args.out else [])
+    cfg = load_config(EvalSetsConfig, args.config, overrides)
+    methods = load_config(EvalConfig, cfg.base, cfg.base_overrides).methods
+    evaluate_sets(cfg, scorer=evaluation.load_scorer(args, methods), progress=not args.quiet)
+    return 0
 
 
 def is_sets_config(path: str) -> bool:

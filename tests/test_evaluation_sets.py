@@ -67,3 +67,76 @@ def test_config_checks():
         EvalSetsConfig(sets=[EvalSetConfig("a"), EvalSetConfig("a")])
     with pytest.raises(ConfigError):
         EvalSetsConfig(sets=[EvalSetConfig("a")], sun_bins_deg=[20.0, 10.0])
+
+
+@pytest.mark.slow
+def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_checkpoint):
+    """``evaluate.py`` with a ``sets:`` config, on real dataset folders and a real checkpoint."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+    from dataset_files import write_dataset, write_suite
+
+    from planet_nn.models.config import preset
+    from planet_nn.models.registry import build_model
+
+    repo = Path(__file__).resolve().parents[1]
+    write_dataset(tmp_path / "in", seed=1, locations=8, zones=("test",), sun_deg=(30.0, 90.0))
+    write_suite(
+        tmp_path / "held",
+        {"w000": 2, "w001": 3},
+        eval_only=True,
+        locations=8,
+        zones=("test",),
+        sun_deg=(15.0, 240.0),
+    )
+    ckpt = tmp_path / "model.pt"
+    write_checkpoint(ckpt, build_model(preset("v0_tiny", objective="contrastive", pool_grid=2)))
+    base = {
+        "methods": ["model", "ncc", "random"],
+        "grid": {"window_m": 50.0, "step_m": 25.0},
+        "zone_margin_m": 25.0,
+        "overlay_queries": 1,
+        "overlay_top_n": 2,
+    }
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    sets = {
+        "base": str(tmp_path / "base.yaml"),
+        "out": str(tmp_path / "out"),
+        "num_queries": 6,
+        "sets": [
+            {"name": "in", "dataset": str(tmp_path / "in")},
+            {"name": "held out", "dataset": str(tmp_path / "held")},
+        ],
+    }
+    (tmp_path / "sets.yaml").write_text(yaml.safe_dump(sets))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "evaluate.py",
+            "--config",
+            str(tmp_path / "sets.yaml"),
+            "--checkpoint",
+            str(ckpt),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=repo,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    held = res["sets"]["held out"]
+    assert held["members"] == ["w000", "w001"] and held["methods"]["model"]["n_queries"] == 6  # 3 + 3
+    assert [r["n_queries"] for r in held["sun_slice"]] == [6, 0, 0]  # all under the 15 deg sun
+    assert [r["n_queries"] for r in res["sets"]["in"]["sun_slice"]] == [0, 6, 0]
+    assert set(res["targets"]["held out"]["beats"]) == {"ncc", "random"}
+    assert (tmp_path / "out" / "held_out" / "w001" / "results.json").is_file()
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "| held out | ncc | 6 |" in table and "| held out | 10-20 deg | 6 |" in table

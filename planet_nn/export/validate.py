@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from planet_nn.errors import DataError, InputError
-from planet_nn.export.onnx import FILES, load_checkpoint_model, validate_onnx
+from planet_nn.export.onnx import FILES, validate_onnx
 from planet_nn.fileio import sha256_file
+from planet_nn.train.checkpoint import load_checkpoint_model
 
 # ONNX vs eager bound of the export tests (tests/test_export_onnx.py): float32 rounding only
 PARITY_ATOL = 1e-4
