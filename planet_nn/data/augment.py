@@ -5,7 +5,9 @@ side alone would teach the network an invariance it must not have. ``paired_dihe
 instead turns *both* sides of a v0 pair by the same one of the 8 rotations / mirrorings of
 the square: the pair stays a true pair, and the light in it now comes from another
 azimuth, so a model trained under suns from the east also sees them from the west (the
-rover rig's 4 views are symmetric under quarter turns). Every parameter is
+rover rig's 4 views are symmetric under quarter turns). ``paired_crop`` cuts the same random
+square from both sides (a small shift and zoom of a true pair), against memorising the few
+query images of a small dataset. Every parameter is
 drawn from a ``torch.Generator`` the caller seeds (the dataset seeds one per sample from
 ``(seed, epoch, index, side)``), so an augmented sample is the same bytes in any worker.
 Pixels that are exactly 0 (the unseen square of a top-down image, the black sky of a view)
@@ -35,6 +37,7 @@ class AugmentConfig:
     noise_std: float = 0.02  # Gaussian noise std drawn from [0, this]
     map_side: bool = True  # also augment the map-side image (independently of the query)
     paired_dihedral: bool = False  # v0: turn/mirror query and map together (8 ways): sun azimuth variety
+    paired_crop: float = 1.0  # v0: cut the same random square (side >= this x the image) from both sides
 
     def __post_init__(self) -> None:
         require(0 <= self.brightness <= 1, "data.augment.brightness must be in [0, 1]")
@@ -43,6 +46,7 @@ class AugmentConfig:
         require(0 <= self.blur_probability <= 1, "data.augment.blur_probability must be in [0, 1]")
         require(self.blur_sigma_px >= 0.3, "data.augment.blur_sigma_px must be >= 0.3")
         require(self.noise_std >= 0, "data.augment.noise_std must be >= 0")
+        require(0.5 <= self.paired_crop <= 1.0, "data.augment.paired_crop must be in [0.5, 1] (1 = no crop)")
 
 
 def _uniform(g: torch.Generator, lo: float, hi: float) -> float:

@@ -47,6 +47,14 @@ def _to_float(images: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(images)).float().div_(255.0)
 
 
+def crop_box(side_px: int, min_fraction: float, g: torch.Generator) -> tuple[int, int, int, int]:
+    """(i0, i1, j0, j1) of a random square inside a ``side_px`` square, side >= min_fraction of it."""
+    frac = min_fraction + (1.0 - min_fraction) * float(torch.rand((), generator=g))
+    n = max(1, int(round(side_px * frac)))
+    i0, j0 = (int(torch.randint(0, side_px - n + 1, (), generator=g)) for _ in range(2))
+    return i0, i0 + n, j0, j0 + n
+
+
 def sample_generator(seed: int, epoch: int, index: int, side: int) -> torch.Generator:
     """A generator seeded by (seed, epoch, index, side): the same in every worker and rank."""
     state = np.random.SeedSequence([int(seed), int(epoch), int(index), int(side)]).generate_state(1)
@@ -104,6 +112,14 @@ class PairDataset(Dataset):
                 cand = orbital_square(z, float(x), float(y), z.topdown.shape[-1])
         else:
             query, cand = z.views[q], z.twin_views[int(t.cand_row[k])]
+        if self.augment is not None and self.augment.paired_crop < 1.0 and self.mode == "v0":
+            box = crop_box(
+                query.shape[-1], self.augment.paired_crop, sample_generator(self.seed, self.epoch, k, 3)
+            )
+            query, cand = (
+                query[..., box[0] : box[1], box[2] : box[3]],
+                cand[..., box[0] : box[1], box[2] : box[3]],
+            )
         return resize_stack(query, self.image_hw), resize_stack(cand, self.image_hw)
 
     def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
