@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -166,3 +167,33 @@ def test_paired_dihedral_turns_both_sides_of_a_pair_alike():
     x = torch.arange(9.0).reshape(1, 3, 3)
     assert torch.equal(dihedral(dihedral(x, 1), 3), x) and torch.equal(dihedral(dihedral(x, 4), 4), x)
     assert len({tuple(dihedral(x, t).flatten().tolist()) for t in range(8)}) == 8
+
+
+def test_paired_crop_cuts_the_same_square_from_both_sides():
+    from planet_nn.data.datasets import crop_box, sample_generator
+
+    zone = synthetic_zone("train", n_locations=8, square_px=64, seed=4)
+    cfg = AugmentConfig(brightness=0, contrast=0, gamma=0, blur_probability=0, noise_std=0, paired_crop=0.75)
+    ds = PairDataset(zone, "v0", PairConfig(), (64, 64), seed=0, augment=cfg)
+    sizes = set()
+    for k in range(len(ds)):
+        i0, i1, j0, j1 = crop_box(64, 0.75, sample_generator(0, 0, k, 3))
+        assert 48 <= i1 - i0 <= 64 and i1 <= 64 and j1 <= 64 and i1 - i0 == j1 - j0
+        sizes.add(i1 - i0)
+        q, m = ds.images(k)
+        q_raw = zone.topdown[int(ds.table.query[k])]
+        x, y = ds.table.cand_xy_m[k]
+        m_raw = orbital_square(zone, float(x), float(y), 64)
+        np.testing.assert_array_equal(
+            q[0],
+            cv2.resize(q_raw[i0:i1, j0:j1], (64, 64), interpolation=cv2.INTER_LINEAR)
+            if i1 - i0 < 64
+            else q_raw,
+        )
+        np.testing.assert_array_equal(
+            m[0],
+            cv2.resize(m_raw[i0:i1, j0:j1], (64, 64), interpolation=cv2.INTER_LINEAR)
+            if i1 - i0 < 64
+            else m_raw,
+        )
+    assert len(sizes) > 1
