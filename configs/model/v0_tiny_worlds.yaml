@@ -25,19 +25,22 @@ train:
   channels_last: false
   device: cpu
   threads: 1                 # measured on the shared 2 cores: 0.18 s per step with 1 thread, 0.8-6 s with 2
-  val_every: 250
+  val_every: 500
   val_batch_size: 64
-  ckpt_every: 250
+  ckpt_every: 500
   log_every: 10
   best_metric: auc
 data:
-  # the training family (configs/data/luna_worlds_tiny.yaml): 8 worlds, orbital and rover suns
-  # 25-60 deg from 45-135 deg; a list of roots works too, and heldout_* sets are refused
-  root: data/luna_worlds_tiny
+  # heldout_* sets are refused (eval_only). The family is listed twice: each copy draws its own
+  # pairs and augmentation, so a quarter of the pairs (not an eighth) come from the 16 worlds.
+  root:
+    - data/luna_tiny         # configs/data/luna_tiny.yaml: 3,000 locations of one world, sun 30 deg from 90 deg
+    - data/luna_worlds_tiny  # configs/data/luna_worlds_tiny.yaml worlds.count=16: 16 x 32 locations,
+    - data/luna_worlds_tiny  #   orbital and rover suns 25-60 deg from 45-135 deg, drawn apart
   train_zone: train
   val_zone: val
-  max_val_pairs: 1024        # split evenly over the worlds
-  val_pairs_per_location: 8  # the family's val zones are small (8 locations per world): more negatives each
+  max_val_pairs: null        # every val pair of every world
+  val_pairs_per_location: 4  # the family's val zones are small (8 locations per world): more negatives each
   pairs:
     positive_fraction: 0.5
     near_fraction: 0.0
