@@ -31,21 +31,20 @@ train:
   log_every: 10
   best_metric: auc
 data:
-  # heldout_* sets are refused (eval_only). The family is listed twice: each copy draws its own
-  # pairs and augmentation, so a quarter of the pairs (not an eighth) come from the 16 worlds.
-  root:
-    - data/luna_tiny         # configs/data/luna_tiny.yaml: 3,000 locations of one world, sun 30 deg from 90 deg
-    - data/luna_worlds_tiny  # configs/data/luna_worlds_tiny.yaml worlds.count=16: 16 x 32 locations,
-    - data/luna_worlds_tiny  #   orbital and rover suns 25-60 deg from 45-135 deg, drawn apart
+  # 10 worlds x 280 train locations (configs/data/luna_worlds_big_tiny.yaml); heldout_* sets
+  # are refused (eval_only). The 16 small worlds of luna_worlds_tiny are kept for selection
+  # (configs/search/eval_val_worlds_tiny.yaml).
+  root: data/luna_worlds_big_tiny
   train_zone: train
   val_zone: val
   max_val_pairs: null        # every val pair of every world
-  val_pairs_per_location: 4  # the family's val zones are small (8 locations per world): more negatives each
+  val_pairs_per_location: 2  # the family's val zones are small (24 locations per world)
+  val_positive_fraction: 0.5 # validation pairs: half matches, half non-overlapping random squares
   pairs:
-    positive_fraction: 0.5
+    positive_fraction: 1.0     # every pair a match: InfoNCE's negatives are the batch's other maps
     near_fraction: 0.0
     lookalike_fraction: 0.0
-    pairs_per_location: 4      # an epoch draws 4 pairs per location (new negatives each time)
+    pairs_per_location: 4      # 4 draws of each location per epoch, each augmented anew
   augment:
     enabled: true
     brightness: 0.2

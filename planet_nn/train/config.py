@@ -74,6 +74,9 @@ class TrainDataConfig:
     max_train_pairs: int | None = None  # use only the first N pairs of each epoch (null = all)
     max_val_pairs: int | None = 1024  # validate on the first N pairs of the fixed val table (null = all)
     val_pairs_per_location: int | None = None  # pairs per val location (null = pairs.pairs_per_location)
+    val_positive_fraction: float | None = (
+        None  # share of matches among val pairs (null = pairs.positive_fraction)
+    )
     num_workers: int = 0  # DataLoader worker processes per rank
     pairs: PairConfig = dataclasses.field(default_factory=PairConfig)  # pair sampling
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
@@ -88,6 +91,10 @@ class TrainDataConfig:
         )
         require(self.max_val_pairs is None or self.max_val_pairs >= 1, "data.max_val_pairs must be >= 1")
         require(self.synthetic_locations >= 2, "data.synthetic_locations must be >= 2")
+        require(
+            self.val_positive_fraction is None or 0 < self.val_positive_fraction < 1,
+            "data.val_positive_fraction must be in (0, 1): validation needs matches and non-matches",
+        )
         require(
             self.val_pairs_per_location is None or self.val_pairs_per_location >= 1,
             "data.val_pairs_per_location must be >= 1 (or null)",

@@ -253,6 +253,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         cfg.data.pairs,
         fixed=True,
         pairs_per_location=cfg.data.val_pairs_per_location or cfg.data.pairs.pairs_per_location,
+        positive_fraction=cfg.data.val_positive_fraction or cfg.data.pairs.positive_fraction,
     )
     val_ds = pair_dataset(
         val_zones, cfg.mode, val_pairs, hw, seed=cfg.seed + 1, max_pairs=cfg.data.max_val_pairs
