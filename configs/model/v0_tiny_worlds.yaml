@@ -1,7 +1,8 @@
-# v0 MatchNet, tiny, for worlds it has never seen (issue 10): trained on many procedural
-# worlds and suns, with the pair turned as a whole and photometric noise on both sides.
-# python train.py --config configs/model/v0_tiny_worlds.yaml --out runs/v0_tiny_worlds
-# Ablation and held-out results: README "Measured" and models/v0_tiny_worlds/model_card.md.
+# v0 MatchNet, tiny, trained on many procedural worlds and suns (issue 10): the pair turned
+# as a whole, photometric noise on both sides, per-image input standardisation, InfoNCE over
+# all-positive batches. python train.py --config configs/model/v0_tiny_worlds.yaml --out runs/v0_tiny_worlds
+# Measured (README "Measured", ablation): it does NOT generalise (below random at 10 m on the
+# held-out sets), so it is not shipped; models/v0_tiny stays the default. Kept as the record.
 seed: 0
 model:
   name: matchnet
