@@ -2,7 +2,8 @@
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
-:class:`PlanetNNError` is printed as one line and exits 2, without a traceback.
+:class:`PlanetNNError` is printed as one line and exits 2, without a traceback, and so is
+an OSError of a full disk or a read-only folder; ``--out`` is checked before any work.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import importlib
 import sys
 
 from planet_nn.errors import PlanetNNError
+from planet_nn.outdir import USER_OS_ERRORS, check_out_dir, os_error_message
 
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -54,9 +56,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: the '{args.command}' command is not available in this build", file=sys.stderr)
         return 2
     try:
+        if getattr(args, "out", None):
+            check_out_dir(args.out)  # before any work, for every command
         return int(importlib.import_module(args._module).run(args) or 0)
     except PlanetNNError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in USER_OS_ERRORS:
+            raise
+        print(f"error: {os_error_message(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

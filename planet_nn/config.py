@@ -5,7 +5,11 @@ with a default and a comment on every field. This module turns YAML into them:
 
 - an unknown or mistyped key is a :class:`ConfigError` naming the key, the file and the
   nearest valid key;
-- a value of the wrong type is an error naming the key and the expected type;
+- a value of the wrong type is an error naming the key and the expected type; a NaN or
+  infinite number is refused in every float field;
+- numbers are read the way a user writes them: ``1e-3`` is a float (YAML 1.1, which PyYAML
+  follows, would read it as a string);
+- an item of a list of sections is addressed as ``regions[0].num_queries=5``;
 - a dataclass may check its own ranges in ``__post_init__`` with :func:`require`;
 - :func:`save_config` writes the resolved config beside an output, atomically.
 
@@ -18,7 +22,9 @@ import dataclasses
 import difflib
 import hashlib
 import json
+import math
 import os
+import re
 import types
 import typing
 from collections.abc import Iterable, Mapping
@@ -31,6 +37,22 @@ from planet_nn.errors import ConfigError
 from planet_nn.fileio import atomic_open
 
 T = TypeVar("T")
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads ``1e-3`` and ``2E5`` as floats (YAML 1.2 and Python do)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def yaml_load(text: str) -> Any:
+    """Parse YAML text safely, reading scientific notation as numbers."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
 
 
 def require(condition: bool, message: str) -> None:
@@ -60,7 +82,7 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"config file {path} does not exist; check the path")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml_load(path.read_text())
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
@@ -74,15 +96,19 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:
-    """Split ``"a.b.c=value"`` into (["a", "b", "c"], parsed value)."""
+    """Split ``"a.b[0].c=value"`` into (["a", "b", "[0]", "c"], parsed value)."""
     if "=" not in item:
         raise ConfigError(f"override {item!r} must look like key=value, e.g. train.epochs=3")
     key, raw = item.split("=", 1)
-    keys = [k for k in key.strip().split(".")]
-    if not all(keys):
-        raise ConfigError(f"override {item!r} has an empty key part")
+    keys = []
+    for part in key.strip().split("."):
+        m = _KEY_PART.fullmatch(part)
+        if not m:
+            raise ConfigError(f"override {item!r} has an empty or malformed key part {part!r}")
+        keys.append(m.group(1))
+        keys.extend(f"[{i}]" for i in re.findall(r"\[(\d+)\]", m.group(2)))
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = yaml_load(raw) if raw.strip() else ""
     except yaml.YAMLError:
         value = raw
     return keys, value
@@ -91,7 +117,7 @@ def parse_override(item: str) -> tuple[list[str], Any]:
 def from_dict(cls: type[T], data: Mapping[str, Any], source: str = "<dict>", prefix: str = "") -> T:
     """Recursively build dataclass ``cls`` from a mapping, checking keys and types."""
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{source}: {prefix or 'config'} must be a mapping, got {data!r}")
+        raise ConfigError(f"{source}: {prefix.rstrip('.') or 'config'} must be a mapping, got {data!r}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     hints = typing.get_type_hints(cls)
     kwargs = {}
@@ -127,6 +153,8 @@ def config_hash(cfg: Any, exclude: Iterable[str] = ()) -> str:
 
 # ----------------------------------------------------------------------------- internals
 
+_KEY_PART = re.compile(r"([^\[\]]+)((?:\[\d+\])*)")  # "regions[0]" -> "regions", "[0]"
+
 
 def _unknown_key_message(source: str, prefix: str, key: str, fields: Mapping[str, Any]) -> str:
     near = difflib.get_close_matches(str(key), list(fields), n=1, cutoff=0.5)
@@ -135,10 +163,35 @@ def _unknown_key_message(source: str, prefix: str, key: str, fields: Mapping[str
 
 
 def _set_dotted(cls: type, data: dict, keys: list[str], value: Any, source: str) -> None:
-    """Set ``data[k0][k1]... = value``, checking each key against the dataclass fields."""
-    node, node_cls, prefix = data, cls, ""
+    """Set ``data[k0][k1]... = value``, checking each key against the dataclass fields.
+
+    A key ``"[i]"`` indexes the list above it; a list absent from ``data`` starts as the
+    dataclass default, so ``regions[0].num_queries=5`` changes one item and keeps the rest.
+    """
+    node: Any = data
+    node_cls: Any = cls
+    default: Any = cls() if dataclasses.is_dataclass(cls) else None
+    prefix = ""
     for i, key in enumerate(keys):
         last = i == len(keys) - 1
+        if key.startswith("["):
+            index = int(key[1:-1])
+            where = prefix.rstrip(".")
+            if not isinstance(node, list):
+                raise ConfigError(f"{source}: {where} is not a list; drop the [{index}]")
+            if index >= len(node):
+                raise ConfigError(f"{source}: {where} has {len(node)} items, so [{index}] does not exist")
+            prefix = f"{where}[{index}]."
+            default = None
+            if last:
+                node[index] = value
+            elif not isinstance(node[index], dict):
+                node[index] = {}
+            node = node[index]
+            continue
+        if not isinstance(node, dict):
+            raise ConfigError(f"{source}: {prefix.rstrip('.')} is not a section; cannot set {key!r} in it")
+        hint: Any = None
         if node_cls is not None and dataclasses.is_dataclass(node_cls):
             fields = {f.name: f for f in dataclasses.fields(node_cls)}
             if key not in fields:
@@ -147,14 +200,23 @@ def _set_dotted(cls: type, data: dict, keys: list[str], value: Any, source: str)
             node_cls = _dataclass_in(hint)
         else:
             node_cls = None
+        child_default = getattr(default, key, None) if default is not None else None
         if last:
             node[key] = value
         else:
             child = node.get(key)
-            if not isinstance(child, dict):
+            if keys[i + 1].startswith("["):
+                if hint is not None and typing.get_origin(hint) not in (list, tuple):
+                    raise ConfigError(f"{source}: {prefix}{key} is not a list; drop the {keys[i + 1]}")
+                if not isinstance(child, list):
+                    base = child_default if isinstance(child_default, (list, tuple)) else []
+                    child = [to_dict(x) if dataclasses.is_dataclass(x) else x for x in base]
+                    node[key] = child
+            elif not isinstance(child, dict):
                 child = {}
                 node[key] = child
             node = child
+        default = child_default
         prefix += f"{key}."
 
 
@@ -215,6 +277,8 @@ def _coerce(hint: Any, value: Any, source: str, key: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{source}: {key} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{source}: {key} must be a finite number, got {value}")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -18,3 +18,7 @@ class InputError(PlanetNNError):
 
 class DataError(PlanetNNError):
     """A file on disk (shard, index, checkpoint, manifest) is corrupt, stale or foreign."""
+
+
+class TrainingError(PlanetNNError):
+    """Training cannot go on (the loss or gradient stayed non-finite); the message says what to change."""

@@ -32,6 +32,9 @@ class TrainConfig:
     weight_decay: float = 0.05  # AdamW decoupled weight decay (not on biases and norm layers)
     betas: tuple[float, float] = (0.9, 0.999)  # AdamW betas
     grad_clip: float = 1.0  # clip the global gradient norm to this (0 = no clipping)
+    max_skipped_steps: int = (
+        20  # a step with a non-finite loss or gradient is skipped; stop after this many in a row
+    )
     amp: Literal["none", "bf16", "fp16"] = "none"  # autocast precision; fp16 (with GradScaler) CUDA only
     channels_last: bool = False  # channels_last memory format (with bf16 on CPU: 3-4x faster here)
     device: str = "auto"  # "cpu", "cuda" or "auto" (cuda when available); torchrun ranks use their GPU
@@ -54,6 +57,7 @@ class TrainConfig:
         require(self.weight_decay >= 0, "train.weight_decay must be >= 0")
         require(all(0 <= b < 1 for b in self.betas), "train.betas must be in [0, 1)")
         require(self.grad_clip >= 0, "train.grad_clip must be >= 0")
+        require(self.max_skipped_steps >= 0, "train.max_skipped_steps must be >= 0")
         require(
             self.device in ("cpu", "cuda", "auto"),
             f"train.device must be cpu, cuda or auto, got {self.device!r}",

@@ -12,6 +12,11 @@ the losses an unstopped run logs, and an N-rank run does exactly the arithmetic 
 1-process run with ``grad_accum_steps = N`` (rank r's batch is the strided slice r::N of the
 global batch, and so is micro-batch r; batch-norm statistics are per micro-batch in both).
 
+Non-finite numbers: a step whose loss or gradient norm is not finite is skipped (no
+optimiser update, as AMP's GradScaler does) and logged; after ``train.max_skipped_steps``
+such steps in a row training stops with a :class:`TrainingError`. ``best.pt`` is only
+written for a finite validation loss and metric and finite weights.
+
 Run folder: ``config.yaml`` (resolved), ``metrics.jsonl``, ``last.pt``, ``best.pt``.
 """
 
@@ -34,8 +39,9 @@ import planet_nn
 from planet_nn.config import load_config, require, save_config, to_dict
 from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.zone_arrays import ZoneArrays
-from planet_nn.errors import ConfigError, DataError
+from planet_nn.errors import ConfigError, DataError, TrainingError
 from planet_nn.models.weights import load_state_dict_checked
+from planet_nn.outdir import check_out_dir
 from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
 from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
@@ -59,7 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(RunConfig, args.config, args.overrides)
-    out = Path(args.out) if args.out else Path("runs") / Path(args.config).stem
+    if args.stop_at_step is not None and args.stop_at_step < 1:
+        raise ConfigError(f"--stop-at-step must be at least 1, got {args.stop_at_step}")
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / Path(args.config).stem)
     path = train(cfg, out, resume=args.resume, stop_at_step=args.stop_at_step)
     if int(os.environ.get("RANK", "0")) == 0:
         print(path)
@@ -150,6 +158,11 @@ def evaluate(model: torch.nn.Module, loader, device: torch.device, amp_ctx, chan
     result = {k: v / max(n, 1) for k, v in sums.items()}
     result.update(acc=accuracy(s, y), auc=roc_auc(s, y), pairs=int(n))
     return result
+
+
+def all_finite(state_dict: dict[str, torch.Tensor]) -> bool:
+    """True when every floating-point tensor of ``state_dict`` holds only finite numbers."""
+    return all(bool(torch.isfinite(v).all()) for v in state_dict.values() if v.is_floating_point())
 
 
 def _better(metric: str, value: float, best: float | None) -> bool:
@@ -308,6 +321,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         total=t.steps, initial=step, disable=not (info.is_main and t.progress), desc="train", unit="step"
     )
     accum = t.grad_accum_steps
+    skipped = 0  # non-finite steps in a row
     end = t.steps if stop_at_step is None else min(t.steps, stop_at_step)
     model.train()
     tic = time.perf_counter()
@@ -335,14 +349,27 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                     sums[k] = sums.get(k, 0.0) + v / accum
             if scaler is not None:
                 scaler.unscale_(optimizer)
-            grad_norm = float("nan")
-            if t.grad_clip > 0:
-                grad_norm = float(torch.nn.utils.clip_grad_norm_(core.parameters(), t.grad_clip))
+            # max_norm inf measures without clipping (the grads are multiplied by exactly 1)
+            grad_norm = float(torch.nn.utils.clip_grad_norm_(core.parameters(), t.grad_clip or math.inf))
+            finite = math.isfinite(grad_norm) and math.isfinite(sums.get("loss", 0.0))
+            if info.distributed:  # every rank must take the same decision
+                finite = mean_over_ranks({"finite": float(finite)}, info)["finite"] == 1.0
             if scaler is not None:
-                scaler.step(optimizer)
+                scaler.step(optimizer)  # skips a step with inf/nan grads itself and lowers the scale
                 scaler.update()
-            else:
+            elif finite:
                 optimizer.step()
+            skipped = 0 if finite else skipped + 1
+            if skipped > t.max_skipped_steps:
+                kept = (
+                    f"{last_path} holds the last finite state" if last_path.exists() else "nothing was saved"
+                )
+                raise TrainingError(
+                    f"training stopped at step {step + 1}: the loss or gradient was not finite in "
+                    f"{skipped} steps in a row (loss {sums.get('loss', float('nan')):g}, grad norm "
+                    f"{grad_norm:g}); lower train.lr (now {t.lr:g}) or raise train.max_skipped_steps; "
+                    f"{kept}"
+                )
             step += 1
             bar.update(1)
 
@@ -356,6 +383,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                             "split": "train",
                             "lr": lr,
                             "grad_norm": grad_norm,
+                            "skipped": skipped,
                             **record,
                             "pairs_per_s": pairs_s,
                         }
@@ -367,7 +395,8 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             if validate and info.is_main:
                 last_val = evaluate(core, val_loader, device, amp_ctx, t.channels_last)
                 log.write({"step": step, "split": "val", **last_val})
-                if _better(t.best_metric, last_val.get(t.best_metric), best["value"]):
+                ok = math.isfinite(last_val.get("loss", 0.0)) and all_finite(core.state_dict())
+                if ok and _better(t.best_metric, last_val.get(t.best_metric), best["value"]):
                     best = {"metric": t.best_metric, "value": float(last_val[t.best_metric]), "step": step}
                     ckpt_io.save_checkpoint(best_path, snapshot())
             if info.is_main and (step % t.ckpt_every == 0 or step == end or validate):

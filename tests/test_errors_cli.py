@@ -1,0 +1,269 @@
+"""Every user mistake of issue 14 as one row: a real ``python -m planet_nn.cli`` subprocess on
+real files, and what it must print (one ``error:`` line, exit 2) or leave behind.
+
+To add a case, add a :class:`Case` to ``CASES``: ``argv`` is formatted with ``{tmp}`` (a fresh
+folder per case), ``{file}`` (an existing plain file) and ``{ro}`` (a folder on a read-only
+file system: the case then runs inside ``unshare -m``). ``error`` lists words the one line
+must hold; ``check(tmp, proc)`` asserts what the case must (not) leave on disk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+import re
+import shutil
+import subprocess
+import sys
+import typing
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+import planet_nn
+
+# the tree whose planet_nn is imported (PYTHONPATH): subprocesses run there, so the same file
+# can be pointed at another checkout to see which cases it fails
+REPO = Path(planet_nn.__file__).resolve().parents[1]
+WORLD = "configs/world/tiny.yaml"
+DATA = "configs/data/luna_tiny.yaml"
+RUN = "configs/model/v0_tiny.yaml"
+EVAL = "configs/search/eval_tiny.yaml"
+# training on synthetic zones: no dataset needed, a few seconds
+SYNTH = [
+    "data.synthetic=true",
+    "data.synthetic_locations=16",
+    "train.batch_size=8",
+    "data.max_val_pairs=16",
+    "train.threads=1",
+    "train.progress=false",
+    "train.warmup_steps=0",
+]
+
+
+@dataclasses.dataclass
+class Case:
+    id: str
+    argv: list[str]
+    error: list[str] = dataclasses.field(default_factory=list)  # words of the one error line
+    absent: list[str] = dataclasses.field(default_factory=list)  # words it must not print
+    check: Callable[[Path, subprocess.CompletedProcess], None] | None = None
+
+
+def _nothing_written(tmp: Path, proc) -> None:
+    assert not (tmp / "w").exists(), "refused before any work, so no partial output"
+
+
+def _no_best(tmp: Path, proc) -> None:
+    assert not (tmp / "r" / "best.pt").exists(), "a non-finite model must never become best.pt"
+
+
+# One minimal valid command line per command, with its --out replaced by OUT.
+COMMANDS = {
+    "world": ["world", "--config", WORLD, "--out", "OUT"],
+    "generate": ["generate", "--config", DATA, "--out", "OUT"],
+    "train": ["train", "--config", RUN, "--out", "OUT"],
+    "evaluate": ["evaluate", "--config", EVAL, "--out", "OUT", "methods=[sad]"],
+    "export": ["export", "--checkpoint", "{file}", "--out", "OUT"],
+    "localise": [
+        "localise",
+        "--model",
+        "models/v0_tiny",
+        "--map",
+        "{file}",
+        "--query",
+        "{file}",
+        "--out",
+        "OUT",
+    ],
+    "demo": ["demo", "--out", "OUT"],
+}
+
+
+def _with_out(name: str, out: str) -> list[str]:
+    return [out if a == "OUT" else a for a in COMMANDS[name]]
+
+
+CASES = [
+    # --- config values: numbers as a user writes them, NaN / inf named, list items
+    Case(
+        "sci_notation_train_lr",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=1e-3", "data.root={tmp}/nodata"],
+        error=["dataset folder", "does not exist"],  # got past the config: 1e-3 is a number
+        absent=["must be a number"],
+    ),
+    Case(
+        "sci_notation_res_m",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "orbital.res_m=2e-1", "size_m=100"],
+        error=["zones need a world"],  # the config was read up to its last check
+        absent=["must be a number"],
+    ),
+    Case(
+        "nan_sun_azimuth_up_front",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "sun.azimuth_deg=.nan"],
+        error=["sun.azimuth_deg", "finite"],
+        check=_nothing_written,
+    ),
+    Case(
+        "inf_res_m_names_key",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "orbital.res_m=.inf"],
+        error=["orbital.res_m", "finite"],
+        check=_nothing_written,
+    ),
+    Case(
+        "inf_lr",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=.inf"],
+        error=["train.lr", "finite"],
+    ),
+    Case(
+        "list_item_override",
+        [
+            "evaluate",
+            "--config",
+            EVAL,
+            "--out",
+            "{tmp}/e",
+            "regions[0].num_queries=5",
+            "methods=[sad]",
+            "dataset={tmp}/nodata",
+        ],
+        error=["nodata"],  # the override was accepted; the missing dataset is what stops it
+        absent=["unknown key"],
+    ),
+    Case(
+        "list_item_out_of_range",
+        ["evaluate", "--config", EVAL, "--out", "{tmp}/e", "regions[7].num_queries=5"],
+        error=["regions has 2 items"],
+    ),
+    # --- training: non-finite loss, --stop-at-step
+    Case(
+        "nonfinite_loss_stops_training",
+        [
+            "train",
+            "--config",
+            RUN,
+            "--out",
+            "{tmp}/r",
+            *SYNTH,
+            "train.lr=1e30",
+            "train.steps=30",
+            "train.val_every=2",
+            "train.max_skipped_steps=3",
+        ],
+        error=["not finite", "4 steps in a row", "train.lr"],
+        check=_no_best,
+    ),
+    Case(
+        "stop_at_step_negative",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "--stop-at-step", "-1", *SYNTH],
+        error=["--stop-at-step", "at least 1"],
+    ),
+]
+# --out that is an existing file, and --out on a read-only file system, for every command
+CASES += [Case(f"out_is_a_file_{n}", _with_out(n, "{file}"), error=["is an existing file"]) for n in COMMANDS]
+CASES += [
+    Case(f"out_read_only_{n}", _with_out(n, "{ro}/out"), error=["read-only file system"]) for n in COMMANDS
+]
+
+
+def start_case(case: Case, tmp: Path) -> subprocess.Popen | None:
+    """Start the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    file = tmp / "existing.txt"
+    file.write_text("not a folder\n")
+    ro = tmp / "ro"
+    ro.mkdir(exist_ok=True)
+    argv = [a.format(tmp=tmp, file=file, ro=ro) for a in case.argv]
+    cmd = [sys.executable, "-m", "planet_nn.cli", *argv]
+    if any("{ro}" in a for a in case.argv):
+        if not _can_unshare():
+            return None
+        mount = f'mount -t tmpfs -o ro tmpfs {ro} && exec "$@"'
+        cmd = ["unshare", "-m", "sh", "-c", mount, "sh", *cmd]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONDONTWRITEBYTECODE": "1"}
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+
+
+@functools.cache
+def _can_unshare() -> bool:
+    return shutil.which("unshare") is not None and subprocess.run(["unshare", "-m", "true"]).returncode == 0
+
+
+@pytest.fixture(scope="module")
+def started(request, tmp_path_factory) -> dict[str, tuple[Path, subprocess.Popen | None]]:
+    """All selected cases started at once: they mostly wait on imports, so they overlap."""
+    params = [getattr(getattr(item, "callspec", None), "params", {}) for item in request.session.items]
+    selected = {p["case"].id for p in params if "case" in p}
+    procs = {}
+    for case in CASES:
+        if case.id in selected:
+            tmp = tmp_path_factory.mktemp(case.id)
+            procs[case.id] = (tmp, start_case(case, tmp))
+    yield procs
+    for _, p in procs.values():
+        if p is not None and p.poll() is None:
+            p.kill()
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, words: list[str]) -> str:
+    """The CLI's promise: exit 2 and one line starting ``error:`` on stderr, no traceback."""
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert proc.returncode == 2, f"exit {proc.returncode}\n{proc.stderr[-3000:]}"
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr[-3000:]
+    for w in words:
+        assert w in lines[0], f"{w!r} not in {lines[0]!r}"
+    return lines[0]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_case(case: Case, started) -> None:
+    tmp, popen = started[case.id]
+    if popen is None:
+        pytest.skip("needs unshare -m to mount a read-only file system")
+    out, err = popen.communicate(timeout=300)
+    proc = subprocess.CompletedProcess(popen.args, popen.returncode, out, err)
+    line = assert_one_line_error(proc, case.error)
+    for w in case.absent:
+        assert w not in line, line
+    if case.check is not None:
+        case.check(tmp, proc)
+
+
+def _float_keys(cls: type, prefix: str = "") -> list[str]:
+    """Dotted keys of every float field of a config dataclass, nested sections included."""
+    keys = []
+    for f in dataclasses.fields(cls):
+        hint = typing.get_type_hints(cls)[f.name]
+        args = [a for a in typing.get_args(hint) if a is not type(None)] or [hint]
+        if float in args:
+            keys.append(f"{prefix}{f.name}")
+        elif dataclasses.is_dataclass(hint):
+            keys += _float_keys(hint, f"{prefix}{f.name}.")
+    return keys
+
+
+def _config_classes():
+    from planet_nn.data.config import DataConfig
+    from planet_nn.render.config import RigConfig
+    from planet_nn.search.config import EvalConfig
+    from planet_nn.train.config import RunConfig
+    from planet_nn.world.config import WorldConfig
+
+    return [WorldConfig, DataConfig, RunConfig, EvalConfig, RigConfig]
+
+
+@pytest.mark.parametrize("value", [".nan", ".inf", "-.inf"])
+def test_every_float_field_refuses_non_finite(value: str) -> None:
+    """In-process companion of the CLI cases: NaN and inf refused in each float field, key named."""
+    from planet_nn.config import load_config
+    from planet_nn.errors import ConfigError
+
+    checked = 0
+    for cls in _config_classes():
+        for key in _float_keys(cls):
+            with pytest.raises(ConfigError, match=re.escape(key)):
+                load_config(cls, None, [f"{key}={value}"])
+            checked += 1
+    assert checked > 50
