@@ -51,11 +51,17 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.data.generate import LunaPipeline
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
-    from planet_nn.runtime.localise import localise
+    from planet_nn.runtime.localise import check_search_flags, localise
+    from planet_nn.runtime.onnx_scorer import OnnxScorer
 
+    # every flag and the model before any work: building the world takes 10-25 s
+    check_search_flags(top=args.top, step_m=args.step_m, nms_m=args.nms_m)
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
     model = Path(args.model)
     if not (model / "query_tower.onnx").is_file():
         raise InputError(f"{model} holds no exported model (query_tower.onnx); run planet-nn export first")
+    OnnxScorer(model, threads=1)  # a corrupt graph or model card is refused here
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()

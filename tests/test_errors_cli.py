@@ -50,10 +50,35 @@ class Case:
     error: list[str] = dataclasses.field(default_factory=list)  # words of the one error line
     absent: list[str] = dataclasses.field(default_factory=list)  # words it must not print
     check: Callable[[Path, subprocess.CompletedProcess], None] | None = None
+    setup: Callable[[Path], None] | None = None  # prepares files in the case's folder first
 
 
 def _nothing_written(tmp: Path, proc) -> None:
     assert not (tmp / "w").exists(), "refused before any work, so no partial output"
+
+
+def _demo_did_no_work(tmp: Path, proc) -> None:
+    assert not proc.stdout.strip(), f"refused before building the world, but it printed {proc.stdout!r}"
+    assert not (tmp / "d").exists() or not any((tmp / "d").iterdir())
+
+
+def _no_model_written(tmp: Path, proc) -> None:
+    assert not (tmp / "m").exists() or not any((tmp / "m").iterdir()), "a refused export writes nothing"
+
+
+def _held_model(tmp: Path) -> None:
+    (tmp / "m").mkdir()
+    (tmp / "m" / "model_card.json").write_text("{}\n")
+
+
+def _corrupt_model(tmp: Path) -> None:
+    shutil.copytree(REPO / "models" / "v0_tiny", tmp / "cm")
+    graph = tmp / "cm" / "query_tower.onnx"
+    graph.write_bytes(graph.read_bytes()[:1000])
+
+
+def _no_result(tmp: Path, proc) -> None:
+    assert not (tmp / "o" / "localise.json").exists(), "no ranking with NaN scores is written"
 
 
 def _no_best(tmp: Path, proc) -> None:
@@ -86,6 +111,7 @@ def _with_out(name: str, out: str) -> list[str]:
     return [out if a == "OUT" else a for a in COMMANDS[name]]
 
 
+LOCALISE = ["localise", "--model", "models/v0_tiny", "--map", "{assets}/map.png", "--out", "{tmp}/o"]
 CASES = [
     # --- config values: numbers as a user writes them, NaN / inf named, list items
     Case(
@@ -161,6 +187,72 @@ CASES = [
         error=["--stop-at-step", "at least 1"],
     ),
 ]
+CASES += [
+    # --- export
+    Case(
+        "export_opset_3",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m", "--opset", "3"],
+        error=["--opset"],
+    ),
+    Case(
+        "export_refuses_to_overwrite",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m"],
+        error=["already holds an exported model", "--force"],
+        setup=_held_model,
+    ),
+    Case(
+        "random_file_as_checkpoint",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m"],
+        error=["cannot be read", "not a planet_nn checkpoint"],
+        absent=["weights_only"],
+    ),
+    Case(
+        "export_refuses_nonfinite_model",
+        ["export", "--checkpoint", "{assets}/nan.pt", "--out", "{tmp}/m"],
+        error=["non-finite"],
+        check=_no_model_written,
+    ),
+    # --- localise
+    Case(
+        "localise_threads_negative",
+        [*LOCALISE, "--query", "{assets}/query.png", "--threads", "-2"],
+        error=["--threads"],
+    ),
+    Case(
+        "localise_geo_missing_names_it",
+        [*LOCALISE, "--query", "{assets}/query.png", "--geo", "{tmp}/nothere.json"],
+        error=["--geo", "nothere.json", "does not exist"],
+        absent=["pass --geo"],
+    ),
+    Case(
+        "localise_float_query_0_255",
+        [*LOCALISE, "--query", "{assets}/q_float_0_255.tiff"],
+        error=["float image", "[0, 1]", "255"],
+    ),
+    Case(
+        "localise_never_prints_nan",
+        [*LOCALISE[:2], "{assets}/nan_model", *LOCALISE[3:], "--query", "{assets}/query.png"],
+        error=["non-finite"],
+        check=_no_result,
+    ),
+    # --- demo: every flag and the model checked before the world is built
+    *[
+        Case(f"demo_{name}", ["demo", "--out", "{tmp}/d", *flags], error=words, check=_demo_did_no_work)
+        for name, flags, words in [
+            ("top_0", ["--top", "0"], ["--top"]),
+            ("step_m_0", ["--step-m", "0"], ["--step-m"]),
+            ("nms_m_negative", ["--nms-m", "-1"], ["--nms-m"]),
+            ("seed_negative", ["--seed", "-1"], ["--seed"]),
+        ]
+    ],
+    Case(
+        "demo_corrupt_model",
+        ["demo", "--out", "{tmp}/d", "--model", "{tmp}/cm"],
+        error=["query_tower.onnx"],
+        check=_demo_did_no_work,
+        setup=_corrupt_model,
+    ),
+]
 # --out that is an existing file, and --out on a read-only file system, for every command
 CASES += [Case(f"out_is_a_file_{n}", _with_out(n, "{file}"), error=["is an existing file"]) for n in COMMANDS]
 CASES += [
@@ -168,14 +260,16 @@ CASES += [
 ]
 
 
-def start_case(case: Case, tmp: Path) -> subprocess.Popen | None:
+def start_case(case: Case, tmp: Path, assets: Path) -> subprocess.Popen | None:
     """Start the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
     tmp.mkdir(parents=True, exist_ok=True)
     file = tmp / "existing.txt"
     file.write_text("not a folder\n")
     ro = tmp / "ro"
     ro.mkdir(exist_ok=True)
-    argv = [a.format(tmp=tmp, file=file, ro=ro) for a in case.argv]
+    if case.setup is not None:
+        case.setup(tmp)
+    argv = [a.format(tmp=tmp, file=file, ro=ro, assets=assets) for a in case.argv]
     cmd = [sys.executable, "-m", "planet_nn.cli", *argv]
     if any("{ro}" in a for a in case.argv):
         if not _can_unshare():
@@ -192,7 +286,64 @@ def _can_unshare() -> bool:
 
 
 @pytest.fixture(scope="module")
-def started(request, tmp_path_factory) -> dict[str, tuple[Path, subprocess.Popen | None]]:
+def assets(tmp_path_factory) -> Path:
+    """Shared inputs: a small map with its sidecar, queries, a NaN checkpoint and ONNX model."""
+    import cv2
+    import numpy as np
+
+    from planet_nn.geometry.mapgeo import MapGeo
+
+    a = tmp_path_factory.mktemp("assets")
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(a / "map.png"), rng.integers(0, 256, (256, 256), dtype=np.uint8))
+    MapGeo(x_min_m=0.0, y_max_m=64.0, res_m=0.25, width_px=256, height_px=256).save(a / "map.json")
+    query = rng.integers(0, 256, (224, 224), dtype=np.uint8)
+    cv2.imwrite(str(a / "query.png"), query)
+    cv2.imwrite(str(a / "q_float_0_255.tiff"), query.astype(np.float32))  # 0..255 in a float file
+    _nan_checkpoint(a / "nan.pt")
+    _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")
+    return a
+
+
+def _nan_checkpoint(path: Path) -> None:
+    """A v0_tiny checkpoint whose first conv holds NaN (what a diverged run leaves)."""
+    import torch
+
+    from planet_nn.config import load_config, to_dict
+    from planet_nn.models.registry import build_model
+    from planet_nn.train.checkpoint import save_checkpoint
+    from planet_nn.train.config import RunConfig
+
+    cfg = load_config(RunConfig, REPO / RUN)
+    model = build_model(cfg.model)
+    with torch.no_grad():
+        next(model.parameters()).fill_(float("nan"))
+    best = {"metric": "auc", "value": 0.5, "step": 1}
+    save_checkpoint(path, {"config": to_dict(cfg), "model": model.state_dict(), "step": 1, "best": best})
+
+
+def _nan_onnx_model(src: Path, dst: Path) -> None:
+    """The shipped model with NaN in one head weight; its card's sha256 updated to match."""
+    import json
+
+    import numpy as np
+    import onnx
+    from onnx import numpy_helper
+
+    from planet_nn.fileio import sha256_file
+
+    shutil.copytree(src, dst)
+    graph = onnx.load(str(dst / "head.onnx"))
+    init = next(t for t in graph.graph.initializer if t.data_type == onnx.TensorProto.FLOAT)
+    init.CopyFrom(numpy_helper.from_array(np.full_like(numpy_helper.to_array(init), np.nan), init.name))
+    onnx.save(graph, str(dst / "head.onnx"))
+    card = json.loads((dst / "model_card.json").read_text())
+    card["files"]["head.onnx"]["sha256"] = sha256_file(dst / "head.onnx")
+    (dst / "model_card.json").write_text(json.dumps(card))
+
+
+@pytest.fixture(scope="module")
+def started(request, tmp_path_factory, assets) -> dict[str, tuple[Path, subprocess.Popen | None]]:
     """All selected cases started at once: they mostly wait on imports, so they overlap."""
     params = [getattr(getattr(item, "callspec", None), "params", {}) for item in request.session.items]
     selected = {p["case"].id for p in params if "case" in p}
@@ -200,7 +351,7 @@ def started(request, tmp_path_factory) -> dict[str, tuple[Path, subprocess.Popen
     for case in CASES:
         if case.id in selected:
             tmp = tmp_path_factory.mktemp(case.id)
-            procs[case.id] = (tmp, start_case(case, tmp))
+            procs[case.id] = (tmp, start_case(case, tmp, assets))
     yield procs
     for _, p in procs.values():
         if p is not None and p.poll() is None:
@@ -208,13 +359,16 @@ def started(request, tmp_path_factory) -> dict[str, tuple[Path, subprocess.Popen
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, words: list[str]) -> str:
-    """The CLI's promise: exit 2 and one line starting ``error:`` on stderr, no traceback."""
+    """The CLI's promise: exit 2 and one line starting ``error:`` on stderr, last, no traceback
+    (progress bars before it are fine)."""
     lines = [x for x in proc.stderr.splitlines() if x.strip()]
     assert proc.returncode == 2, f"exit {proc.returncode}\n{proc.stderr[-3000:]}"
-    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    errors = [x for x in lines if "error" in x.lower()]
+    assert errors == lines[-1:] and lines[-1].startswith("error: "), proc.stderr[-3000:]
     for w in words:
-        assert w in lines[0], f"{w!r} not in {lines[0]!r}"
-    return lines[0]
+        assert w in lines[-1], f"{w!r} not in {lines[-1]!r}"
+    return lines[-1]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])

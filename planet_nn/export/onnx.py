@@ -35,6 +35,7 @@ from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 
 CARD_FORMAT = 1
 FILES = ("query_tower.onnx", "map_tower.onnx", "head.onnx")
+OPSETS = (13, 20)  # opsets the exporter is run with here (torch's TorchScript exporter stops at 20)
 
 
 class QueryTowerGraph(nn.Module):
@@ -310,7 +311,10 @@ def load_checkpoint_model(path: str | os.PathLike) -> tuple[nn.Module, dict[str,
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
     parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
-    parser.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17)")
+    parser.add_argument(
+        "--opset", type=int, default=17, help=f"ONNX opset, {OPSETS[0]} to {OPSETS[1]} (default 17)"
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite a model already exported in --out")
     parser.add_argument("--window-m", type=float, default=50.0, help="map window side in metres (model card)")
     parser.add_argument("--no-verify", action="store_true", help="skip the onnxruntime vs eager check")
     parser.add_argument(
@@ -319,11 +323,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import shutil
+
     from planet_nn.errors import InputError
 
     if not args.window_m > 0:
         raise InputError(f"--window-m must be positive, got {args.window_m}")
+    if not OPSETS[0] <= args.opset <= OPSETS[1]:
+        raise InputError(f"--opset must be in {OPSETS[0]}..{OPSETS[1]}, got {args.opset}")
+    out = Path(args.out)
+    held = [name for name in (*FILES, "model_card.json") if (out / name).exists()]
+    if held and not args.force:
+        raise InputError(f"{out} already holds an exported model ({held[0]}); pass --force to overwrite it")
     model, ckpt = load_checkpoint_model(args.checkpoint)
+    check_finite_outputs(model, f"checkpoint {args.checkpoint}")
     data = ckpt["config"].get("data") if isinstance(ckpt["config"].get("data"), dict) else {}
     card = {
         "window_m": float(args.window_m),
@@ -336,16 +349,52 @@ def run(args: argparse.Namespace) -> int:
         "metrics": {"best": ckpt.get("best"), "val": ckpt.get("val")},
         "notes": args.notes,
     }
-    paths = export_onnx(model, args.out, opset=args.opset, card=card)
-    result: dict[str, Any] = {"out": str(args.out), "files": sorted(p.name for p in paths.values())}
-    if not args.no_verify:
-        parity = validate_onnx(model, args.out)
-        result["max_abs_diff"] = parity
-        card_path = Path(args.out) / "model_card.json"
-        card_data = json.loads(card_path.read_text())
-        card_data["parity"] = parity
-        write_json_atomic(card_path, card_data)
-        with atomic_open(Path(args.out) / "model_card.md", "w") as f:
-            f.write(card_markdown(card_data))
+    # written and checked beside --out, then moved in: a refused model never lands in --out
+    stage = out.parent / f".{out.name}.export-tmp"
+    shutil.rmtree(stage, ignore_errors=True)
+    try:
+        paths = export_onnx(model, stage, opset=args.opset, card=card)
+        result: dict[str, Any] = {"out": str(args.out), "files": sorted(p.name for p in paths.values())}
+        if not args.no_verify:
+            parity = validate_onnx(model, stage)
+            bad = [k for k, v in parity.items() if not np.isfinite(v)]
+            if bad:
+                raise DataError(
+                    f"the ONNX export of {args.checkpoint} gives non-finite outputs ({', '.join(bad)} parity "
+                    "is NaN); nothing was written to --out"
+                )
+            result["max_abs_diff"] = parity
+            card_path = stage / "model_card.json"
+            card_data = json.loads(card_path.read_text())
+            card_data["parity"] = parity
+            write_json_atomic(card_path, card_data)
+            with atomic_open(stage / "model_card.md", "w") as f:
+                f.write(card_markdown(card_data))
+        out.mkdir(parents=True, exist_ok=True)
+        for p in paths.values():
+            os.replace(stage / p.name, out / p.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     print(json.dumps(result, default=str))
     return 0
+
+
+def check_finite_outputs(model: nn.Module, what: str, seed: int = 0) -> None:
+    """DataError unless ``model``'s towers and head give finite numbers on random inputs.
+
+    A diverged run's weights hold NaN or overflow; such a model would rank every place with
+    a NaN score, so it is refused before anything is exported.
+    """
+    bad = [name for name, t in model.named_parameters() if not bool(torch.isfinite(t).all())]
+    if bad:
+        raise DataError(
+            f"{what} holds non-finite weights ({bad[0]} and {len(bad) - 1} more); export a finite one"
+        )
+    c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
+    x = torch.from_numpy(np.random.default_rng(seed).random((2, c, h, w), dtype=np.float32))
+    model.eval()
+    with torch.no_grad():
+        f_q = model.encode_query(x)
+        score = model.score_projected(f_q[:1], model.project_map(model.encode_map(x)))
+    if not (bool(torch.isfinite(f_q).all()) and bool(torch.isfinite(score).all())):
+        raise DataError(f"{what} gives non-finite outputs (NaN or inf) on test inputs; export a finite one")

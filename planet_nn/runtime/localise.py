@@ -34,29 +34,23 @@ from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.geometry.mapgeo import MapGeo
 from planet_nn.index_file import load_index_npz, save_index_npz
+from planet_nn.pixels import read_grey, to_unit_float
 from planet_nn.runtime.onnx_scorer import OnnxScorer
 
 INDEX_FORMAT = 1
+NONFINITE_HINT = "the model is broken (a diverged run?): export it again from a finite checkpoint"
 
 
-def read_grey(path: str | Path, what: str) -> np.ndarray:
-    """(H, W) float32 in [0, 1] from an 8- or 16-bit grey (or colour) image file."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{what} image {path} does not exist")
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise InputError(f"cannot read the {what} image {path}; give a PNG/TIFF/JPEG file")
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
-    if img.dtype == np.uint8:
-        return img.astype(np.float32) / 255.0
-    if img.dtype == np.uint16:
-        return img.astype(np.float32) / 65535.0
-    img = img.astype(np.float32)
-    if not np.isfinite(img).all():
-        raise InputError(f"the {what} image {path} contains NaN or infinite values")
-    return img
+def check_search_flags(top: int = 1, step_m: float = 1.0, nms_m: float = 0.0, threads: int = 0) -> None:
+    """InputError for a flag of ``localise`` / ``demo`` out of range, before any work."""
+    if top < 1:
+        raise InputError(f"--top must be >= 1, got {top}")
+    if not step_m > 0 or not np.isfinite(step_m):
+        raise InputError(f"--step-m must be positive (e.g. 5), got {step_m:g}")
+    if not nms_m >= 0 or not np.isfinite(nms_m):
+        raise InputError(f"--nms-m must be >= 0 (0 = off), got {nms_m:g}")
+    if threads < 0:
+        raise InputError(f"--threads must be >= 0 (0 = all cores), got {threads}")
 
 
 def grid_centres(geo: MapGeo, window_m: float, step_m: float) -> tuple[np.ndarray, tuple[int, int]]:
@@ -138,6 +132,8 @@ def cached_index(
         proj, _, _, _ = load_index_npz(index_path, expected_fingerprint=fingerprint)
         return proj, index_path, False, time.perf_counter() - t0
     proj = build()
+    if not np.isfinite(proj).all():  # never cache it: a rebuild gives the same NaN
+        raise DataError(f"the model gives non-finite map features (NaN or inf); {NONFINITE_HINT}")
     n = len(proj)
     meta = {"format": INDEX_FORMAT, "part": [0, 1], "start": 0, "stop": n, "total": n, **meta}
     save_index_npz(index_path, proj, xy_m, fingerprint, meta)
@@ -168,6 +164,8 @@ def rank(
     scores = scorer.score_projected(f_q, proj)
     offsets = scorer.offset_projected(f_q, proj) if scorer.has_offset else None
     t_query = time.perf_counter() - t0
+    if not np.isfinite(scores).all() or (offsets is not None and not np.isfinite(offsets).all()):
+        raise DataError(f"the model gives non-finite scores (NaN or inf) for this query; {NONFINITE_HINT}")
     best = distinct_top(scores, xy_m, top, nms_m)
     rows = []
     for r, i in enumerate(best):
@@ -196,12 +194,7 @@ def localise(
 
     ``nms_m`` > 0 returns N distinct places: no two of the top N closer than ``nms_m`` metres.
     """
-    if top < 1:
-        raise InputError(f"--top must be >= 1, got {top}")
-    if nms_m < 0:
-        raise InputError(f"--nms-m must be >= 0 (0 = off), got {nms_m:g}")
-    if not step_m > 0:
-        raise InputError(f"--step-m must be positive (e.g. 5), got {step_m:g}")
+    check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
     if scorer.has_offset or scorer.in_channels != 1:
         raise InputError(
@@ -212,9 +205,14 @@ def localise(
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
     map_path = Path(map_path)
-    geo_path = Path(geo_path) if geo_path is not None else map_path.with_suffix(".json")
-    if not geo_path.is_file():
-        raise InputError(f"the map's georeference sidecar {geo_path} does not exist; pass --geo")
+    if geo_path is not None:
+        geo_path = Path(geo_path)
+        if not geo_path.is_file():
+            raise InputError(f"--geo {geo_path} does not exist; check the path of the map's sidecar")
+    else:
+        geo_path = map_path.with_suffix(".json")
+        if not geo_path.is_file():
+            raise InputError(f"the map's georeference sidecar {geo_path} does not exist; pass --geo")
     try:
         geo = MapGeo.load(geo_path)
     except (DataError, InputError, TypeError) as exc:
@@ -296,15 +294,6 @@ def read_candidates(path: str | Path, size_hw: tuple[int, int]) -> tuple[np.ndar
     return views, np.asarray(xy, np.float64)
 
 
-def as_unit_float(views: np.ndarray) -> np.ndarray:
-    """uint8 / uint16 / float views -> float32 in [0, 1]."""
-    if views.dtype == np.uint8:
-        return views.astype(np.float32) / 255.0
-    if views.dtype == np.uint16:
-        return views.astype(np.float32) / 65535.0
-    return views.astype(np.float32)
-
-
 def localise_views(
     model_dir: str | Path,
     view_paths: list[str],
@@ -318,8 +307,7 @@ def localise_views(
 
     Each of the top N comes with the predicted offset and the estimate candidate + offset.
     """
-    if top < 1:
-        raise InputError(f"--top must be >= 1, got {top}")
+    check_search_flags(top=top, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
     if not scorer.has_offset or scorer.in_channels != 4:
         raise InputError(
@@ -330,7 +318,8 @@ def localise_views(
     fingerprint = index_fingerprint(scorer, views, {"candidates": str(Path(candidates_path).name)})
     out = Path(out_dir)
     meta = {"input_shape": [4, *scorer.input_hw], "model": str(model_dir), "candidates": str(candidates_path)}
-    build = lambda: build_index(scorer, len(views), lambda a, b: as_unit_float(views[a:b]), batch)  # noqa: E731
+    what = f"the candidate views of {candidates_path}"
+    build = lambda: build_index(scorer, len(views), lambda a, b: to_unit_float(views[a:b], what), batch)  # noqa: E731
     proj, index_path, built, t_index = cached_index(out, fingerprint, xy_m, meta, build)
     result = {
         "model": str(model_dir),

@@ -52,9 +52,10 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a truncated or foreign file
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        # torch's own text advises weights_only=False, i.e. unpickling a user's file: never quote it
         raise DataError(
-            f"checkpoint {path} cannot be read ({first}); it is corrupt or not a checkpoint"
+            f"checkpoint {path} cannot be read ({type(exc).__name__}); it is corrupt, truncated or not "
+            "a planet_nn checkpoint (only tensors and plain types are ever loaded)"
         ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise DataError(f"{path} is not a planet_nn training checkpoint (no format {FORMAT!r})")

@@ -1,0 +1,54 @@
+"""What an input image's dtype means, in one place for every reader (numpy and OpenCV only).
+
+- ``uint8``: 0..255 is black..white (divided by 255);
+- ``uint16``: 0..65535 is black..white (divided by 65535; 12-bit maps use the low 4096);
+- ``float16/32/64``: already in [0, 1]; every value must be finite and inside [0, 1], so a
+  float image holding 0..255 is refused instead of being read as 255 times too bright;
+- anything else (signed integers, bool, complex) is refused.
+
+Colour images are converted to grey with OpenCV's weights.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from planet_nn.errors import InputError
+
+RULE = "uint8 (0..255), uint16 (0..65535) or float in [0, 1]"
+
+
+def to_unit_float(image: np.ndarray, what: str) -> np.ndarray:
+    """``image`` as float32 in [0, 1] by the rules above; InputError naming ``what`` otherwise."""
+    if image.dtype == np.uint8:
+        return image.astype(np.float32) / 255.0
+    if image.dtype == np.uint16:
+        return image.astype(np.float32) / 65535.0
+    if not np.issubdtype(image.dtype, np.floating):
+        raise InputError(f"{what} has pixels of type {image.dtype}; give {RULE}")
+    if image.size and not np.isfinite(image).all():
+        raise InputError(f"{what} contains NaN or infinite values; give {RULE}")
+    lo, hi = (float(image.min()), float(image.max())) if image.size else (0.0, 0.0)
+    if lo < 0.0 or hi > 1.0:
+        hint = (
+            " (it looks like 0..255: divide by 255 or save it as uint8)" if hi > 1.0 and hi <= 255.0 else ""
+        )
+        raise InputError(f"{what} is a float image with values in [{lo:g}, {hi:g}]; give {RULE}{hint}")
+    return image.astype(np.float32)
+
+
+def read_grey(path: str | Path, what: str) -> np.ndarray:
+    """(H, W) float32 in [0, 1] from a grey or colour image file (PNG, TIFF, JPEG ...)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} image {path} does not exist")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputError(f"cannot read the {what} image {path}; give a PNG/TIFF/JPEG file")
+    if image.ndim == 3:
+        code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+        image = cv2.cvtColor(image, code)
+    return to_unit_float(image, f"the {what} image {path}")
