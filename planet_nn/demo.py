@@ -41,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step-m", type=float, default=5.0, help="candidate spacing on the map, metres")
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="data config overrides, e.g. world_overrides=[seed=3]",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -66,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     t_start = time.perf_counter()
 
-    pipe = LunaPipeline(load_config(DataConfig, args.config))
+    pipe = LunaPipeline(load_config(DataConfig, args.config, args.overrides))
     pipe.check_zones([args.zone])
     zone = pipe.world.zones[args.zone]
     print(

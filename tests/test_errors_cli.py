@@ -421,3 +421,20 @@ def test_every_float_field_refuses_non_finite(value: str) -> None:
                 load_config(cls, None, [f"{key}={value}"])
             checked += 1
     assert checked > 50
+
+
+def test_readme_says_which_commands_take_overrides() -> None:
+    """The README's list of commands with key=value overrides is what their --help shows."""
+    from planet_nn.cli import COMMANDS, build_parser
+
+    text = (REPO / "README.md").read_text()
+    assert "Every command takes `key=value`" not in text
+    sentence = re.search(r"((?:`\w+`,? (?:and )?)+)take `key=value` overrides", text)
+    assert sentence, "README must say which commands take key=value overrides"
+    claimed = set(re.findall(r"`(\w+)`", sentence.group(1)))
+    takes = set()
+    for name in COMMANDS:
+        sub = build_parser(name)._subparsers._group_actions[0].choices[name]
+        if any(a.dest == "overrides" for a in sub._actions):
+            takes.add(name)
+    assert claimed == takes
