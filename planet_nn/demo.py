@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "overrides",
         nargs="*",
         metavar="key=value",
-        help="data config overrides, e.g. world_overrides=[seed=3]",
+        help="data config overrides, e.g. seed=3",
     )
 
 

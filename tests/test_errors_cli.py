@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from conftest import check_one_line_error
 
 import planet_nn
 
@@ -358,17 +359,14 @@ def started(request, tmp_path_factory, assets) -> dict[str, tuple[Path, subproce
             p.kill()
 
 
+PROGRESS = re.compile(r"\d+%\|")  # a tqdm bar line ("map index:  40%|####  | 2/5")
+
+
 def assert_one_line_error(proc: subprocess.CompletedProcess, words: list[str]) -> str:
-    """The CLI's promise: exit 2 and one line starting ``error:`` on stderr, last, no traceback
-    (progress bars before it are fine)."""
-    lines = [x for x in proc.stderr.splitlines() if x.strip()]
-    assert proc.returncode == 2, f"exit {proc.returncode}\n{proc.stderr[-3000:]}"
-    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
-    errors = [x for x in lines if "error" in x.lower()]
-    assert errors == lines[-1:] and lines[-1].startswith("error: "), proc.stderr[-3000:]
-    for w in words:
-        assert w in lines[-1], f"{w!r} not in {lines[-1]!r}"
-    return lines[-1]
+    """The CLI's promise (conftest's check), progress bars printed before the error aside."""
+    lines = [x for x in proc.stderr.splitlines() if x.strip() and not PROGRESS.search(x)]
+    kept = subprocess.CompletedProcess(proc.args, proc.returncode, proc.stdout, "\n".join(lines))
+    return check_one_line_error(kept, *words)
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
