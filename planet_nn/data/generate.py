@@ -46,8 +46,6 @@ from planet_nn.data import shards
 from planet_nn.data.config import DataConfig
 from planet_nn.errors import ConfigError, DataError, InputError
 
-ZONE_FILES = ("orbital.png", "orbital.json", "twin_dem.npy", "twin_dem.json", "twin_far.png", "twin_far.json")
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", required=True, help="data config YAML, e.g. configs/data/luna_tiny.yaml")
@@ -162,7 +160,7 @@ def generate(
     from tqdm import tqdm
 
     t0 = time.perf_counter()
-    pipe = LunaPipeline(cfg)
+    pipe = LunaPipeline(cfg, progress=progress)
     selected = list(cfg.zones) if not zones else zones
     for z in selected:
         if z not in cfg.zones:
@@ -170,13 +168,15 @@ def generate(
     pipe.check_zones(list(cfg.zones))
     digest = pipe.config_hash()
     prepare_root(root, pipe, digest)
-    for zone in selected:
-        pipe.ensure_zone_files(root, zone, digest)
-    t_zones = time.perf_counter()
-
     name = shards.manifest_name(part)
     manifest = load_own_manifest(root, name, digest)
     merged = shards.read_manifests(root) if shards.manifest_files(root) else shards.new_manifest(digest)
+    for zone in selected:  # zone files are listed (sha256) in the manifest like the shards
+        pipe.ensure_zone_files(root, zone, digest, merged)
+        manifest.setdefault("files", {}).update(shards.zone_file_hashes(root, zone))
+    shards.write_json_atomic(root / name, manifest)
+    t_zones = time.perf_counter()
+
     todo, skipped = [], 0
     for job in all_jobs(cfg):
         if job.zone not in selected or (part is not None and job.number % part[1] != part[0]):
@@ -195,8 +195,6 @@ def generate(
         done_locations += entry["locations"]
         bar.update(entry["locations"])
     bar.close()
-    if not todo and not (root / name).exists():
-        shards.write_json_atomic(root / name, manifest)
     return {
         "rendered_locations": done_locations,
         "rendered_shards": len(todo),
@@ -248,13 +246,13 @@ def load_own_manifest(root: Path, name: str, digest: str) -> dict[str, Any]:
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(cfg_dict: dict[str, Any], root: str, threads: int) -> None:
+def _worker_init(cfg_dict: dict[str, Any], root: str, threads: int, progress: bool) -> None:
     import torch
 
     from planet_nn.config import from_dict
 
     torch.set_num_threads(threads)
-    _WORKER["pipe"] = LunaPipeline(from_dict(DataConfig, cfg_dict))
+    _WORKER["pipe"] = LunaPipeline(from_dict(DataConfig, cfg_dict), progress=progress)
     _WORKER["root"] = Path(root)
 
 
@@ -289,7 +287,9 @@ def _render_all(cfg: DataConfig, root: Path, jobs: list[ShardJob], workers: int,
     from planet_nn.config import to_dict
 
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers, initializer=_worker_init, initargs=(to_dict(cfg), str(root), 1)) as pool:
+    with ctx.Pool(
+        workers, initializer=_worker_init, initargs=(to_dict(cfg), str(root), 1, pipe.progress)
+    ) as pool:
         yield from pool.imap_unordered(_worker_render, jobs)
 
 
@@ -302,7 +302,7 @@ class LunaPipeline:
     Built once per process; zone products (orbital map, twin) are loaded lazily per zone.
     """
 
-    def __init__(self, cfg: DataConfig) -> None:
+    def __init__(self, cfg: DataConfig, progress: bool = True) -> None:
         import torch
 
         from planet_nn.config import load_config, read_yaml
@@ -320,6 +320,7 @@ class LunaPipeline:
         self.render_api = _RenderAPI(self.rig_path, cfg)
         self._zone_cache: dict[str, Any] = {}
         self._rover_cache: dict[str, Any] = {}  # zone -> prepared ShadedTerrain (one at a time)
+        self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
 
     # --------------------------------------------------------------- identity
 
@@ -396,18 +397,20 @@ class LunaPipeline:
             image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
         return image
 
-    def ensure_zone_files(self, root: Path, zone: str, digest: str) -> None:
-        """Write DATA/zones/<zone>_* unless present and stamped with this config's hash."""
+    def ensure_zone_files(self, root: Path, zone: str, digest: str, manifest: dict | None = None) -> None:
+        """Write DATA/zones/<zone>_* unless present, stamped with this config's hash and
+        matching the sha256 that ``manifest`` lists for them."""
         import json
 
         from planet_nn.fileio import save_image_atomic
         from planet_nn.world.twin import build_twin_products
 
         zdir = root / "zones"
-        names = [zdir / f"{zone}_{n}" for n in ZONE_FILES]
+        names = [root / rel for rel in shards.zone_relpaths(zone)]
         if all(p.is_file() for p in names):
             stamp = json.loads((zdir / f"{zone}_orbital.json").read_text()).get("config_hash")
-            if stamp == digest:
+            intact = not shards.zone_file_problems(root, zone, manifest or shards.new_manifest(digest))
+            if stamp == digest and intact:
                 return
         geo = self.orbital_geo(zone)
         orbital = self.render_orbital(geo)
@@ -454,7 +457,9 @@ class LunaPipeline:
                     min(wy1, y1 + half_m),
                 )
 
-            near = self.world.raster(snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=True)
+            near = self.world.raster(
+                snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=self.progress
+            )
             far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
             stack = RasterStack([near, far])
             self._rover_cache[zone] = prepare_terrain(stack, self.world_cfg.sun, self.render_api.rover_cfg)
@@ -527,6 +532,7 @@ def load_twin_products(root: str | Path, zone: str):
     from planet_nn.geometry.mapgeo import MapGeo
     from planet_nn.world.twin import TwinProducts
 
+    shards.check_zone_files(root, zone)
     zdir = Path(root) / "zones"
 
     def image(name: str) -> np.ndarray:

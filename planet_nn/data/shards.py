@@ -21,6 +21,10 @@ Layout of a dataset folder ``DATA`` (written by ``planet-nn generate``)::
 The config hash covers the data config (less file paths and device) and the resolved world
 and rig configs, so the same dataset made from another checkout or on a GPU keeps its hash.
 
+The manifest's ``"files"`` maps every other file the dataset consists of (the zone files
+under ``zones/``) to its sha256; they are checked where they are read (:func:`check_zone_files`),
+and a rerun of ``generate`` rewrites a zone's files whose sha256 does not match.
+
 A manifest entry (key ``"<zone>/<k>"``) holds ``path`` (relative to DATA), ``sha256``,
 ``locations`` (count), ``zone``, ``shard`` (k within the zone), ``number`` (global shard
 number, used by ``--shard K/N``) and ``first_id`` (first location id). A shard is
@@ -51,6 +55,7 @@ from planet_nn.geometry.mapgeo import MapGeo
 DATASET_VERSION = 1  # bump when the shard layout changes
 SHARD_ARRAYS = ("index", "xy_m", "z_m", "yaw_rad", "views", "topdown", "orbital", "twin_views")
 MANIFEST_NAME = "manifest.json"
+ZONE_FILES = ("orbital.png", "orbital.json", "twin_dem.npy", "twin_dem.json", "twin_far.png", "twin_far.json")
 _PART_RE = re.compile(r"^manifest\.(\d+)-of-(\d+)\.json$")
 
 
@@ -61,6 +66,46 @@ def shard_relpath(zone: str, k: int) -> str:
 
 def shard_key(zone: str, k: int) -> str:
     return f"{zone}/{k}"
+
+
+def zone_relpaths(zone: str) -> list[str]:
+    """The zone's files relative to the dataset root (``zones/<zone>_orbital.png`` ...)."""
+    return [f"zones/{zone}_{name}" for name in ZONE_FILES]
+
+
+def zone_file_hashes(root: str | Path, zone: str) -> dict[str, str]:
+    """{relative path: sha256} of the zone's files, for the manifest's ``"files"``."""
+    return {rel: sha256_file(Path(root) / rel) for rel in zone_relpaths(zone)}
+
+
+def zone_file_problems(root: str | Path, zone: str, manifest: dict[str, Any] | None = None) -> list[str]:
+    """One line per zone file that is missing or does not match the sha256 its manifest lists.
+
+    A dataset made before the manifest listed its zone files has nothing to compare with.
+    """
+    root = Path(root)
+    if manifest is None:
+        manifest = read_manifests(root)
+    listed = manifest.get("files", {})
+    problems = []
+    for rel in zone_relpaths(zone):
+        want = listed.get(rel)
+        if want is None:
+            continue
+        if not (root / rel).is_file():
+            problems.append(f"{rel} is listed in the manifest but missing")
+        elif sha256_file(root / rel) != want:
+            problems.append(f"{rel} does not match its sha256 in the manifest (corrupt or replaced)")
+    return problems
+
+
+def check_zone_files(root: str | Path, zone: str, manifest: dict[str, Any] | None = None) -> None:
+    """DataError naming the first zone file that is missing or changed (see zone_file_problems)."""
+    problems = zone_file_problems(root, zone, manifest)
+    if problems:
+        raise DataError(
+            f"{root}: {problems[0]}; rerun 'planet-nn generate' with the same --out to rewrite it"
+        )
 
 
 def manifest_name(part: tuple[int, int] | None) -> str:
@@ -92,7 +137,7 @@ def read_shard(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def new_manifest(config_hash: str) -> dict[str, Any]:
-    return {"version": DATASET_VERSION, "config_hash": config_hash, "shards": {}}
+    return {"version": DATASET_VERSION, "config_hash": config_hash, "shards": {}, "files": {}}
 
 
 def read_manifest_file(path: Path) -> dict[str, Any]:
@@ -141,6 +186,10 @@ def read_manifests(root: str | Path) -> dict[str, Any]:
                 if _file_sha(root / entry["path"]) != entry["sha256"]:
                     continue
             merged["shards"][key] = entry
+        for rel, sha in m.get("files", {}).items():
+            if merged["files"].get(rel, sha) != sha and _file_sha(root / rel) != sha:
+                continue  # the other manifest's hash is the one on disk
+            merged["files"][rel] = sha
     assert merged is not None
     return merged
 
@@ -186,6 +235,7 @@ def verify_dataset(root: str | Path) -> list[str]:
                 break
         if not (root / "zones" / f"{zone}_orbital.png").is_file():
             problems.append(f"zone {zone}: zones/{zone}_orbital.png is missing")
+        problems += zone_file_problems(root, zone, manifest)
     expected = _expected_shards(root)
     for zone, n in expected.items():
         have = sum(1 for e in manifest["shards"].values() if e["zone"] == zone)
@@ -214,11 +264,13 @@ def list_zones(root: str | Path) -> list[str]:
     return sorted({e["zone"] for e in read_manifests(root)["shards"].values()})
 
 
-def load_zone_map(root: str | Path, zone: str) -> tuple[np.ndarray, MapGeo]:
-    """The zone's orbital map (H, W) uint8 and its georeference."""
+def load_zone_map(root: str | Path, zone: str, verify: bool = True) -> tuple[np.ndarray, MapGeo]:
+    """The zone's orbital map (H, W) uint8 and its georeference (sha256 checked with ``verify``)."""
     import cv2
 
     root = Path(root)
+    if verify:
+        check_zone_files(root, zone)
     png = root / "zones" / f"{zone}_orbital.png"
     image = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
     if image is None:
@@ -257,7 +309,9 @@ def load_zone(root: str | Path, zone: str, verify: bool = True) -> ZoneArrays:
             )
         parts.append(arrays)
     cat = {name: np.concatenate([p[name] for p in parts]) for name in SHARD_ARRAYS}
-    orbital_map, geo = load_zone_map(root, zone)
+    if verify:
+        check_zone_files(root, zone, manifest)
+    orbital_map, geo = load_zone_map(root, zone, verify=False)
     return ZoneArrays(
         zone=zone,
         orbital_map=orbital_map,
