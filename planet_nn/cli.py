@@ -13,7 +13,7 @@ import importlib
 import sys
 
 from planet_nn.errors import PlanetNNError
-from planet_nn.outdir import USER_OS_ERRORS, check_out_dir, os_error_message
+from planet_nn.fileio import USER_OS_ERRORS, check_out_dir, os_error_message
 
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {

@@ -31,10 +31,10 @@ import cv2
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.index_file import load_index_npz, save_index_npz
-from planet_nn.pixels import read_grey, to_unit_float
 from planet_nn.runtime.onnx_scorer import OnnxScorer
 
 INDEX_FORMAT = 1

@@ -40,8 +40,8 @@ from planet_nn.config import load_config, require, save_config, to_dict
 from planet_nn.data.datasets import PairDataset, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError, DataError, TrainingError
+from planet_nn.fileio import check_out_dir
 from planet_nn.models.weights import load_state_dict_checked
-from planet_nn.outdir import check_out_dir
 from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
 from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
