@@ -17,6 +17,7 @@ product); SAD, SSD, NCC and random through OpenCV loops. Writes::
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ import numpy as np
 
 from planet_nn.config import load_config, save_config, to_dict
 from planet_nn.errors import DataError, InputError
-from planet_nn.fileio import write_json_atomic
+from planet_nn.fileio import check_out_dir, write_json_atomic
 from planet_nn.search.config import EvalConfig, RegionConfig
 
 
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         overrides.append(f"out={args.out}")
     cfg = load_config(EvalConfig, args.config, overrides)
+    check_out_dir(cfg.out, "out")  # the config's out when --out is not given
     if args.checkpoint and args.onnx:
         raise InputError("give either --checkpoint or --onnx, not both")
     scorer = None
@@ -231,6 +233,13 @@ def _evaluate_region(
     grid = make_grid(zone.orbital_geo, cfg.grid.window_m, region.step_m or cfg.grid.step_m, bounds)
     cand_xy = grid.xy_m
     queries = select_queries(zone.xy_m, grid.region, cfg.grid.window_m, region.num_queries, cfg.seed)
+    if len(queries) < region.num_queries:  # said, not silent: the figures are over fewer queries
+        print(
+            f"warning: region {region.name}: num_queries={region.num_queries} but only {len(queries)} of "
+            f"the {len(zone)} {zone.zone} locations have their {cfg.grid.window_m:g} m window inside the "
+            f"region; evaluating {len(queries)}",
+            file=sys.stderr,
+        )
     truth = zone.xy_m[queries]
     scores: dict[str, np.ndarray] = {}
     seconds: dict[str, list[float]] = {}

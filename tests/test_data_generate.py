@@ -93,6 +93,34 @@ def test_machines_manifests_merge(clean):
     np.testing.assert_array_equal(shards.load_zone(clean, "test").index, TEST_IDS)
 
 
+def test_zone_files_are_in_the_manifest_and_verified(clean, tmp_path):
+    """Every zone file is listed with its sha256; a changed one is refused where it is read,
+    and a rerun of generate rewrites it (and only it) with the same bytes."""
+    import shutil
+
+    from planet_nn.data.generate import generate as gen
+    from planet_nn.data.generate import load_twin_products
+    from planet_nn.errors import DataError
+    from planet_nn.fileio import sha256_file
+
+    files = shards.read_manifests(clean)["files"]
+    on_disk = sorted(f"zones/{p.name}" for p in (clean / "zones").iterdir())
+    assert sorted(files) == on_disk and len(on_disk) == 12  # 6 files of each of the 2 zones
+    assert all(sha256_file(clean / rel) == sha for rel, sha in files.items())
+    copy = tmp_path / "copy"
+    shutil.copytree(clean, copy)
+    dem = copy / "zones" / "test_twin_dem.npy"
+    dem.write_bytes(dem.read_bytes()[:-8] + bytes(8))  # same size, other heights
+    with pytest.raises(DataError, match="zones/test_twin_dem.npy does not match"):
+        load_twin_products(copy, "test")
+    with pytest.raises(DataError, match="zones/test_twin_dem.npy"):
+        shards.load_zone(copy, "test")
+    assert any("test_twin_dem.npy" in p for p in shards.verify_dataset(copy))
+    summary = gen(_cfg(), copy, part=(0, 2), zones=["test"], progress=False)
+    assert summary["rendered_shards"] == 0 and shards.verify_dataset(copy) == []
+    assert sha256_file(dem) == files["zones/test_twin_dem.npy"]
+
+
 def test_zone_arrays_are_consistent(clean):
     import cv2
     import yaml
@@ -180,6 +208,7 @@ def test_resume_after_sigkill(clean, tmp_path):
     assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read()}"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
+    assert proc.stderr.read() == b"", "--quiet prints nothing, the workers' terrain-tile bars included"
     proc.stderr.close()
     before = json.loads(manifest.read_text())["shards"]
     assert 1 <= len(before) < 4  # really stopped mid-run

@@ -51,7 +51,8 @@ class Case:
     error: list[str] = dataclasses.field(default_factory=list)  # words of the one error line
     absent: list[str] = dataclasses.field(default_factory=list)  # words it must not print
     check: Callable[[Path, subprocess.CompletedProcess], None] | None = None
-    setup: Callable[[Path], None] | None = None  # prepares files in the case's folder first
+    setup: Callable[[Path, Path], None] | None = None  # setup(tmp, assets) prepares files first
+    rc: int = 2  # 2: the one-line error; another code: ``error`` words are looked for in stderr
 
 
 def _nothing_written(tmp: Path, proc) -> None:
@@ -67,12 +68,12 @@ def _no_model_written(tmp: Path, proc) -> None:
     assert not (tmp / "m").exists() or not any((tmp / "m").iterdir()), "a refused export writes nothing"
 
 
-def _held_model(tmp: Path) -> None:
+def _held_model(tmp: Path, assets: Path) -> None:
     (tmp / "m").mkdir()
     (tmp / "m" / "model_card.json").write_text("{}\n")
 
 
-def _corrupt_model(tmp: Path) -> None:
+def _corrupt_model(tmp: Path, assets: Path) -> None:
     shutil.copytree(REPO / "models" / "v0_tiny", tmp / "cm")
     graph = tmp / "cm" / "query_tower.onnx"
     graph.write_bytes(graph.read_bytes()[:1000])
@@ -254,6 +255,43 @@ CASES += [
         setup=_corrupt_model,
     ),
 ]
+EVAL_FAKE = [
+    "evaluate",
+    "--config",
+    EVAL,
+    "--out",
+    "{tmp}/e",
+    "methods=[sad]",
+    "grid.step_m=10.0",
+    "overlay_queries=0",
+    "dataset={tmp}/data",
+]
+
+
+def _changed_zone_file(tmp: Path, assets: Path) -> None:
+    """The dataset with its orbital map replaced by another valid PNG of the same size."""
+    import cv2
+    import numpy as np
+
+    shutil.copytree(assets / "data", tmp / "data")
+    png = tmp / "data" / "zones" / "test_orbital.png"
+    cv2.imwrite(str(png), 255 - cv2.imread(str(png), cv2.IMREAD_UNCHANGED).astype(np.uint8))
+
+
+CASES += [
+    Case(
+        "zone_file_changed_is_refused",
+        [*EVAL_FAKE, "regions=[{name: zone, size_m: null, num_queries: 4}]"],
+        error=["zones/test_orbital.png", "sha256"],
+        setup=_changed_zone_file,
+    ),
+    Case(
+        "num_queries_larger_than_zone_says_so",
+        [*EVAL_FAKE[:-1], "dataset={assets}/data", "regions=[{name: zone, size_m: null, num_queries: 500}]"],
+        error=["num_queries=500 but only 8"],
+        rc=0,
+    ),
+]
 # --out that is an existing file, and --out on a read-only file system, for every command
 CASES += [Case(f"out_is_a_file_{n}", _with_out(n, "{file}"), error=["is an existing file"]) for n in COMMANDS]
 CASES += [
@@ -269,8 +307,11 @@ def start_case(case: Case, tmp: Path, assets: Path) -> subprocess.Popen | None:
     ro = tmp / "ro"
     ro.mkdir(exist_ok=True)
     if case.setup is not None:
-        case.setup(tmp)
-    argv = [a.format(tmp=tmp, file=file, ro=ro, assets=assets) for a in case.argv]
+        case.setup(tmp, assets)
+    places = {"{tmp}": tmp, "{file}": file, "{ro}": ro, "{assets}": assets}
+    argv = [
+        functools.reduce(lambda a, kv: a.replace(kv[0], str(kv[1])), places.items(), a) for a in case.argv
+    ]
     cmd = [sys.executable, "-m", "planet_nn.cli", *argv]
     if any("{ro}" in a for a in case.argv):
         if not _can_unshare():
@@ -292,18 +333,81 @@ def assets(tmp_path_factory) -> Path:
     import cv2
     import numpy as np
 
-    from planet_nn.geometry.mapgeo import MapGeo
-
     a = tmp_path_factory.mktemp("assets")
     rng = np.random.default_rng(0)
     cv2.imwrite(str(a / "map.png"), rng.integers(0, 256, (256, 256), dtype=np.uint8))
-    MapGeo(x_min_m=0.0, y_max_m=64.0, res_m=0.25, width_px=256, height_px=256).save(a / "map.json")
+    _write_geo(a / "map.json", x_min_m=0.0, y_max_m=64.0, res_m=0.25, width_px=256, height_px=256)
     query = rng.integers(0, 256, (224, 224), dtype=np.uint8)
     cv2.imwrite(str(a / "query.png"), query)
     cv2.imwrite(str(a / "q_float_0_255.tiff"), query.astype(np.float32))  # 0..255 in a float file
+    _fake_dataset(a / "data", rng)
     _nan_checkpoint(a / "nan.pt")
     _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")
     return a
+
+
+def _write_geo(path: Path, **fields) -> None:
+    """A MapGeo JSON sidecar (x_min_m, y_max_m, res_m, width_px, height_px)."""
+    import json
+
+    path.write_text(json.dumps(fields))
+
+
+def _fake_dataset(root: Path, rng) -> None:
+    """A dataset folder as ``generate`` writes it, without rendering: zone "test", 8 locations
+    in one shard on a 200 m map, its zone files listed with sha256 in manifest.json."""
+    import json
+
+    import cv2
+    import numpy as np
+
+    from planet_nn.data import shards
+    from planet_nn.fileio import sha256_file
+
+    (root / "zones").mkdir(parents=True)
+    side, res = 256, 200.0 / 256
+    orbital_map = rng.integers(0, 256, (side, side), dtype=np.uint8)
+    cv2.imwrite(str(root / "zones" / "test_orbital.png"), orbital_map)
+    _write_geo(
+        root / "zones" / "test_orbital.json",
+        x_min_m=0.0,
+        y_max_m=200.0,
+        res_m=res,
+        width_px=side,
+        height_px=side,
+    )
+    n, s = 8, 64
+    arrays = {
+        "index": np.arange(n),
+        "xy_m": rng.uniform(80.0, 120.0, (n, 2)),
+        "z_m": np.zeros(n),
+        "yaw_rad": np.zeros(n),
+        "views": np.zeros((n, 4, 8, 8), np.uint8),
+        "topdown": rng.integers(0, 256, (n, s, s), dtype=np.uint8),
+        "orbital": rng.integers(0, 256, (n, s, s), dtype=np.uint8),
+        "twin_views": np.zeros((n, 4, 8, 8), np.uint8),
+    }
+    sha = shards.write_shard(root / "test" / "shard_00000.npz", arrays)
+    (root / "config.yaml").write_text(
+        "square_m: 50.0\norbital_margin_m: 50.0\nshard_size: 8\nzones: {test: 8}\n"
+    )
+    entry = {
+        "path": "test/shard_00000.npz",
+        "sha256": sha,
+        "locations": n,
+        "zone": "test",
+        "shard": 0,
+        "number": 0,
+        "first_id": 0,
+    }
+    files = {f"zones/{p.name}": sha256_file(p) for p in sorted((root / "zones").iterdir())}
+    manifest = {
+        "version": shards.DATASET_VERSION,
+        "config_hash": "fake",
+        "shards": {"test/0": entry},
+        "files": files,
+    }
+    (root / "manifest.json").write_text(json.dumps(manifest))
 
 
 def _nan_checkpoint(path: Path) -> None:
@@ -376,9 +480,15 @@ def test_case(case: Case, started) -> None:
         pytest.skip("needs unshare -m to mount a read-only file system")
     out, err = popen.communicate(timeout=300)
     proc = subprocess.CompletedProcess(popen.args, popen.returncode, out, err)
-    line = assert_one_line_error(proc, case.error)
+    if case.rc == 2:
+        said = assert_one_line_error(proc, case.error)
+    else:
+        assert proc.returncode == case.rc, proc.stderr[-3000:]
+        said = proc.stderr
+        for w in case.error:
+            assert w in said, said[-3000:]
     for w in case.absent:
-        assert w not in line, line
+        assert w not in said, said
     if case.check is not None:
         case.check(tmp, proc)
 
@@ -397,8 +507,8 @@ def _float_keys(cls: type, prefix: str = "") -> list[str]:
 
 
 def _config_classes():
+    from planet_nn.base.rig_config import RigConfig
     from planet_nn.data.config import DataConfig
-    from planet_nn.render.config import RigConfig
     from planet_nn.search.config import EvalConfig
     from planet_nn.train.config import RunConfig
     from planet_nn.world.config import WorldConfig
