@@ -9,6 +9,7 @@ must hold; ``check(tmp, proc)`` asserts what the case must (not) leave on disk.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import functools
 import os
@@ -299,8 +300,8 @@ CASES += [
 ]
 
 
-def start_case(case: Case, tmp: Path, assets: Path) -> subprocess.Popen | None:
-    """Start the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
+def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:
+    """Run the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
     tmp.mkdir(parents=True, exist_ok=True)
     file = tmp / "existing.txt"
     file.write_text("not a folder\n")
@@ -319,7 +320,7 @@ def start_case(case: Case, tmp: Path, assets: Path) -> subprocess.Popen | None:
         mount = f'mount -t tmpfs -o ro tmpfs {ro} && exec "$@"'
         cmd = ["unshare", "-m", "sh", "-c", mount, "sh", *cmd]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONDONTWRITEBYTECODE": "1"}
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env, timeout=300)
 
 
 @functools.cache
@@ -448,19 +449,19 @@ def _nan_onnx_model(src: Path, dst: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def started(request, tmp_path_factory, assets) -> dict[str, tuple[Path, subprocess.Popen | None]]:
-    """All selected cases started at once: they mostly wait on imports, so they overlap."""
+def started(request, tmp_path_factory, assets):
+    """The selected cases run a few at a time in the background: they mostly wait on imports,
+    so they overlap; a few, not all, to bound memory (each imports torch or onnxruntime)."""
     params = [getattr(getattr(item, "callspec", None), "params", {}) for item in request.session.items]
     selected = {p["case"].id for p in params if "case" in p}
-    procs = {}
-    for case in CASES:
-        if case.id in selected:
-            tmp = tmp_path_factory.mktemp(case.id)
-            procs[case.id] = (tmp, start_case(case, tmp, assets))
-    yield procs
-    for _, p in procs.values():
-        if p is not None and p.poll() is None:
-            p.kill()
+    with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
+        futures = {}
+        for case in CASES:
+            if case.id in selected:
+                tmp = tmp_path_factory.mktemp(case.id)
+                futures[case.id] = (tmp, pool.submit(run_case, case, tmp, assets))
+        yield futures
+        pool.shutdown(cancel_futures=True)  # -x or a failure: do not run the rest
 
 
 PROGRESS = re.compile(r"\d+%\|")  # a tqdm bar line ("map index:  40%|####  | 2/5")
@@ -475,11 +476,10 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, words: list[str]) -
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_case(case: Case, started) -> None:
-    tmp, popen = started[case.id]
-    if popen is None:
+    tmp, future = started[case.id]
+    proc = future.result()
+    if proc is None:
         pytest.skip("needs unshare -m to mount a read-only file system")
-    out, err = popen.communicate(timeout=300)
-    proc = subprocess.CompletedProcess(popen.args, popen.returncode, out, err)
     if case.rc == 2:
         said = assert_one_line_error(proc, case.error)
     else:

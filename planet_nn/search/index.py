@@ -312,7 +312,6 @@ def _cmd_merge(args) -> int:
 
 
 def _cmd_query(args) -> int:
-    import cv2
 
     from planet_nn.search.grid import make_grid
     from planet_nn.search.sliding import score_map_image, sliding_search
@@ -327,10 +326,9 @@ def _cmd_query(args) -> int:
     fp = make_fingerprint(scorer_hash(scorer), array_hash(image), grid.params(), shape)
     if stored.fingerprint != fp:
         load_index(args.index, expected_fingerprint=fp)  # raises the stale-index DataError
-    query = cv2.imread(args.query, cv2.IMREAD_GRAYSCALE)
-    if query is None:
-        raise InputError(f"query image {args.query} is missing or not an image")
-    q = torch.from_numpy(query.astype(np.float32) / 255.0)[None, None]
+    from planet_nn.base.pixels import read_grey
+
+    q = torch.from_numpy(read_grey(args.query, "query"))[None, None]
     result = sliding_search(scorer, q, stored, args.top_n, args.nms_radius_m)
     if args.score_map:
         from planet_nn.fileio import save_image_atomic
