@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import check_search_flags, localise
-    from planet_nn.runtime.onnx_scorer import OnnxScorer
+    from planet_nn.search.onnx_scorer import OnnxScorer
 
     # every flag and the model before any work: building the world takes 10-25 s
     check_search_flags(top=args.top, step_m=args.step_m, nms_m=args.nms_m)

@@ -34,8 +34,7 @@ RANKS: dict[str, int] = {
     "data": 4,  # datasets of (query, map) pairs
     "models": 5,  # Siamese networks
     "train": 6,  # training loop, checkpoints
-    "index_file": 7,  # the map-index file format; moves into search/ (#9, section 1)
-    "search": 7,  # candidate grid, map index, sliding and hybrid search
+    "search": 7,  # numpy core (grid, ranking, index file) + torch searches and scorers
     "evaluation": 8,  # Best N evaluation of models and baselines
     "export": 8,  # ONNX export
     "runtime": 9,  # the rover's onnxruntime localiser
@@ -43,21 +42,10 @@ RANKS: dict[str, int] = {
     "cli": 10,  # the `planet-nn` command
 }
 
-# Violations that belong to other parts of issue #9, allowed until those parts are merged.
-# Strict, like an xfail: an entry that no longer occurs fails the test, so it gets removed.
-KNOWN_UPWARD: set[tuple[str, str]] = {
-    # (#9, section 1) the evaluation -> runtime arrow goes with scorer loading
-    ("planet_nn.evaluation", "planet_nn.runtime.onnx_scorer"),
-    # (#9, section 1) the index's command-line code moves out of search/index.py
-    ("planet_nn.search.index", "planet_nn.evaluation"),
-}
-KNOWN_CYCLES: set[frozenset[str]] = {
-    # (#9, section 1) evaluation.py <-> search/index.py, closed through search/sliding.py by
-    # the index's command-line code
-    frozenset({"planet_nn.evaluation", "planet_nn.search.index", "planet_nn.search.sliding"}),
-    # the same arrows seen between rooms
-    frozenset({"evaluation", "search"}),
-}
+# Known exceptions, each with its reason; empty when the package is clean. Strict, like an
+# xfail: an entry that no longer occurs fails the test, so it gets removed.
+KNOWN_UPWARD: set[tuple[str, str]] = set()
+KNOWN_CYCLES: set[frozenset[str]] = set()
 
 
 def module_names(package_dir: Path, package: str) -> dict[str, Path]:
