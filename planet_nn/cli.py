@@ -13,7 +13,7 @@ import importlib
 import sys
 
 from planet_nn.errors import PlanetNNError
-from planet_nn.fileio import USER_OS_ERRORS, check_out_dir, os_error_message
+from planet_nn.fileio import USER_OS_ERRORS, check_out_dir, check_out_file, os_error_message
 
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -58,9 +58,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: the '{args.command}' command is not available in this build", file=sys.stderr)
         return 2
     try:
-        if getattr(args, "out", None):
-            check_out_dir(args.out)  # before any work, for every command
-        return int(importlib.import_module(args._module).run(args) or 0)
+        module = importlib.import_module(args._module)
+        if getattr(args, "out", None):  # before any work, for every command
+            (check_out_file if getattr(module, "OUT_IS_FILE", False) else check_out_dir)(args.out)
+        return int(module.run(args) or 0)
     except PlanetNNError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

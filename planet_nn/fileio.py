@@ -6,7 +6,8 @@ then ``os.replace``d over the destination, which is atomic on POSIX file systems
 :func:`check_out_dir` refuses, as one :class:`~planet_nn.errors.InputError` before any work,
 an output path that is an existing file (or lies below one) and a folder that cannot be
 created or written (read-only file system, no permission). It creates nothing, so a refused
-command leaves no empty folder behind; every command's ``--out`` goes through it.
+command leaves no empty folder behind; every command's ``--out`` goes through it (through
+:func:`check_out_file` where ``--out`` names a file, as for ``planet-nn index``).
 """
 
 from __future__ import annotations
@@ -128,6 +129,15 @@ def check_out_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
         raise InputError(f"{flag} {path} lies below {existing}, which is a file; choose a folder path")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise InputError(f"{flag} {path} cannot be written: {existing} is {_why_not_writable(existing)}")
+    return path
+
+
+def check_out_file(path: str | os.PathLike, flag: str = "--out") -> Path:
+    """Return ``path`` if a file can be written there (not a folder, its folder writable)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{flag} {path} is a folder; give the path of the file to write")
+    check_out_dir(path.parent, f"{flag} {path}: its folder")
     return path
 
 

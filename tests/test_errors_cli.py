@@ -298,6 +298,12 @@ CASES += [Case(f"out_is_a_file_{n}", _with_out(n, "{file}"), error=["is an exist
 CASES += [
     Case(f"out_read_only_{n}", _with_out(n, "{ro}/out"), error=["read-only file system"]) for n in COMMANDS
 ]
+# `index build --out` names a file: a folder there is refused, a read-only folder too
+INDEX = ["index", "build", "--map", "{assets}/map.png", "--scorer", "sad", "--out"]
+CASES += [
+    Case("index_out_is_a_folder", [*INDEX, "{tmp}"], error=["is a folder"]),
+    Case("index_out_read_only", [*INDEX, "{ro}/i.npz"], error=["read-only file system"]),
+]
 
 
 def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:

@@ -27,6 +27,8 @@ from planet_nn.search.index import (
 )
 from planet_nn.search.scorer import SiameseScorer
 
+OUT_IS_FILE = True  # --out names the index file (the CLI checks its folder before any work)
+
 
 def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
     image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
