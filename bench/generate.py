@@ -72,7 +72,7 @@ PIT = REPO.parent / "shared" / "realdata" / "lroc_tranquillitatis_pit"
 
 def sheets(folder: Path, data: str | None) -> int:
     """Write twin_contact_sheet.png (from a generated dataset) and twin_real_pit.png."""
-    from planet_nn.data.generate import contact_sheet
+    from planet_nn.data.contact_sheet import contact_sheet
 
     out = {}
     if data:
@@ -90,7 +90,8 @@ def real_pit_sheet(path: Path) -> Path:
     import cv2
     import numpy as np
 
-    from planet_nn.data.generate import _label, _to_uint8
+    from planet_nn.data.contact_sheet import label as _label
+    from planet_nn.data.render_api import to_uint8 as _to_uint8
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.camera import load_rig
     from planet_nn.render.config import SurfaceRenderConfig

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     from planet_nn.config import load_config
     from planet_nn.data.config import DataConfig
-    from planet_nn.data.generate import LunaPipeline
+    from planet_nn.data.pipeline import LunaPipeline
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     t_start = time.perf_counter()
 
-    pipe = LunaPipeline(load_config(DataConfig, args.config))
+    pipe = LunaPipeline.from_config(load_config(DataConfig, args.config))
     pipe.check_zones([args.zone])
     zone = pipe.world.zones[args.zone]
     print(

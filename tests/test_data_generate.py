@@ -123,7 +123,7 @@ def test_zone_arrays_are_consistent(clean):
     import torch
 
     from planet_nn.config import from_dict
-    from planet_nn.data.generate import load_twin
+    from planet_nn.data.twin_files import load_twin
     from planet_nn.render.camera import Rig
     from planet_nn.render.config import RigConfig, SurfaceRenderConfig
     from planet_nn.render.sun import SunConfig

@@ -1,0 +1,279 @@
+"""What renders one location of a dataset: the resolved setup and the pipeline built on it.
+
+:func:`resolve_setup` reads the world and rig YAML and types the render configs once, at the
+entry; the resulting :class:`GenerationSetup` is what worker processes receive (no worker
+reads a YAML file). :class:`LunaPipeline` holds the world and the renderers of one process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.data.config import DataConfig
+from planet_nn.data.plan import ShardJob, location_pose
+from planet_nn.data.render_api import RenderAPI, RenderSettings, resolve_render_settings
+from planet_nn.data.twin_files import ZONE_FILES, load_twin_products, save_npy_atomic
+from planet_nn.errors import InputError
+from planet_nn.render.config import RigConfig
+from planet_nn.world.config import WorldConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class GenerationSetup:
+    """A data config with everything it references resolved and typed."""
+
+    data: DataConfig  # the data config as loaded
+    world_path: Path  # the world YAML it names
+    world: WorldConfig  # that world with the data config's world_overrides applied
+    rig: RigConfig  # the rover's camera rig
+    render: RenderSettings  # rover / twin render and reprojection settings
+
+
+def resolve_setup(cfg: DataConfig) -> GenerationSetup:
+    """Read the world and rig files of ``cfg`` and type its render settings (once per run)."""
+    from planet_nn.config import load_config
+    from planet_nn.data.config import resolve_path
+    from planet_nn.render.camera import load_rig
+
+    world_path = resolve_path(cfg.world, "world config")
+    return GenerationSetup(
+        data=cfg,
+        world_path=world_path,
+        world=load_config(WorldConfig, world_path, cfg.world_overrides),
+        rig=load_rig(resolve_path(cfg.rig, "rig config")).cfg,
+        render=resolve_render_settings(cfg),
+    )
+
+
+class LunaPipeline:
+    """Everything needed to render one location: world, rig, twin worlds and configs.
+
+    Built once per process from a :class:`GenerationSetup`; zone products (orbital map, twin)
+    are loaded lazily per zone.
+    """
+
+    def __init__(self, setup: GenerationSetup) -> None:
+        import torch
+
+        from planet_nn.world.terrain import World
+
+        self.setup = setup
+        self.cfg = setup.data
+        self.device = torch.device(self.cfg.device)
+        self.world_path = setup.world_path
+        self.world_cfg = setup.world
+        self.world = World(self.world_cfg)
+        self.render_api = RenderAPI(setup.rig, setup.render)
+        self._zone_cache: dict[str, Any] = {}
+        self._rover_cache: dict[str, Any] = {}  # zone -> prepared ShadedTerrain (one at a time)
+
+    @classmethod
+    def from_config(cls, cfg: DataConfig) -> LunaPipeline:
+        return cls(resolve_setup(cfg))
+
+    # --------------------------------------------------------------- identity
+
+    def resolved(self) -> dict[str, Any]:
+        from planet_nn.config import to_dict
+
+        return {
+            "data": to_dict(self.cfg),
+            "world": to_dict(self.world_cfg),
+            "rig": self.render_api.rig_dict(),
+        }
+
+    def config_hash(self) -> str:
+        """Hash of what determines the bytes: data config (less paths/device) + world + rig."""
+        import hashlib
+        import json
+
+        r = self.resolved()
+        for key in ("world", "rig", "world_overrides", "device"):
+            r["data"].pop(key, None)
+        return hashlib.sha256(json.dumps(r, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def save_configs(self, root: Path) -> None:
+        import yaml
+
+        from planet_nn.config import save_config
+        from planet_nn.fileio import atomic_open
+
+        save_config(self.cfg, root / "config.yaml")
+        r = self.resolved()
+        for name in ("world", "rig"):
+            with atomic_open(root / f"{name}.yaml", "w") as f:
+                yaml.safe_dump(r[name], f, sort_keys=False)
+
+    def check_zones(self, names: list[str]) -> None:
+        for name in names:
+            if name not in self.world.zones:
+                raise InputError(
+                    f"zone '{name}' does not exist in the world {self.world_path}; its zones are "
+                    f"{sorted(self.world.zones)}"
+                )
+
+    def zone_bounds(self, zone: str) -> tuple[float, float, float, float]:
+        return tuple(float(v) for v in self.world.zones[zone].bounds)
+
+    # --------------------------------------------------------------- zone products
+
+    def orbital_geo(self, zone: str):
+        from planet_nn.world.twin import snapped_geo
+
+        x0, y0, x1, y1 = self.zone_bounds(zone)
+        m = self.cfg.orbital_margin_m
+        return snapped_geo((x0 - m, y0 - m, x1 + m, y1 + m), self.cfg.orbital_res_m)
+
+    def render_orbital(self, geo) -> np.ndarray:
+        from planet_nn.render.orbital import render_orbital
+
+        w = self.world_cfg
+        image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+        return self._as_uint8(np.asarray(image))
+
+    def shade_raster(self, raster: Any) -> np.ndarray:
+        """The orbital image of an already evaluated raster (no tiling, no halo)."""
+        from planet_nn.render.orbital import render_orbital_raster
+
+        w = self.world_cfg
+        image = render_orbital_raster(raster, w.sun, w.orbital, w.seed, w.photometry, w.albedo.base)
+        return self._as_uint8(np.asarray(image))
+
+    def _as_uint8(self, image: np.ndarray) -> np.ndarray:
+        if image.dtype != np.uint8:  # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays)
+            bits = self.world_cfg.orbital.bits
+            image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
+        return image
+
+    def ensure_zone_files(self, root: Path, zone: str, digest: str) -> None:
+        """Write DATA/zones/<zone>_* unless present and stamped with this config's hash."""
+        import json
+
+        from planet_nn.fileio import save_image_atomic
+        from planet_nn.world.twin import build_twin_products
+
+        zdir = root / "zones"
+        names = [zdir / f"{zone}_{n}" for n in ZONE_FILES]
+        if all(p.is_file() for p in names):
+            stamp = json.loads((zdir / f"{zone}_orbital.json").read_text()).get("config_hash")
+            if stamp == digest:
+                return
+        geo = self.orbital_geo(zone)
+        orbital = self.render_orbital(geo)
+        products = build_twin_products(
+            self.world,
+            geo,
+            orbital,
+            self.render_orbital,
+            dem_res_m=self.cfg.twin_dem_res_m,
+            supersample=self.cfg.twin_supersample,
+            far_margin_m=self.cfg.twin_far_margin_m,
+            far_res_m=self.cfg.twin_far_res_m,
+            shade_raster=self.shade_raster,
+        )
+        sun = self.world_cfg.sun
+        extra = {
+            "config_hash": digest,
+            "zone": zone,
+            "sun": {"elevation_deg": sun.elevation_deg, "azimuth_deg": sun.azimuth_deg},
+        }
+        save_image_atomic(zdir / f"{zone}_twin_far.png", products.far_texture)
+        products.far_geo.save(zdir / f"{zone}_twin_far.json", extra)
+        save_npy_atomic(zdir / f"{zone}_twin_dem.npy", products.dem_m)
+        products.dem_geo.save(zdir / f"{zone}_twin_dem.json", {**extra, "unit": "m"})
+        save_image_atomic(zdir / f"{zone}_orbital.png", orbital)
+        geo.save(zdir / f"{zone}_orbital.json", extra)  # last: it stamps the zone complete
+
+    def rover_terrain(self, zone: str):
+        """The zone's rover terrain with normals and cast shadows, prepared once per process.
+
+        One fine layer over the whole zone (plus the near-field reach) and one far layer over
+        the world: shading a few-Mpx layer per location cost ~1 s, more than the render itself.
+        Only the last zone is kept, so memory holds one zone's fields at a time.
+        """
+        if zone not in self._rover_cache:
+            from planet_nn.render.surface import prepare_terrain
+            from planet_nn.world.raster import RasterStack
+            from planet_nn.world.twin import snapped_geo
+
+            self._rover_cache.clear()
+            rc, (wx0, wy0, wx1, wy1) = self.world_cfg.rover, self.world.bounds
+            x0, y0, x1, y1 = self.zone_bounds(zone)
+
+            def clipped(half_m: float) -> tuple[float, float, float, float]:
+                return (
+                    max(wx0, x0 - half_m),
+                    max(wy0, y0 - half_m),
+                    min(wx1, x1 + half_m),
+                    min(wy1, y1 + half_m),
+                )
+
+            near = self.world.raster(snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=True)
+            far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
+            stack = RasterStack([near, far])
+            self._rover_cache[zone] = prepare_terrain(stack, self.world_cfg.sun, self.render_api.rover_cfg)
+        return self._rover_cache[zone]
+
+    def zone_products(self, root: Path, zone: str):
+        """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
+        if zone not in self._zone_cache:
+            from planet_nn.world.twin import twin_raster
+
+            products = load_twin_products(root, zone)
+            self._zone_cache[zone] = (
+                products.near_texture,
+                products.near_geo,
+                twin_raster(products, self.device),
+            )
+        return self._zone_cache[zone]
+
+    # --------------------------------------------------------------- locations
+
+    def render_shard(self, root: Path, job: ShardJob) -> dict[str, np.ndarray]:
+        """Every array of one shard (see ZoneArrays), rendered location by location."""
+        import cv2
+
+        orbital_map, geo, twin = self.zone_products(root, job.zone)
+        bounds = self.zone_bounds(job.zone)
+        zone = self.world.zones[job.zone]
+        ids = np.arange(job.first_id, job.first_id + job.count, dtype=np.int64)
+        poses = [location_pose(self.cfg, bounds, job.zone, int(i)) for i in ids]
+        out: dict[str, list] = {k: [] for k in ("views", "topdown", "orbital", "z_m")}
+        S = self.cfg.image_px
+        for x, y, yaw, art_seed in poses:
+            # zones never leak: a location (and its whole square) lies inside its zone
+            if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
+                raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
+            views, topdown, z = self.render_api.rover(
+                self.rover_terrain(job.zone), x, y, yaw, art_seed, self.world_cfg.sun
+            )
+            out["views"].append(views)
+            out["topdown"].append(topdown)
+            out["z_m"].append(z)
+            i, j = geo.xy_to_ij(x, y)
+            out["orbital"].append(cv2.getRectSubPix(orbital_map, (S, S), (float(j), float(i))))
+        xy = np.array([(p[0], p[1]) for p in poses], dtype=np.float64)
+        yaw = np.array([p[2] for p in poses], dtype=np.float64)
+        twin_views = []
+        for s in range(0, len(ids), self.cfg.twin_batch):
+            sl = slice(s, s + self.cfg.twin_batch)
+            twin_views.append(self.render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
+        sun = self.world_cfg.sun
+        return {
+            "index": ids,
+            "xy_m": xy,
+            "z_m": np.array(out["z_m"], dtype=np.float64),
+            "yaw_rad": yaw,
+            "views": np.stack(out["views"]),
+            "topdown": np.stack(out["topdown"]),
+            "orbital": np.stack(out["orbital"]),
+            "twin_views": np.concatenate(twin_views),
+            "sun_rad": np.tile(
+                [math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)], (len(ids), 1)
+            ),
+        }
