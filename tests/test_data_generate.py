@@ -118,7 +118,7 @@ def test_zone_arrays_are_consistent(clean):
     from planet_nn.base.rig_config import RigConfig
     from planet_nn.base.sun import SunConfig
     from planet_nn.config import from_dict
-    from planet_nn.data.generate import load_twin
+    from planet_nn.data.twin_files import load_twin
     from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import render_views
 
