@@ -99,7 +99,7 @@ def test_zone_files_are_in_the_manifest_and_verified(clean, tmp_path):
     import shutil
 
     from planet_nn.data.generate import generate as gen
-    from planet_nn.data.generate import load_twin_products
+    from planet_nn.data.twin_files import load_twin_products
     from planet_nn.errors import DataError
     from planet_nn.fileio import sha256_file
 
@@ -146,7 +146,7 @@ def test_zone_arrays_are_consistent(clean):
     from planet_nn.base.rig_config import RigConfig
     from planet_nn.base.sun import SunConfig
     from planet_nn.config import from_dict
-    from planet_nn.data.generate import load_twin
+    from planet_nn.data.twin_files import load_twin
     from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import render_views
 
