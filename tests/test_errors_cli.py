@@ -303,6 +303,11 @@ INDEX = ["index", "build", "--map", "{assets}/map.png", "--scorer", "sad", "--ou
 CASES += [
     Case("index_out_is_a_folder", [*INDEX, "{tmp}"], error=["is a folder"]),
     Case("index_out_read_only", [*INDEX, "{ro}/i.npz"], error=["read-only file system"]),
+    Case(
+        "index_map_float_0_255",
+        ["index", "build", "--map", "{assets}/q_float_0_255.tiff", "--scorer", "sad", "--out", "{tmp}/i.npz"],
+        error=["float image", "[0, 1]"],
+    ),
 ]
 
 

@@ -12,7 +12,6 @@ import argparse
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
@@ -31,9 +30,10 @@ OUT_IS_FILE = True  # --out names the index file (the CLI checks its folder befo
 
 
 def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
-    image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
-    if image is None:
-        raise InputError(f"map image {path} is missing or not an image")
+    from planet_nn.base.pixels import read_grey
+
+    # the dtype rules of base.pixels, then uint8 as the index has always stored (exact for uint8)
+    image = np.round(read_grey(path, "map") * 255.0).astype(np.uint8)
     geo = MapGeo.load(geo_path or Path(path).with_suffix(".json"))
     if image.shape != (geo.height_px, geo.width_px):
         raise InputError(
