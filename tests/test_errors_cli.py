@@ -119,8 +119,8 @@ CASES = [
     # --- config values: numbers as a user writes them, NaN / inf named, list items
     Case(
         "sci_notation_train_lr",
-        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=1e-3", "data.root={tmp}/nodata"],
-        error=["dataset folder", "does not exist"],  # got past the config: 1e-3 is a number
+        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=1e-3", "train.min_lr=2e-3"],
+        error=["min_lr must be in [0, train.lr]"],  # 1e-3 and 2e-3 were read and compared as numbers
         absent=["must be a number"],
     ),
     Case(
@@ -177,11 +177,11 @@ CASES = [
             "{tmp}/r",
             *SYNTH,
             "train.lr=1e30",
-            "train.steps=30",
-            "train.val_every=2",
-            "train.max_skipped_steps=3",
+            "train.steps=10",
+            "train.val_every=1",
+            "train.max_skipped_steps=1",
         ],
-        error=["not finite", "4 steps in a row", "train.lr"],
+        error=["not finite", "2 steps in a row", "train.lr"],
         check=_no_best,
     ),
     Case(
