@@ -104,7 +104,7 @@ def generate(
 
     t0 = time.perf_counter()
     setup = resolve_setup(cfg)
-    pipe = LunaPipeline(setup)
+    pipe = LunaPipeline(setup, progress=progress)
     selected = list(cfg.zones) if not zones else zones
     for z in selected:
         if z not in cfg.zones:
@@ -112,13 +112,14 @@ def generate(
     pipe.check_zones(list(cfg.zones))
     digest = pipe.config_hash()
     prepare_root(root, digest, pipe.save_configs)
-    for zone in selected:
-        pipe.ensure_zone_files(root, zone, digest)
-    t_zones = time.perf_counter()
-
     name = shards.manifest_name(part)
     manifest = load_own_manifest(root, name, digest)
     merged = shards.read_manifests(root) if shards.manifest_files(root) else shards.new_manifest(digest)
+    for zone in selected:  # zone files are listed (sha256) in the manifest like the shards
+        pipe.ensure_zone_files(root, zone, digest, merged)
+        manifest.setdefault("files", {}).update(shards.zone_file_hashes(root, zone))
+    shards.write_json_atomic(root / name, manifest)
+    t_zones = time.perf_counter()
     todo, skipped = [], 0
     for job in all_jobs(cfg):
         if job.zone not in selected or (part is not None and job.number % part[1] != part[0]):
@@ -137,8 +138,6 @@ def generate(
         done_locations += entry["locations"]
         bar.update(entry["locations"])
     bar.close()
-    if not todo and not (root / name).exists():
-        shards.write_json_atomic(root / name, manifest)
     return {
         "rendered_locations": done_locations,
         "rendered_shards": len(todo),
@@ -154,11 +153,11 @@ def generate(
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(setup: GenerationSetup, root: str, threads: int) -> None:
+def _worker_init(setup: GenerationSetup, root: str, threads: int, progress: bool) -> None:
     import torch
 
     torch.set_num_threads(threads)
-    _WORKER["pipe"] = LunaPipeline(setup)
+    _WORKER["pipe"] = LunaPipeline(setup, progress=progress)
     _WORKER["root"] = Path(root)
 
 
@@ -191,5 +190,6 @@ def _render_all(setup: GenerationSetup, root: Path, jobs: list[ShardJob], worker
             yield render_and_write(pipe, root, job)
         return
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers, initializer=_worker_init, initargs=(setup, str(root), 1)) as pool:
+    initargs = (setup, str(root), 1, pipe.progress)
+    with ctx.Pool(workers, initializer=_worker_init, initargs=initargs) as pool:
         yield from pool.imap_unordered(_worker_render, jobs)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.base.rig_config import RigConfig
+from planet_nn.data import shards
 from planet_nn.data.config import DataConfig
 from planet_nn.data.plan import ShardJob, location_pose
 from planet_nn.data.render_api import RenderAPI, RenderSettings, resolve_render_settings
@@ -57,7 +58,7 @@ class LunaPipeline:
     are loaded lazily per zone.
     """
 
-    def __init__(self, setup: GenerationSetup) -> None:
+    def __init__(self, setup: GenerationSetup, progress: bool = True) -> None:
         import torch
 
         from planet_nn.world.terrain import World
@@ -71,6 +72,7 @@ class LunaPipeline:
         self.render_api = RenderAPI(setup.rig, setup.render)
         self._zone_cache: dict[str, Any] = {}
         self._rover_cache: dict[str, Any] = {}  # zone -> prepared ShadedTerrain (one at a time)
+        self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
 
     @classmethod
     def from_config(cls, cfg: DataConfig) -> LunaPipeline:
@@ -150,8 +152,9 @@ class LunaPipeline:
             image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
         return image
 
-    def ensure_zone_files(self, root: Path, zone: str, digest: str) -> None:
-        """Write DATA/zones/<zone>_* unless present and stamped with this config's hash."""
+    def ensure_zone_files(self, root: Path, zone: str, digest: str, manifest: dict | None = None) -> None:
+        """Write DATA/zones/<zone>_* unless present, stamped with this config's hash and
+        matching the sha256 that ``manifest`` lists for them."""
         import json
 
         from planet_nn.fileio import save_image_atomic
@@ -161,7 +164,8 @@ class LunaPipeline:
         names = [zdir / f"{zone}_{n}" for n in ZONE_FILES]
         if all(p.is_file() for p in names):
             stamp = json.loads((zdir / f"{zone}_orbital.json").read_text()).get("config_hash")
-            if stamp == digest:
+            intact = not shards.zone_file_problems(root, zone, manifest or shards.new_manifest(digest))
+            if stamp == digest and intact:
                 return
         geo = self.orbital_geo(zone)
         orbital = self.render_orbital(geo)
@@ -213,7 +217,8 @@ class LunaPipeline:
                     min(wy1, y1 + half_m),
                 )
 
-            near = self.world.raster(snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=True)
+            near_geo = snapped_geo(clipped(rc.near_half_m), rc.near_res_m)
+            near = self.world.raster(near_geo, progress=self.progress)
             far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
             stack = RasterStack([near, far])
             self._rover_cache[zone] = prepare_terrain(stack, self.world_cfg.sun, self.render_api.rover_cfg)

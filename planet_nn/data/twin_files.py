@@ -11,18 +11,20 @@ from pathlib import Path
 
 import numpy as np
 
+from planet_nn.data.shards import ZONE_FILES, check_zone_files
 from planet_nn.errors import DataError
 
-ZONE_FILES = ("orbital.png", "orbital.json", "twin_dem.npy", "twin_dem.json", "twin_far.png", "twin_far.json")
+__all__ = ["ZONE_FILES", "load_twin", "load_twin_products", "save_npy_atomic"]
 
 
 def load_twin_products(root: str | Path, zone: str):
-    """A zone's twin-world products (TwinProducts) from a dataset folder."""
+    """A zone's twin-world products (TwinProducts) from a dataset folder, sha256 checked."""
     import cv2
 
     from planet_nn.base.mapgeo import MapGeo
     from planet_nn.world.twin import TwinProducts
 
+    check_zone_files(root, zone)
     zdir = Path(root) / "zones"
 
     def image(name: str) -> np.ndarray:
