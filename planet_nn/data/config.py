@@ -4,18 +4,98 @@ The world and the rover rig are their own configs, referenced by path (plus over
 the same world YAML serves ``planet-nn world`` and every dataset built on it. The
 generator writes the resolved world and rig configs beside the dataset and hashes them
 into the dataset's config hash.
+
+Two suns: the world config's ``sun`` lights the orbital map (and the twin world, whose
+texture is that map); ``rover_sun`` here lights the rover's views, drawn per group of
+locations from a range. Unset, the rover sees the orbital map's sun (the thesis setting).
+
+``worlds`` turns a data config into a family: ``count`` worlds drawn from ranges, each
+generated as its own dataset folder inside a suite (see :mod:`planet_nn.data.suite`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from planet_nn.config import require
 from planet_nn.errors import ConfigError
+from planet_nn.render.sun import SunConfig
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+
+Range = tuple[float, float]  # (low, high), drawn uniformly
+
+
+def _check_range(r: Range | None, name: str, lo: float = -math.inf, hi: float = math.inf) -> None:
+    if r is not None:
+        require(lo <= r[0] <= r[1] <= hi, f"{name} must be a range {lo:g} <= low <= high <= {hi:g}, got {r}")
+
+
+@dataclasses.dataclass
+class SunRange:
+    """Where a sun is drawn from: elevation and azimuth uniform in their ranges, degrees."""
+
+    elevation_deg: Range = (30.0, 30.0)  # above the horizon, in (0, 90]
+    azimuth_deg: Range = (90.0, 90.0)  # direction the light comes from, clockwise from north
+    groups: int = 1  # rover suns per zone: group g holds a contiguous block of the zone's shards
+
+    def __post_init__(self) -> None:
+        _check_range(self.elevation_deg, "sun elevation_deg", 1e-6, 90.0)
+        _check_range(self.azimuth_deg, "sun azimuth_deg", -360.0, 720.0)
+        require(self.groups >= 1, f"rover_sun.groups must be at least 1, got {self.groups}")
+
+    def draw(self, rng: np.random.Generator) -> SunConfig:
+        """One sun (elevation, azimuth rounded to 0.01 deg so records are exact)."""
+        el = round(float(rng.uniform(*self.elevation_deg)), 2)
+        az = round(float(rng.uniform(*self.azimuth_deg)) % 360.0, 2)
+        return SunConfig(elevation_deg=max(el, 0.01), azimuth_deg=az)
+
+
+@dataclasses.dataclass
+class WorldFamily:
+    """Worlds drawn from ranges around the data config's world; unset ranges keep its value.
+
+    World ``i`` has seed ``seed_start + i``; every other value is drawn from a stream of
+    (data seed, i, parameter name), so adding a range changes no other draw.
+    """
+
+    count: int = 1  # worlds in the family (suite members w000, w001, ...)
+    seed_start: int = 1000  # world seeds seed_start .. seed_start + count - 1
+    crater_density: Range | None = None  # craters.K as a multiple of the world's K
+    fresh_fraction: Range | None = None  # craters.fresh_fraction
+    rock_k: Range | None = None  # rocks.k, fractional area of rocks on the plains
+    relief_amplitude_m: Range | None = None  # relief.amplitude_m
+    albedo_variation: Range | None = None  # albedo.variation
+    orbital_sun: SunRange | None = None  # the orbital map's sun (groups unused)
+    orbital_psf_sigma_px: Range | None = None  # orbital.psf_sigma_px
+    orbital_noise_sigma: Range | None = None  # orbital.noise_sigma
+    orbital_bits: list[int] | None = None  # orbital.bits, one of these (8, 12)
+    orbital_res_scale: Range | None = None  # the data config's orbital_res_scale
+
+    def __post_init__(self) -> None:
+        require(self.count >= 1, f"worlds.count must be at least 1, got {self.count}")
+        require(self.seed_start >= 0, f"worlds.seed_start must be >= 0, got {self.seed_start}")
+        _check_range(self.crater_density, "worlds.crater_density", 1e-3)
+        _check_range(self.fresh_fraction, "worlds.fresh_fraction", 0.0, 1.0)
+        _check_range(self.rock_k, "worlds.rock_k", 1e-6, 0.99)
+        _check_range(self.relief_amplitude_m, "worlds.relief_amplitude_m", 0.0)
+        _check_range(self.albedo_variation, "worlds.albedo_variation", 0.0, 0.99)
+        _check_range(self.orbital_psf_sigma_px, "worlds.orbital_psf_sigma_px", 0.0)
+        _check_range(self.orbital_noise_sigma, "worlds.orbital_noise_sigma", 0.0, 0.49)
+        _check_range(self.orbital_res_scale, "worlds.orbital_res_scale", 0.5, 2.0)
+        if self.orbital_bits is not None:
+            require(
+                bool(self.orbital_bits) and set(self.orbital_bits) <= {8, 12},
+                f"worlds.orbital_bits must list 8 and/or 12, got {self.orbital_bits}",
+            )
+
+    def seeds(self) -> list[int]:
+        return [self.seed_start + i for i in range(self.count)]
 
 
 @dataclasses.dataclass
@@ -44,6 +124,12 @@ class DataConfig:
     artefacts: dict[str, Any] = dataclasses.field(default_factory=dict)  # camera artefacts (rover views)
     reproject: dict[str, Any] = dataclasses.field(default_factory=dict)  # reprojection config keys
     device: str = "cpu"  # torch device for rendering: cpu, cuda, cuda:1 ...
+    # Added with the separate suns and world families: they enter the config hash and
+    # config.yaml only when set (see identity()), so datasets made before keep their hash.
+    eval_only: bool = False  # evaluation data: written into manifest.json / suite.json; trainers refuse it
+    rover_sun: SunRange | None = None  # the rover's sun; unset: the world's (orbital) sun, as the thesis
+    orbital_res_scale: float = 1.0  # orbital sensor pixel / map pixel: != 1 renders at it, resamples
+    worlds: WorldFamily | None = None  # a family of worlds (a suite of datasets); unset: one world
 
     def __post_init__(self) -> None:
         require(self.shard_size >= 1, f"shard_size must be at least 1, got {self.shard_size}")
@@ -59,11 +145,35 @@ class DataConfig:
         require(self.twin_far_margin_m >= 0, f"twin_far_margin_m must be >= 0, got {self.twin_far_margin_m}")
         require(self.twin_far_res_m > 0, f"twin_far_res_m must be positive, got {self.twin_far_res_m}")
         require(self.twin_batch >= 1, f"twin_batch must be >= 1, got {self.twin_batch}")
+        require(
+            0.5 <= self.orbital_res_scale <= 2.0,
+            f"orbital_res_scale must be in [0.5, 2], got {self.orbital_res_scale}",
+        )
 
     @property
     def orbital_res_m(self) -> float:
         """Orbital map pixel: the crop of ``square_m`` has exactly ``image_px`` pixels."""
         return self.square_m / self.image_px
+
+
+# keys whose default leaves the dataset's bytes and hash as they were before the key existed
+LATER_DEFAULTS: dict[str, Any] = {
+    "eval_only": False,
+    "rover_sun": None,
+    "orbital_res_scale": 1.0,
+    "worlds": None,
+}
+
+
+def identity(cfg: DataConfig) -> dict[str, Any]:
+    """The config as plain data, less the later keys at their defaults (config.yaml, hash)."""
+    from planet_nn.config import to_dict
+
+    d = to_dict(cfg)
+    for key, default in LATER_DEFAULTS.items():
+        if d.get(key) == default:
+            d.pop(key)
+    return d
 
 
 def resolve_path(path: str, what: str) -> Path:

@@ -83,7 +83,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     cfg = load_config(DataConfig, args.config, args.overrides)
     root = Path(args.out)
-    summary = generate(cfg, root, workers=args.workers, part=part, zones=args.zone, progress=not args.quiet)
+    make = generate
+    if cfg.worlds is not None:  # a family of worlds: a suite of datasets
+        from planet_nn.data.suite import generate_suite as make
+    summary = make(cfg, root, workers=args.workers, part=part, zones=args.zone, progress=not args.quiet)
     print(
         f"{summary['rendered_locations']} locations in {summary['rendered_shards']} shards rendered, "
         f"{summary['skipped_shards']} already complete, in {summary['seconds']:.1f} s -> {root}"
@@ -99,8 +102,11 @@ def generate(
     zones: list[str] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Render (or complete) the dataset of ``cfg`` in ``root``; returns a summary dict."""
+    """Render (or complete) the single-world dataset of ``cfg`` in ``root``; a summary dict."""
     from tqdm import tqdm
+
+    if cfg.worlds is not None:
+        raise InputError("this config describes a family of worlds; generate it with generate_suite")
 
     t0 = time.perf_counter()
     setup = resolve_setup(cfg)
@@ -117,7 +123,7 @@ def generate(
     t_zones = time.perf_counter()
 
     name = shards.manifest_name(part)
-    manifest = load_own_manifest(root, name, digest)
+    manifest = load_own_manifest(root, name, digest, cfg.eval_only)
     merged = shards.read_manifests(root) if shards.manifest_files(root) else shards.new_manifest(digest)
     todo, skipped = [], 0
     for job in all_jobs(cfg):

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from planet_nn.data.config import DataConfig
-from planet_nn.data.plan import ShardJob, location_pose
+from planet_nn.data.config import DataConfig, identity
+from planet_nn.data.plan import ShardJob, location_pose, rover_sun
 from planet_nn.data.render_api import RenderAPI, RenderSettings, resolve_render_settings
 from planet_nn.data.twin_files import ZONE_FILES, load_twin_products, save_npy_atomic
 from planet_nn.errors import InputError
@@ -70,7 +70,8 @@ class LunaPipeline:
         self.world = World(self.world_cfg)
         self.render_api = RenderAPI(setup.rig, setup.render)
         self._zone_cache: dict[str, Any] = {}
-        self._rover_cache: dict[str, Any] = {}  # zone -> prepared ShadedTerrain (one at a time)
+        self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
+        self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
 
     @classmethod
     def from_config(cls, cfg: DataConfig) -> LunaPipeline:
@@ -82,7 +83,7 @@ class LunaPipeline:
         from planet_nn.config import to_dict
 
         return {
-            "data": to_dict(self.cfg),
+            "data": identity(self.cfg),
             "world": to_dict(self.world_cfg),
             "rig": self.render_api.rig_dict(),
         }
@@ -100,13 +101,12 @@ class LunaPipeline:
     def save_configs(self, root: Path) -> None:
         import yaml
 
-        from planet_nn.config import save_config
         from planet_nn.fileio import atomic_open
 
-        save_config(self.cfg, root / "config.yaml")
         r = self.resolved()
-        for name in ("world", "rig"):
-            with atomic_open(root / f"{name}.yaml", "w") as f:
+        for name in ("data", "world", "rig"):
+            file = "config" if name == "data" else name
+            with atomic_open(root / f"{file}.yaml", "w") as f:
                 yaml.safe_dump(r[name], f, sort_keys=False)
 
     def check_zones(self, names: list[str]) -> None:
@@ -130,11 +130,17 @@ class LunaPipeline:
         return snapped_geo((x0 - m, y0 - m, x1 + m, y1 + m), self.cfg.orbital_res_m)
 
     def render_orbital(self, geo) -> np.ndarray:
+        """The orbital image of ``geo`` (H, W) uint8, by a sensor of ``orbital_res_scale`` x its pixel."""
         from planet_nn.render.orbital import render_orbital
 
         w = self.world_cfg
-        image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
-        return self._as_uint8(np.asarray(image))
+        scale = self.cfg.orbital_res_scale
+        if scale == 1.0:
+            image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+            return self._as_uint8(np.asarray(image))
+        native = _sensor_geo(geo, scale)
+        image = render_orbital(self.world, native, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+        return _resample_onto(self._as_uint8(np.asarray(image)), native, geo)
 
     def shade_raster(self, raster: Any) -> np.ndarray:
         """The orbital image of an already evaluated raster (no tiling, no halo)."""
@@ -189,19 +195,32 @@ class LunaPipeline:
         save_image_atomic(zdir / f"{zone}_orbital.png", orbital)
         geo.save(zdir / f"{zone}_orbital.json", extra)  # last: it stamps the zone complete
 
-    def rover_terrain(self, zone: str):
-        """The zone's rover terrain with normals and cast shadows, prepared once per process.
+    def rover_terrain(self, zone: str, sun: Any):
+        """The zone's rover terrain with normals and cast shadows for ``sun``.
 
         One fine layer over the whole zone (plus the near-field reach) and one far layer over
-        the world: shading a few-Mpx layer per location cost ~1 s, more than the render itself.
-        Only the last zone is kept, so memory holds one zone's fields at a time.
+        the world, evaluated once per zone: shading a few-Mpx layer per location cost ~1 s,
+        more than the render itself. It is shaded once per sun (a sun group's shards come one
+        after another). Only the last zone and sun are kept: memory holds one zone's layers
+        and one set of shading fields at a time.
         """
-        if zone not in self._rover_cache:
+        key = (zone, sun.elevation_deg, sun.azimuth_deg)
+        if key not in self._rover_shaded:
             from planet_nn.render.surface import prepare_terrain
+
+            self._rover_shaded.clear()  # free the last sun's fields before computing the next
+            self._rover_shaded[key] = prepare_terrain(
+                self._rover_layers(zone), sun, self.render_api.rover_cfg
+            )
+        return self._rover_shaded[key]
+
+    def _rover_layers(self, zone: str):
+        """The zone's rover RasterStack (near + far layer), evaluated once per zone."""
+        if zone not in self._rover_stack:
             from planet_nn.world.raster import RasterStack
             from planet_nn.world.twin import snapped_geo
 
-            self._rover_cache.clear()
+            self._rover_stack.clear()
             rc, (wx0, wy0, wx1, wy1) = self.world_cfg.rover, self.world.bounds
             x0, y0, x1, y1 = self.zone_bounds(zone)
 
@@ -215,9 +234,8 @@ class LunaPipeline:
 
             near = self.world.raster(snapped_geo(clipped(rc.near_half_m), rc.near_res_m), progress=True)
             far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
-            stack = RasterStack([near, far])
-            self._rover_cache[zone] = prepare_terrain(stack, self.world_cfg.sun, self.render_api.rover_cfg)
-        return self._rover_cache[zone]
+            self._rover_stack[zone] = RasterStack([near, far])
+        return self._rover_stack[zone]
 
     def zone_products(self, root: Path, zone: str):
         """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
@@ -245,13 +263,13 @@ class LunaPipeline:
         poses = [location_pose(self.cfg, bounds, job.zone, int(i)) for i in ids]
         out: dict[str, list] = {k: [] for k in ("views", "topdown", "orbital", "z_m")}
         S = self.cfg.image_px
+        sun = rover_sun(self.cfg, self.world_cfg.sun, job.zone, job.shard)  # the shard's sun group
+        terrain = self.rover_terrain(job.zone, sun)
         for x, y, yaw, art_seed in poses:
             # zones never leak: a location (and its whole square) lies inside its zone
             if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
                 raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
-            views, topdown, z = self.render_api.rover(
-                self.rover_terrain(job.zone), x, y, yaw, art_seed, self.world_cfg.sun
-            )
+            views, topdown, z = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
             out["views"].append(views)
             out["topdown"].append(topdown)
             out["z_m"].append(z)
@@ -262,8 +280,8 @@ class LunaPipeline:
         twin_views = []
         for s in range(0, len(ids), self.cfg.twin_batch):
             sl = slice(s, s + self.cfg.twin_batch)
+            # the twin's texture is the orbital map: it is lit (baked) by the orbital sun
             twin_views.append(self.render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
-        sun = self.world_cfg.sun
         return {
             "index": ids,
             "xy_m": xy,
@@ -277,3 +295,34 @@ class LunaPipeline:
                 [math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)], (len(ids), 1)
             ),
         }
+
+
+def _sensor_geo(geo: Any, scale: float):
+    """The grid of a sensor with pixels ``scale`` x those of ``geo``, covering ``geo``."""
+    from planet_nn.geometry.mapgeo import MapGeo
+
+    res = geo.res_m * scale
+    return MapGeo(
+        x_min_m=geo.x_min_m,
+        y_max_m=geo.y_max_m,
+        res_m=res,
+        width_px=math.ceil(geo.width_px / scale),
+        height_px=math.ceil(geo.height_px / scale),
+    )
+
+
+def _resample_onto(image: np.ndarray, src: Any, dst: Any) -> np.ndarray:
+    """``image`` on grid ``src`` resampled bilinearly onto grid ``dst`` (same dtype)."""
+    import cv2
+
+    i, j = np.meshgrid(np.arange(dst.height_px), np.arange(dst.width_px), indexing="ij")
+    x, y = dst.ij_to_xy(i.astype(np.float64), j.astype(np.float64))
+    si, sj = src.xy_to_ij(x, y)
+    out = cv2.remap(
+        image.astype(np.float32),
+        sj.astype(np.float32),
+        si.astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    return np.round(out).clip(0, np.iinfo(image.dtype).max).astype(image.dtype)

@@ -4,6 +4,9 @@
   the counts of the zones listed before it); a location's position, heading and artefact
   noise are a pure function of (seed, zone, id), so shard ``k`` of a zone always holds the
   same locations whatever the workers or machines;
+- the rover's sun is drawn per sun group: group ``g`` of a zone is a contiguous block of its
+  shards and its sun a pure function of (seed, zone, g), so the generator shades the rover
+  terrain once per group, not per location;
 - shards are numbered globally (zones in config order, shards in order), which is what
   ``--shard K/N`` selects on.
 """
@@ -23,6 +26,7 @@ import numpy as np
 from planet_nn.data import shards
 from planet_nn.data.config import DataConfig
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.render.sun import SunConfig
 
 # files a dataset folder may hold before its first manifest is written
 CONFIG_FILES = ("config.yaml", "world.yaml", "rig.yaml")
@@ -79,6 +83,21 @@ def location_pose(cfg: DataConfig, zone_bounds: tuple[float, float, float, float
     return float(x), float(y), float(yaw), int(rng.integers(0, 2**62))
 
 
+def sun_group(cfg: DataConfig, zone: str, shard: int) -> int:
+    """The rover-sun group of a zone's shard: groups split the zone's shards into blocks."""
+    groups = cfg.rover_sun.groups if cfg.rover_sun is not None else 1
+    return shard * groups // math.ceil(cfg.zones[zone] / cfg.shard_size)
+
+
+def rover_sun(cfg: DataConfig, world_sun: SunConfig, zone: str, shard: int) -> SunConfig:
+    """The sun lighting the rover's views in a zone's shard (the world's sun if unset)."""
+    if cfg.rover_sun is None:
+        return world_sun
+    group = sun_group(cfg, zone, shard)
+    rng = np.random.default_rng([int(cfg.seed), zlib.crc32(zone.encode()), zlib.crc32(b"rover_sun"), group])
+    return cfg.rover_sun.draw(rng)
+
+
 def prepare_root(root: Path, digest: str, save_configs: Callable[[Path], None]) -> None:
     """Refuse a folder holding another configuration's dataset; write the resolved configs."""
     from planet_nn.fileio import write_json_atomic
@@ -106,9 +125,11 @@ def prepare_root(root: Path, digest: str, save_configs: Callable[[Path], None]) 
     write_json_atomic(stamp, {"config_hash": digest, "version": shards.DATASET_VERSION})
 
 
-def load_own_manifest(root: Path, name: str, digest: str) -> dict[str, Any]:
+def load_own_manifest(root: Path, name: str, digest: str, eval_only: bool) -> dict[str, Any]:
     """This run's manifest file (``name``) if present, else an empty one."""
     path = root / name
     if path.is_file():
-        return shards.read_manifest_file(path)
-    return shards.new_manifest(digest)
+        manifest = shards.read_manifest_file(path)
+        manifest.setdefault("eval_only", bool(eval_only))  # manifests written before the key
+        return manifest
+    return shards.new_manifest(digest, eval_only)

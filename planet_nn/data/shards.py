@@ -5,7 +5,7 @@ Layout of a dataset folder ``DATA`` (written by ``planet-nn generate``)::
     DATA/config.yaml                 resolved DataConfig (loadable: load_config(DataConfig, ...))
     DATA/world.yaml, DATA/rig.yaml   the resolved world and rig configs it was rendered with
     DATA/dataset.json                {"config_hash", "version"}: stamps the folder as this dataset
-    DATA/manifest.json               {"version", "config_hash", "shards": {key: entry}}
+    DATA/manifest.json               {"version", "config_hash", "eval_only", "shards": {key: entry}}
     DATA/manifest.K-of-N.json        the same, written by a ``--shard K/N`` run (one per machine)
     DATA/zones/<zone>_orbital.png    orbital map of the zone + a >= 50 m margin (uint8)
     DATA/zones/<zone>_orbital.json   its MapGeo sidecar (+ sun, seed)
@@ -15,11 +15,13 @@ Layout of a dataset folder ``DATA`` (written by ``planet-nn generate``)::
     DATA/zones/<zone>_twin_far.json  its MapGeo sidecar
     DATA/<zone>/shard_<k:05d>.npz    uncompressed npz, ``np.load(allow_pickle=False)``: the
                                      ZoneArrays fields index, xy_m, z_m, yaw_rad, views,
-                                     topdown, orbital, twin_views, plus sun_rad (L, 2)
-                                     (elevation, azimuth)
+                                     topdown, orbital, twin_views, plus sun_rad (L, 2):
+                                     the rover's sun (elevation, azimuth), radians
 
 The config hash covers the data config (less file paths and device) and the resolved world
 and rig configs, so the same dataset made from another checkout or on a GPU keeps its hash.
+
+``eval_only`` (true for the held-out evaluation sets) tells trainers to refuse the data.
 
 A manifest entry (key ``"<zone>/<k>"``) holds ``path`` (relative to DATA), ``sha256``,
 ``locations`` (count), ``zone``, ``shard`` (k within the zone), ``number`` (global shard
@@ -91,8 +93,14 @@ def read_shard(path: str | Path) -> dict[str, np.ndarray]:
         raise DataError(f"shard {path} is unreadable ({type(exc).__name__}: {exc}); regenerate it") from None
 
 
-def new_manifest(config_hash: str) -> dict[str, Any]:
-    return {"version": DATASET_VERSION, "config_hash": config_hash, "shards": {}}
+def new_manifest(config_hash: str, eval_only: bool = False) -> dict[str, Any]:
+    """An empty manifest; ``eval_only`` marks evaluation data that no trainer may use."""
+    return {
+        "version": DATASET_VERSION,
+        "config_hash": config_hash,
+        "eval_only": bool(eval_only),
+        "shards": {},
+    }
 
 
 def read_manifest_file(path: Path) -> dict[str, Any]:
@@ -129,7 +137,7 @@ def read_manifests(root: str | Path) -> dict[str, Any]:
     for path in files:
         m = read_manifest_file(path)
         if merged is None:
-            merged = new_manifest(m["config_hash"])
+            merged = new_manifest(m["config_hash"], m.get("eval_only", False))
         elif m["config_hash"] != merged["config_hash"]:
             raise DataError(
                 f"{path} belongs to configuration {m['config_hash']} but {files[0].name} to "
@@ -257,6 +265,8 @@ def load_zone(root: str | Path, zone: str, verify: bool = True) -> ZoneArrays:
             )
         parts.append(arrays)
     cat = {name: np.concatenate([p[name] for p in parts]) for name in SHARD_ARRAYS}
+    if all("sun_rad" in p for p in parts):
+        cat["sun_rad"] = np.concatenate([p["sun_rad"] for p in parts])
     orbital_map, geo = load_zone_map(root, zone)
     return ZoneArrays(
         zone=zone,

@@ -31,11 +31,12 @@ class ZoneArrays:
     orbital_map: np.ndarray  # (Hm, Wm) uint8 orbital map of the whole zone (+ margin)
     orbital_geo: MapGeo  # georeference of orbital_map
     square_m: float  # side of the topdown / orbital squares, metres
+    sun_rad: np.ndarray | None = None  # (L, 2) float64 the rover's sun (elevation, azimuth), radians
 
     def __post_init__(self) -> None:
         n = len(self.index)
-        for name in ("xy_m", "z_m", "yaw_rad", "views", "topdown", "orbital", "twin_views"):
-            if len(getattr(self, name)) != n:
+        for name in ("xy_m", "z_m", "yaw_rad", "views", "topdown", "orbital", "twin_views", "sun_rad"):
+            if getattr(self, name) is not None and len(getattr(self, name)) != n:
                 raise ValueError(f"ZoneArrays.{name} has {len(getattr(self, name))} rows, expected {n}")
 
     def __len__(self) -> int:
