@@ -83,10 +83,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     cfg = load_config(DataConfig, args.config, args.overrides)
     root = Path(args.out)
-    make = generate
-    if cfg.worlds is not None:  # a family of worlds: a suite of datasets
-        from planet_nn.data.suite import generate_suite as make
-    summary = make(cfg, root, workers=args.workers, part=part, zones=args.zone, progress=not args.quiet)
+    summary = generate(cfg, root, workers=args.workers, part=part, zones=args.zone, progress=not args.quiet)
     print(
         f"{summary['rendered_locations']} locations in {summary['rendered_shards']} shards rendered, "
         f"{summary['skipped_shards']} already complete, in {summary['seconds']:.1f} s -> {root}"
@@ -102,11 +99,16 @@ def generate(
     zones: list[str] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Render (or complete) the single-world dataset of ``cfg`` in ``root``; a summary dict."""
+    """Render (or complete) the dataset of ``cfg`` in ``root``; returns a summary dict.
+
+    A config with ``worlds`` set is a family: a suite of datasets (planet_nn.data.suite).
+    """
     from tqdm import tqdm
 
     if cfg.worlds is not None:
-        raise InputError("this config describes a family of worlds; generate it with generate_suite")
+        from planet_nn.data.suite import generate_suite
+
+        return generate_suite(cfg, root, workers=workers, part=part, zones=zones, progress=progress)
 
     t0 = time.perf_counter()
     setup = resolve_setup(cfg)

@@ -148,18 +148,17 @@ def suite_hash(cfg: DataConfig) -> str:
     return hashlib.sha256(json.dumps(r, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def generate_suite(
-    cfg: DataConfig,
-    root: Path,
-    workers: int = 1,
-    part: tuple[int, int] | None = None,
-    zones: list[str] | None = None,
-    progress: bool = True,
-) -> dict[str, Any]:
-    """Render (or complete) every member of the family ``cfg`` in ``root``; a summary dict."""
+def generate_suite(cfg: DataConfig, root: Path, workers: int = 1, **options: Any) -> dict[str, Any]:
+    """Render (or complete) every member of the family ``cfg`` in ``root``; a summary dict.
+
+    ``workers`` processes render whole worlds side by side (one process per world: a world's
+    rover terrain is evaluated and shaded once, not once per worker); with fewer worlds
+    than workers, the workers share each world's shards instead. ``options``: the other
+    options of :func:`planet_nn.data.generate.generate` (part, zones, progress).
+    """
+    import multiprocessing as mp
     import time
 
-    from planet_nn.data.generate import generate
     from planet_nn.fileio import write_json_atomic
 
     t0 = time.perf_counter()
@@ -175,14 +174,34 @@ def generate_suite(
     elif (root / "manifest.json").is_file() or (root / "dataset.json").is_file():
         raise DataError(f"{root} holds a single-world dataset, not a suite; choose another --out")
     members = plan_members(cfg)
+    side_by_side = workers > 1 and len(members) >= workers
+    progress = bool(options.pop("progress", True))
+    per_world = {**options, "workers": 1 if side_by_side else workers}
+    per_world["progress"] = progress and not side_by_side  # bars of parallel worlds would interleave
+    jobs = [(i, m.cfg, str(root / m.name), per_world) for i, m in enumerate(members)]
+    if side_by_side:
+        # a fresh process per world, so one world's terrain is freed before the next
+        pool = mp.get_context("spawn").Pool(workers, maxtasksperchild=1)
+        done = pool.imap_unordered(_generate_member, jobs)
+    else:
+        pool, done = None, map(_generate_member, jobs)
     total = {"rendered_locations": 0, "rendered_shards": 0, "skipped_shards": 0}
+    try:
+        for i, summary in done:
+            for key in total:
+                total[key] += summary[key]
+            if progress:
+                print(
+                    f"world {members[i].name} (seed {members[i].record['world_seed']}): "
+                    f"{summary['rendered_locations']} locations in {summary['seconds']:.0f} s",
+                    flush=True,
+                )
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     records = []
     for m in members:
-        if progress:
-            print(f"world {m.name} (seed {m.record['world_seed']}):", flush=True)
-        summary = generate(m.cfg, root / m.name, workers=workers, part=part, zones=zones, progress=progress)
-        for key in total:
-            total[key] += summary[key]
         dataset = json.loads((root / m.name / "dataset.json").read_text())
         records.append({**m.record, "config_hash": dataset["config_hash"]})
     write_json_atomic(
@@ -196,6 +215,20 @@ def generate_suite(
         },
     )
     return {**total, "seconds": time.perf_counter() - t0, "members": len(members)}
+
+
+def _generate_member(job: tuple[int, DataConfig, str, dict[str, Any]]) -> tuple[int, dict[str, Any]]:
+    """Generate one world of a suite (in a worker process or in this one)."""
+    import multiprocessing as mp
+
+    from planet_nn.data.generate import generate
+
+    i, cfg, root, options = job
+    if mp.parent_process() is not None:  # a worker: one torch thread, as the shard workers
+        import torch
+
+        torch.set_num_threads(1)
+    return i, generate(cfg, Path(root), **options)
 
 
 def read_suite(root: str | Path) -> dict[str, Any]:
