@@ -185,6 +185,11 @@ def test_suite_resumes_to_the_same_bytes(suite):
     assert shards.check_entry(suite / "w001", entry) is None  # same (seed, world, location), same sha256
     with pytest.raises(DataError, match="another configuration"):
         generate_suite(family_cfg("seed=3"), suite, progress=False)
+    from planet_nn.data.suite import plan_members, suite_hash
+
+    more = family_cfg("worlds.count=3")  # more worlds: the first ones stay as they are
+    assert suite_hash(more) == suite_hash(family_cfg())
+    assert [m.cfg for m in plan_members(more)][:2] == [m.cfg for m in plan_members(family_cfg())]
 
 
 def test_family_draws_are_deterministic_and_seeded():

@@ -12,7 +12,7 @@ world_overrides:                   # small worlds: one 120 m train zone and a 60
   - zones.test_m=60.0
 rig: configs/rig/tiny.yaml
 zones:
-  train: 40
+  train: 32
   val: 8
 shard_size: 8
 square_m: 50.0
@@ -39,7 +39,7 @@ rover_sun:                         # the rover's sun, drawn per group of shards 
   azimuth_deg: [45.0, 135.0]
   groups: 2
 worlds:
-  count: 8
+  count: 8                         # raise it to add worlds to a made suite (members stay)
   seed_start: 1000                 # world seeds 1000..1007 (held-out worlds use 9000+)
   crater_density: [0.5, 4.0]       # x the tiny world's K = 10^-1.1 (mare equilibrium)
   fresh_fraction: [0.05, 0.3]

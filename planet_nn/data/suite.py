@@ -13,9 +13,11 @@ manifest.json, zones/, shards) that every loader reads as it reads any dataset::
 Member ``i``: world seed ``seed_start + i``; its locations, rover suns and artefacts use
 that seed as the data seed, so a location is a pure function of (seed, world, zone, id).
 Every other drawn value comes from a stream of (the family's seed, i, parameter name).
-Members are generated one after another with the single-world generator (resume, workers
-and ``--shard K/N`` work per member); ``suite.json`` is written once every member of the
-run is done, so its presence says the suite is complete (for ``--shard K/N``: this part).
+Members are generated with the single-world generator (resume and ``--shard K/N`` work per
+member; ``--workers N`` renders N worlds side by side); ``suite.json`` is written once every
+member of the run is done, so its presence says the suite is complete (for ``--shard K/N``:
+this part). A member does not depend on ``worlds.count``: rerunning with a larger count
+keeps the worlds made and adds the new ones.
 """
 
 from __future__ import annotations
@@ -136,13 +138,18 @@ def world_record(name: str, cfg: DataConfig, world: Any, density_x: float) -> di
 
 
 def suite_hash(cfg: DataConfig) -> str:
-    """Hash of what determines a suite's bytes: the family config (less paths, device) + world + rig."""
+    """Hash of the family's rules: its config (less paths, device, worlds.count) + world + rig.
+
+    The count is left out because member ``i`` does not depend on it: raising
+    ``worlds.count`` on an existing suite keeps its worlds and adds new ones.
+    """
     from planet_nn.config import load_config, read_yaml, to_dict
     from planet_nn.world.config import WorldConfig
 
     d = identity(cfg)
     for key in ("world", "rig", "device"):
         d.pop(key, None)
+    d["worlds"].pop("count")
     world = load_config(WorldConfig, resolve_path(cfg.world, "world config"), cfg.world_overrides)
     r = {"data": d, "world": to_dict(world), "rig": read_yaml(resolve_path(cfg.rig, "rig config"))}
     return hashlib.sha256(json.dumps(r, sort_keys=True, default=str).encode()).hexdigest()[:16]
