@@ -175,6 +175,18 @@ def test_suite_json_records_each_world(suite):
 
 
 @pytest.mark.slow
+def test_worlds_side_by_side_give_the_same_bytes(suite, tmp_path):
+    from planet_nn.data.suite import generate_suite
+
+    generate_suite(family_cfg(), tmp_path, workers=2, progress=False)  # one process per world
+    for name in ("w000", "w001"):
+        ours = json.loads((tmp_path / name / "manifest.json").read_text())["shards"]
+        theirs = json.loads((suite / name / "manifest.json").read_text())["shards"]
+        assert {k: e["sha256"] for k, e in ours.items()} == {k: e["sha256"] for k, e in theirs.items()}
+    assert (tmp_path / "suite.json").read_text() == (suite / "suite.json").read_text()
+
+
+@pytest.mark.slow
 def test_suite_resumes_to_the_same_bytes(suite):
     from planet_nn.data.suite import generate_suite
 
