@@ -11,7 +11,9 @@ Usage::
         [--shard K/N] [--zone NAME ...] [key=value ...]
 
 Layout on disk: see :mod:`planet_nn.data.shards` (config.yaml, world.yaml, rig.yaml,
-manifest.json or manifest.K-of-N.json, zones/, <zone>/shard_<k:05d>.npz).
+manifest.json or manifest.K-of-N.json, zones/, <zone>/shard_<k:05d>.npz). A config with
+``worlds:`` set is a family of worlds: a suite of such folders plus ``suite.json``
+(:mod:`planet_nn.data.suite`).
 
 The jobs: this module is the command and the run (which shards, the worker pool, the
 manifest); :mod:`planet_nn.data.plan` the shards and locations; :mod:`planet_nn.data.pipeline`
