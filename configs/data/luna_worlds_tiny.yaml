@@ -1,6 +1,7 @@
 # A family of small training worlds (issue 10): every world, sun and orbital sensor drawn
 # from the ranges below; each world is a member dataset (w000, w001, ...) of a suite with
-# suite.json (planet_nn.data.suite). Sized for 2 CPU cores (see README "Measured").
+# suite.json (planet_nn.data.suite). Sized for 2 CPU cores (see README "Measured"): 40
+# locations per world, too few to train on alone (luna_worlds_big_tiny.yaml has 300).
 # Held-out sets (never train on them): configs/data/heldout_*_tiny.yaml; their seeds,
 # crater densities and suns lie outside these ranges (tests/test_data_worlds.py checks it).
 seed: 0                            # the family's draws; member i's data seed is its world seed
