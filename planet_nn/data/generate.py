@@ -89,22 +89,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def generate(
-    cfg: DataConfig,
-    root: Path,
-    workers: int = 1,
-    part: tuple[int, int] | None = None,
-    zones: list[str] | None = None,
-    progress: bool = True,
-) -> dict[str, Any]:
+def generate(cfg: DataConfig, root: Path, **options: Any) -> dict[str, Any]:
     """Render (or complete) the dataset of ``cfg`` in ``root``; returns a summary dict.
 
-    A config with ``worlds`` set is a family: a suite of datasets (planet_nn.data.suite).
+    ``options``: ``workers``, ``part``, ``zones``, ``progress`` of
+    :func:`planet_nn.data.world_dataset.generate_world_dataset`. A config with ``worlds`` set
+    is a family: a suite of such datasets (:mod:`planet_nn.data.suite`).
     """
     if cfg.worlds is not None:
         from planet_nn.data.suite import generate_suite
 
-        return generate_suite(cfg, root, workers=workers, part=part, zones=zones, progress=progress)
+        return generate_suite(cfg, root, **options)
     from planet_nn.data.world_dataset import generate_world_dataset
 
-    return generate_world_dataset(cfg, root, workers=workers, part=part, zones=zones, progress=progress)
+    return generate_world_dataset(cfg, root, **options)
