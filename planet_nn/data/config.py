@@ -99,6 +99,33 @@ class WorldFamily:
 
 
 @dataclasses.dataclass
+class RoverBlocks:
+    """Shade the rover terrain per block of a zone instead of over the whole zone.
+
+    A block is a ``side_m`` square tile of the zone (the last row / column may be narrower);
+    its fine layer covers the block plus ``overlap_m`` (unset: the near-field reach
+    ``rover.near_half_m``) on every side, never beyond the whole-zone layer, and is shaded
+    with a halo towards the sun of ``relief / tan(elevation)``, at most ``shadow_cap_m``, so
+    cast shadows from outside the layer up to that length are kept.
+    See :mod:`planet_nn.data.blocks`.
+    """
+
+    side_m: float = 50.0  # block side, metres
+    cache: int = 2  # prepared blocks a worker keeps (LRU)
+    shadow_cap_m: float = 48.0  # longest cast shadow the halo holds, metres
+    overlap_m: float | None = None  # fine layer beyond the block; unset: rover.near_half_m
+
+    def __post_init__(self) -> None:
+        require(self.side_m > 0, f"rover_blocks.side_m must be positive, got {self.side_m}")
+        require(self.cache >= 1, f"rover_blocks.cache must be at least 1, got {self.cache}")
+        require(self.shadow_cap_m >= 0, f"rover_blocks.shadow_cap_m must be >= 0, got {self.shadow_cap_m}")
+        require(
+            self.overlap_m is None or self.overlap_m >= 0,
+            f"rover_blocks.overlap_m must be >= 0 or null, got {self.overlap_m}",
+        )
+
+
+@dataclasses.dataclass
 class DataConfig:
     """A LUNA-style dataset: locations per zone and what is rendered at each."""
 
@@ -130,6 +157,8 @@ class DataConfig:
     rover_sun: SunRange | None = None  # the rover's sun; unset: the world's (orbital) sun, as the thesis
     orbital_res_scale: float = 1.0  # orbital sensor pixel / map pixel: != 1 renders at it, resamples
     worlds: WorldFamily | None = None  # a family of worlds (a suite of datasets); unset: one world
+    # Added with block-wise rover terrain: unset keeps the whole-zone layer (and the hash).
+    rover_blocks: RoverBlocks | None = None  # shade the rover terrain per block; null: whole zone
 
     def __post_init__(self) -> None:
         require(self.shard_size >= 1, f"shard_size must be at least 1, got {self.shard_size}")
@@ -162,6 +191,7 @@ LATER_DEFAULTS: dict[str, Any] = {
     "rover_sun": None,
     "orbital_res_scale": 1.0,
     "worlds": None,
+    "rover_blocks": None,
 }
 
 

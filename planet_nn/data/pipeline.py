@@ -74,6 +74,7 @@ class LunaPipeline:
         self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
         self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
         self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
+        self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
 
     @classmethod
     def from_config(cls, cfg: DataConfig) -> LunaPipeline:
@@ -199,15 +200,22 @@ class LunaPipeline:
         save_image_atomic(zdir / f"{zone}_orbital.png", orbital)
         geo.save(zdir / f"{zone}_orbital.json", extra)  # last: it stamps the zone complete
 
-    def rover_terrain(self, zone: str, sun: Any):
-        """The zone's rover terrain with normals and cast shadows for ``sun``.
+    def rover_terrain(self, zone: str, sun: Any, xy: tuple[float, float] | None = None):
+        """The rover terrain with normals and cast shadows for ``sun`` that renders ``xy``.
 
-        One fine layer over the whole zone (plus the near-field reach) and one far layer over
-        the world, evaluated once per zone: shading a few-Mpx layer per location cost ~1 s,
-        more than the render itself. It is shaded once per sun (a sun group's shards come one
-        after another). Only the last zone and sun are kept: memory holds one zone's layers
-        and one set of shading fields at a time.
+        Whole zone (``rover_blocks`` unset): one fine layer over the whole zone (plus the
+        near-field reach) and one far layer, evaluated once per zone: shading a few-Mpx layer
+        per location cost ~1 s, more than the render itself. It is shaded once per sun (a sun
+        group's shards come one after another); only the last zone and sun are kept.
+        Block-wise: the prepared block holding ``xy`` (see :meth:`rover_block`).
         """
+        if self.cfg.rover_blocks is not None:
+            if xy is None:
+                raise InputError("rover_blocks is set: rover_terrain needs the location (x, y)")
+            from planet_nn.data.blocks import block_of
+
+            side = self.cfg.rover_blocks.side_m
+            return self.rover_block(zone, sun, block_of(self.zone_bounds(zone), side, *xy))
         key = (zone, sun.elevation_deg, sun.azimuth_deg)
         if key not in self._rover_shaded:
             from planet_nn.render.surface import prepare_terrain
@@ -222,25 +230,78 @@ class LunaPipeline:
         """The zone's rover RasterStack (near + far layer), evaluated once per zone."""
         if zone not in self._rover_stack:
             from planet_nn.base.raster import RasterStack
-            from planet_nn.world.twin import snapped_geo
 
             self._rover_stack.clear()
-            rc, (wx0, wy0, wx1, wy1) = self.world_cfg.rover, self.world.bounds
-            x0, y0, x1, y1 = self.zone_bounds(zone)
-
-            def clipped(half_m: float) -> tuple[float, float, float, float]:
-                return (
-                    max(wx0, x0 - half_m),
-                    max(wy0, y0 - half_m),
-                    min(wx1, x1 + half_m),
-                    min(wy1, y1 + half_m),
-                )
-
-            near_geo = snapped_geo(clipped(rc.near_half_m), rc.near_res_m)
-            near = self.world.raster(near_geo, progress=self.progress)
-            far = self.world.raster(snapped_geo(clipped(rc.far_half_m), rc.far_res_m))
+            rc, bounds = self.world_cfg.rover, self.zone_bounds(zone)
+            near = self._layer(bounds, rc.near_half_m, rc.near_res_m, progress=self.progress)
+            far = self._layer(bounds, rc.far_half_m, rc.far_res_m)
             self._rover_stack[zone] = RasterStack([near, far])
         return self._rover_stack[zone]
+
+    def _layer(self, bounds: tuple, margin_m: float, res_m: float, progress: bool = False):
+        """World raster of ``bounds`` grown by ``margin_m`` (clipped to the world) at ``res_m``."""
+        from planet_nn.data.blocks import clipped, grown
+        from planet_nn.world.twin import snapped_geo
+
+        geo = snapped_geo(clipped(grown(bounds, margin_m), self.world.bounds), res_m)
+        return self.world.raster(geo, progress=progress)
+
+    def rover_block(self, zone: str, sun: Any, block: tuple[int, int]):
+        """Block ``block`` (column, row) of ``zone`` as a ShadedTerrain for ``sun`` (LRU-cached).
+
+        Near layer: the block plus ``rover_blocks.overlap_m`` (default ``rover.near_half_m``)
+        on every side, within the whole-zone layer (the zone plus ``rover.near_half_m``), so
+        every point within the near-field reach of a location in the block is in it; its cast shadows
+        computed on a window grown towards the sun by the shadow reach (the world's relief
+        over tan(elevation), at most ``rover_blocks.shadow_cap_m``) and cropped back. Far
+        layer: the block plus ``rover.far_half_m``, as the whole-zone far layer is for the zone.
+        """
+        key = (zone, sun.elevation_deg, sun.azimuth_deg, block)
+        if key in self._rover_shaded:
+            self._rover_shaded[key] = self._rover_shaded.pop(key)  # most recently used last
+            return self._rover_shaded[key]
+        from planet_nn.base.raster import Raster, RasterStack
+        from planet_nn.data import blocks
+        from planet_nn.render.surface import ShadedTerrain, prepare_terrain
+        from planet_nn.world.twin import snapped_geo
+
+        while len(self._rover_shaded) >= self.cfg.rover_blocks.cache:  # free before computing
+            self._rover_shaded.pop(next(iter(self._rover_shaded)))
+        rc, opts = self.world_cfg.rover, self.cfg.rover_blocks
+        cell = blocks.block_bounds(self.zone_bounds(zone), opts.side_m, block)
+        reach = blocks.shadow_reach_m(self.world.max_relief_m(), sun.elevation_deg, opts.shadow_cap_m)
+        overlap = rc.near_half_m if opts.overlap_m is None else max(opts.overlap_m, rc.near_half_m)
+        zone_layer = blocks.clipped(blocks.grown(self.zone_bounds(zone), rc.near_half_m), self.world.bounds)
+        view = blocks.clipped(blocks.grown(cell, overlap), zone_layer)
+        shade_geo = snapped_geo(
+            blocks.clipped(blocks.towards_sun(view, reach, sun.azimuth_deg), self.world.bounds), rc.near_res_m
+        )
+        near_geo = snapped_geo(view, rc.near_res_m)
+        far = self._layer(cell, rc.far_half_m, rc.far_res_m)
+        stack = RasterStack([self.world.raster(shade_geo), far])
+        shaded = prepare_terrain(stack, sun, self.render_api.rover_cfg)
+        del stack
+        # crop the shading window to the near layer: the same lattice, so an index window
+        i0 = round((shade_geo.y_max_m - near_geo.y_max_m) / rc.near_res_m)
+        j0 = round((near_geo.x_min_m - shade_geo.x_min_m) / rc.near_res_m)
+        rows = slice(i0, i0 + near_geo.height_px)
+        cols = slice(j0, j0 + near_geo.width_px)
+        wide = shaded.layers[0]
+        near = Raster(wide.height_m[rows, cols].clone(), wide.albedo[rows, cols].clone(), near_geo)
+        fields = [shaded.fields[0][:, rows, cols].clone(), shaded.fields[1]]
+        layers = [near, shaded.layers[1]]
+        self._rover_shaded[key] = ShadedTerrain(layers=layers, fields=fields, shading_baked=False)
+        self.blocks_prepared += 1
+        return self._rover_shaded[key]
+
+    def _visit_order(self, zone: str, poses: list) -> list[int]:
+        """Indices of ``poses`` in the order they render: block by block when blocks are on."""
+        if self.cfg.rover_blocks is None:
+            return list(range(len(poses)))
+        from planet_nn.data.blocks import block_of, visit_order
+
+        side, bounds = self.cfg.rover_blocks.side_m, self.zone_bounds(zone)
+        return visit_order([block_of(bounds, side, p[0], p[1]) for p in poses])
 
     def zone_products(self, root: Path, zone: str):
         """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
@@ -269,12 +330,16 @@ class LunaPipeline:
         out: dict[str, list] = {k: [] for k in ("views", "topdown", "orbital", "z_m")}
         S = self.cfg.image_px
         sun = rover_sun(self.cfg, self.world_cfg.sun, job.zone, job.shard)  # the shard's sun group
-        terrain = self.rover_terrain(job.zone, sun)
-        for x, y, yaw, art_seed in poses:
+        for x, y, _, _ in poses:
             # zones never leak: a location (and its whole square) lies inside its zone
             if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
                 raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
-            views, topdown, z = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
+        rover = [None] * len(poses)
+        for k in self._visit_order(job.zone, poses):  # block by block: each block prepared once
+            x, y, yaw, art_seed = poses[k]
+            terrain = self.rover_terrain(job.zone, sun, (x, y))
+            rover[k] = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
+        for (x, y, _, _), (views, topdown, z) in zip(poses, rover, strict=True):
             out["views"].append(views)
             out["topdown"].append(topdown)
             out["z_m"].append(z)

@@ -1,0 +1,74 @@
+"""Blocks of a zone: which tile of the zone renders a location and what its layers cover.
+
+A zone of ``(x0, y0, x1, y1)`` is cut into squares of ``side_m`` from its south-west corner
+(the last row and column are narrower). A location is rendered from the block holding it,
+a pure function of its position, so its views never depend on the shard, the worker or
+which block was prepared first.
+
+A block's fine (near) layer is what the renderer samples inside it: it covers the block
+grown by the near-field reach on every side, so every point within ``near_half_m`` of a
+location in the block lies in it (the same guarantee as ``World.rover_terrain`` for one
+location; farther points fall to the far layer). Cast shadows are computed on a larger
+*shading* window, grown towards the sun by the shadow reach, then cropped to the near
+layer: shadows cast from up to that reach outside the layer are kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+Bounds = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max) metres
+
+
+def block_of(zone: Bounds, side_m: float, x: float, y: float) -> tuple[int, int]:
+    """(column, row) of the block holding (x, y): counted east and north from the zone's corner."""
+    x0, y0, x1, y1 = zone
+    nx, ny = block_counts(zone, side_m)
+    bx = min(max(int(math.floor((x - x0) / side_m)), 0), nx - 1)
+    by = min(max(int(math.floor((y - y0) / side_m)), 0), ny - 1)
+    return bx, by
+
+
+def block_counts(zone: Bounds, side_m: float) -> tuple[int, int]:
+    """Blocks per zone along x and y."""
+    x0, y0, x1, y1 = zone
+    return max(1, math.ceil((x1 - x0) / side_m - 1e-9)), max(1, math.ceil((y1 - y0) / side_m - 1e-9))
+
+
+def block_bounds(zone: Bounds, side_m: float, block: tuple[int, int]) -> Bounds:
+    """The part of the zone that block (column, row) covers."""
+    x0, y0, x1, y1 = zone
+    bx, by = block
+    east, north = min(x1, x0 + (bx + 1) * side_m), min(y1, y0 + (by + 1) * side_m)
+    return (x0 + bx * side_m, y0 + by * side_m, east, north)
+
+
+def shadow_reach_m(relief_m: float, elevation_deg: float, cap_m: float) -> float:
+    """Longest shadow terrain of ``relief_m`` casts under a sun ``elevation_deg`` high, at most ``cap_m``."""
+    tan_el = math.tan(math.radians(elevation_deg))
+    return min(cap_m, relief_m / tan_el) if tan_el > 0 else cap_m
+
+
+def grown(b: Bounds, margin_m: float) -> Bounds:
+    return (b[0] - margin_m, b[1] - margin_m, b[2] + margin_m, b[3] + margin_m)
+
+
+def towards_sun(b: Bounds, reach_m: float, azimuth_deg: float) -> Bounds:
+    """``b`` grown by ``reach_m`` along the direction the light comes from (where casters lie)."""
+    az = math.radians(azimuth_deg)
+    sx, sy = math.sin(az), math.cos(az)  # horizontal direction to the sun, x east, y north
+    return (
+        b[0] - reach_m * max(0.0, -sx),
+        b[1] - reach_m * max(0.0, -sy),
+        b[2] + reach_m * max(0.0, sx),
+        b[3] + reach_m * max(0.0, sy),
+    )
+
+
+def clipped(b: Bounds, world: Bounds) -> Bounds:
+    return (max(world[0], b[0]), max(world[1], b[1]), min(world[2], b[2]), min(world[3], b[3]))
+
+
+def visit_order(keys: list[tuple[int, int]]) -> list[int]:
+    """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order)."""
+    return sorted(range(len(keys)), key=lambda k: (keys[k][1], keys[k][0], k))
