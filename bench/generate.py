@@ -5,6 +5,14 @@ location costs the same; the zone files (orbital map + twin world) are made once
 dataset and timed separately.
 
     python bench/generate.py [--locations 24] [--config configs/data/luna_tiny.yaml]
+
+Zone-size sweep: the val zone resized to each side (the world grown to hold it), rendered by
+one worker in its own process, whole-zone and/or block-wise rover terrain; per size and mode
+the render phase's locations/s and peak RSS (the zone files are made first, then the peak
+is reset), one JSON object per line and a summary:
+
+    python bench/generate.py --zone-sizes 120,250 --locations 8 [--modes blocks,whole]
+    python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
 """
 
 from __future__ import annotations
@@ -20,8 +28,9 @@ from pathlib import Path
 import torch
 
 from planet_nn.config import load_config
-from planet_nn.data.config import DataConfig
+from planet_nn.data.config import DataConfig, resolve_path
 from planet_nn.data.generate import generate
+from planet_nn.world.config import WorldConfig
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -33,9 +42,18 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--sheets", default=None, help="instead: write the contact sheets into this folder")
     ap.add_argument("--sheet-data", default=None, help="dataset folder for the twin contact sheet")
+    ap.add_argument("--zone-sizes", default=None, help="instead: sweep val zone sides, metres, e.g. 120,250")
+    ap.add_argument("--modes", default="blocks,whole", help="sweep: rover terrain modes (blocks, whole)")
+    ap.add_argument("--block-side", type=float, default=50.0, help="sweep: rover_blocks.side_m")
+    ap.add_argument("--one-size", type=float, default=None, help=argparse.SUPPRESS)  # a sweep's child
+    ap.add_argument("--mode", default="blocks", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.sheets:
         return sheets(Path(args.sheets), args.sheet_data)
+    if args.one_size is not None:
+        return one_size(args)
+    if args.zone_sizes:
+        return sweep(args)
     n = args.locations
     overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 6)}"]
     cfg = load_config(DataConfig, args.config, overrides)
@@ -64,6 +82,93 @@ def main() -> int:
         result["bytes_per_location"] = int(shard_bytes / n)
         result["zone_files_bytes_val"] = int(zone_bytes)
     print(json.dumps(result))
+    return 0
+
+
+def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
+    """The bench config with its val zone ``side_m`` wide, in a world just large enough."""
+    base = load_config(DataConfig, args.config)
+    world = load_config(WorldConfig, resolve_path(base.world, "world config"), base.world_overrides)
+    z = world.zones
+    x_end = z.margin_m + z.train_m + z.gap_m + side_m + z.margin_m
+    y_end = z.margin_m + side_m + z.gap_m + z.test_m + z.margin_m
+    size = max(world.size_m, x_end, y_end)
+    n = args.locations
+    overrides = [
+        f"zones={{val: {n}}}",
+        f"shard_size={max(1, n // 2)}",
+        f"world_overrides=[{', '.join([*base.world_overrides, f'zones.val_m={side_m}', f'size_m={size}'])}]",
+    ]
+    if args.mode == "blocks":
+        overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+    return load_config(DataConfig, args.config, overrides)
+
+
+def one_size(args: argparse.Namespace) -> int:
+    """One zone size and mode in this process: zone files, then the render phase's peak RSS."""
+    import gc
+    import time
+
+    from planet_nn.data import shards
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import prepare_root
+
+    torch.set_num_threads(1)  # as a generate worker
+    cfg = sized_config(args, args.one_size)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp) / "data"
+        t0 = time.perf_counter()
+        pipe = LunaPipeline.from_config(cfg)
+        prepare_root(root, pipe.config_hash(), pipe.save_configs)
+        pipe.ensure_zone_files(root, "val", pipe.config_hash(), shards.new_manifest(pipe.config_hash()))
+        zone_s = time.perf_counter() - t0
+        del pipe
+        gc.collect()
+        Path("/proc/self/clear_refs").write_text("5")  # reset the peak: from here, the render phase
+        s = generate(cfg, root, workers=1, progress=False)
+        peak_kb = _status_kb("VmHWM")
+    print(
+        json.dumps(
+            {
+                "zone_m": args.one_size,
+                "mode": args.mode,
+                "block_side_m": args.block_side if args.mode == "blocks" else None,
+                "locations": args.locations,
+                "locations_per_s": round(args.locations / s["render_seconds"], 3),
+                "render_seconds": round(s["render_seconds"], 1),
+                "zone_files_seconds": round(zone_s, 1),
+                "peak_rss_gb": round(peak_kb / 2**20, 2),
+            }
+        ),
+        flush=True,
+    )
+    return 0
+
+
+def _status_kb(key: str) -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1])
+    raise RuntimeError(f"{key} not in /proc/self/status")
+
+
+def sweep(args: argparse.Namespace) -> int:
+    """Each zone size and mode in a child process (its own peak RSS); a summary line last."""
+    import subprocess
+
+    rows = []
+    for side in [float(v) for v in args.zone_sizes.split(",")]:
+        for mode in args.modes.split(","):
+            cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
+            cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            rows.append(json.loads(out.strip().splitlines()[-1]))
+            print(json.dumps(rows[-1]), flush=True)
+    summary: dict = {"machine": platform.processor() or platform.machine(), "torch_threads": 1}
+    for mode in args.modes.split(","):
+        peaks = [r["peak_rss_gb"] for r in rows if r["mode"] == mode]
+        summary[f"{mode}_peak_rss_ratio_max_over_min"] = round(max(peaks) / min(peaks), 2)
+    print(json.dumps(summary))
     return 0
 
 

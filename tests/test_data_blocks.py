@@ -7,7 +7,7 @@ import pytest
 import torch
 from test_data_worlds import SMALL_WORLD, rendered, tiny_cfg
 
-from planet_nn.data.blocks import block_bounds, block_of, towards_sun, visit_order
+from planet_nn.data.blocks import block_bounds, block_of, placement_cells, towards_sun, visit_order
 
 # The far layer covers the whole (640 m) world in both paths, so only the fine layer differs.
 WIDE_FAR = SMALL_WORLD[:-1] + ", rover.far_half_m=400.0]"
@@ -23,7 +23,7 @@ def whole(tmp_path_factory):
 
 
 def test_block_plan_is_a_function_of_the_position():
-    zone = (330.0, 60.0, 410.0, 140.0)
+    zone = (330.0, 60.0, 410.0, 140.0)  # where a zone's locations lie
     assert block_of(zone, 20.0, 330.0, 60.0) == (0, 0)
     assert block_of(zone, 20.0, 409.99, 139.99) == (3, 3)
     assert block_of(zone, 20.0, 410.0, 140.0) == (3, 3)  # the far edge belongs to the last block
@@ -35,13 +35,19 @@ def test_block_plan_is_a_function_of_the_position():
 
 
 def test_blocks_render_the_whole_zone_views_when_the_overlap_covers_its_layer(whole):
-    """With the overlap as large as the whole-zone layer and no halo, blocks are the same terrain."""
-    root, _, arrays = whole
-    _, same = rendered(tiny_cfg(*SIX, "rover_blocks={side_m: 20, overlap_m: 100, shadow_cap_m: 0}"), root)
-    diff = np.abs(same["views"].astype(int) - arrays["views"])
-    assert diff.max() <= 1 and (diff > 0).mean() < 1e-5  # measured: 1 pixel in 1.7 M off by one
-    for name in ("orbital", "twin_views", "xy_m", "yaw_rad", "index"):
-        np.testing.assert_array_equal(same[name], arrays[name])
+    """With the overlap as large as the whole-zone layer and no halo, blocks are the same terrain:
+    each location of the whole-zone shard rendered again from its block."""
+    root, pipe, arrays = whole
+    blocks, _ = rendered(tiny_cfg(*SIX, "rover_blocks={side_m: 20, overlap_m: 100, shadow_cap_m: 0}"), root)
+    sun = pipe.world_cfg.sun
+    for k, loc_id in enumerate(arrays["index"]):
+        x, y, yaw, seed = pipe.location_pose("val", int(loc_id))
+        terrain = blocks.rover_terrain("val", sun, (x, y))
+        views, topdown, z = pipe.render_api.rover(terrain, x, y, yaw, seed, sun)
+        diff = np.abs(views.astype(int) - arrays["views"][k])
+        assert diff.max() <= 1 and (diff > 0).mean() < 1e-4  # measured: 1 pixel in 1.7 M off by one
+        assert np.abs(topdown.astype(int) - arrays["topdown"][k]).max() <= 1
+        assert abs(z - arrays["z_m"][k]) < 1e-5
 
 
 def test_a_location_sees_the_same_near_field_from_its_block(whole):
@@ -88,19 +94,17 @@ def test_blocks_are_deterministic_whatever_was_rendered_first(whole):
 
 def test_a_shard_prepares_only_its_own_blocks(whole):
     from planet_nn.data.pipeline import LunaPipeline
-    from planet_nn.data.plan import all_jobs, location_pose
+    from planet_nn.data.plan import all_jobs
 
     root, _, _ = whole
     cfg = tiny_cfg(*SIX, BLOCKS)
     pipe = LunaPipeline.from_config(cfg)
     job = all_jobs(cfg)[1]
     pipe.render_shard(root, job)
-    zone = pipe.zone_bounds("val")
-    own = {
-        block_of(zone, 20.0, *location_pose(cfg, zone, "val", i)[:2])
-        for i in range(job.first_id, job.first_id + job.count)
-    }
-    assert pipe.blocks_prepared == len(own)  # once per block of its own locations, never the zone
+    area = pipe.location_area("val")
+    ids = range(job.first_id, job.first_id + job.count)
+    own = {block_of(area, 20.0, *pipe.location_pose("val", i)[:2]) for i in ids}
+    assert pipe.blocks_prepared == len(own) < len(placement_cells(area, 20.0)[0])
     assert len(pipe._rover_shaded) <= cfg.rover_blocks.cache
 
 
@@ -112,3 +116,23 @@ def test_the_block_setting_enters_the_hash_only_when_set(whole):
     blocks, _ = rendered(tiny_cfg(*SIX, BLOCKS), whole[0])
     assert identity(blocks.cfg)["rover_blocks"]["side_m"] == 20.0
     assert blocks.config_hash() != pipe.config_hash()  # resume never mixes the two
+
+
+def test_stratified_placement_is_uniform_and_block_major():
+    """Blocks share the ids in proportion to their area; a run of ids lies in neighbouring blocks."""
+    cfg = tiny_cfg("zones={train: 2000}", "rover_blocks={side_m: 30}")
+    from planet_nn.data.pipeline import LunaPipeline
+
+    pipe = LunaPipeline.from_config(cfg)
+    area = pipe.location_area("train")  # 200 m: 7 x 7 blocks, the last ones narrower
+    xy = np.array([pipe.location_pose("train", i)[:2] for i in range(2000)])
+    assert (xy[:, 0] >= area[0]).all() and (xy[:, 0] <= area[2]).all()
+    assert (xy[:, 1] >= area[1]).all() and (xy[:, 1] <= area[3]).all()
+    rects, share = placement_cells(area, 30.0)
+    x, y = xy[:, 0], xy[:, 1]
+    inside = [(x >= r[0]) & (x <= r[2]) & (y >= r[1]) & (y <= r[3]) for r in rects]
+    counts = np.array([int(c.sum()) for c in inside])
+    expected = np.diff(np.concatenate([[0.0], share])) * 2000
+    assert np.abs(counts - expected).max() <= 1.0  # stratified: each block its share, to one location
+    blocks = [block_of(area, 30.0, *p) for p in xy[:50]]  # the first shard of 50
+    assert len(set(blocks)) <= 3

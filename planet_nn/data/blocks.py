@@ -1,7 +1,8 @@
 """Blocks of a zone: which tile of the zone renders a location and what its layers cover.
 
-A zone of ``(x0, y0, x1, y1)`` is cut into squares of ``side_m`` from its south-west corner
-(the last row and column are narrower). A location is rendered from the block holding it,
+The area where a zone's locations lie (the zone less ``location_margin_m``), ``(x0, y0, x1,
+y1)``, is cut into squares of ``side_m`` from its south-west corner (the last row and column
+are narrower). A location is rendered from the block holding it,
 a pure function of its position, so its views never depend on the shard, the worker or
 which block was prepared first.
 
@@ -11,19 +12,32 @@ location in the block lies in it (the same guarantee as ``World.rover_terrain`` 
 location; farther points fall to the far layer). Cast shadows are computed on a larger
 *shading* window, grown towards the sun by the shadow reach, then cropped to the near
 layer: shadows cast from up to that reach outside the layer are kept.
+
+Placement: locations drawn uniformly over the whole zone would put every block of the zone
+in every shard (each location paying for its own block at thesis scale). With blocks on, a
+zone's locations are *stratified* by block instead: the blocks in serpentine order (row by
+row, alternating direction, so consecutive blocks touch) share the zone's ids in proportion
+to their area inside the location margin, and each location is uniform inside its block.
+The density over the zone stays uniform; a shard covers a run of neighbouring blocks, so a
+worker prepares each block about once and repairing a shard costs its own few blocks.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+
+import numpy as np
+
+from planet_nn.errors import ConfigError
 
 Bounds = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max) metres
 
 
-def block_of(zone: Bounds, side_m: float, x: float, y: float) -> tuple[int, int]:
-    """(column, row) of the block holding (x, y): counted east and north from the zone's corner."""
-    x0, y0, x1, y1 = zone
-    nx, ny = block_counts(zone, side_m)
+def block_of(area: Bounds, side_m: float, x: float, y: float) -> tuple[int, int]:
+    """(column, row) of the block holding (x, y): counted east and north from the area's corner."""
+    x0, y0, x1, y1 = area
+    nx, ny = block_counts(area, side_m)
     bx = min(max(int(math.floor((x - x0) / side_m)), 0), nx - 1)
     by = min(max(int(math.floor((y - y0) / side_m)), 0), ny - 1)
     return bx, by
@@ -72,3 +86,26 @@ def clipped(b: Bounds, world: Bounds) -> Bounds:
 def visit_order(keys: list[tuple[int, int]]) -> list[int]:
     """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order)."""
     return sorted(range(len(keys)), key=lambda k: (keys[k][1], keys[k][0], k))
+
+
+@functools.lru_cache(maxsize=16)
+def placement_cells(area: Bounds, side_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(blocks (n, 4) of ``area`` in serpentine order, their cumulative area share (n,))."""
+    if not (area[2] > area[0] and area[3] > area[1]):
+        raise ConfigError(f"the location margin leaves no room in the zone (locations in {area})")
+    nx, ny = block_counts(area, side_m)
+    cells = [
+        block_bounds(area, side_m, (bx, by))
+        for by in range(ny)
+        for bx in (range(nx) if by % 2 == 0 else reversed(range(nx)))
+    ]
+    rects = np.array(cells, dtype=np.float64)
+    area = (rects[:, 2] - rects[:, 0]) * (rects[:, 3] - rects[:, 1])
+    return rects, np.cumsum(area) / area.sum()
+
+
+def placement_cell(area: Bounds, side_m: float, k: int, count: int) -> Bounds:
+    """The block of location ``k`` of the zone's ``count``: the one holding quantile (k + 0.5) / count."""
+    rects, share = placement_cells(area, side_m)
+    b = min(int(np.searchsorted(share, (k + 0.5) / count, side="right")), len(rects) - 1)
+    return tuple(float(v) for v in rects[b])

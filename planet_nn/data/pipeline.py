@@ -215,7 +215,7 @@ class LunaPipeline:
             from planet_nn.data.blocks import block_of
 
             side = self.cfg.rover_blocks.side_m
-            return self.rover_block(zone, sun, block_of(self.zone_bounds(zone), side, *xy))
+            return self.rover_block(zone, sun, block_of(self.location_area(zone), side, *xy))
         key = (zone, sun.elevation_deg, sun.azimuth_deg)
         if key not in self._rover_shaded:
             from planet_nn.render.surface import prepare_terrain
@@ -268,7 +268,7 @@ class LunaPipeline:
         while len(self._rover_shaded) >= self.cfg.rover_blocks.cache:  # free before computing
             self._rover_shaded.pop(next(iter(self._rover_shaded)))
         rc, opts = self.world_cfg.rover, self.cfg.rover_blocks
-        cell = blocks.block_bounds(self.zone_bounds(zone), opts.side_m, block)
+        cell = blocks.block_bounds(self.location_area(zone), opts.side_m, block)
         reach = blocks.shadow_reach_m(self.world.max_relief_m(), sun.elevation_deg, opts.shadow_cap_m)
         overlap = rc.near_half_m if opts.overlap_m is None else max(opts.overlap_m, rc.near_half_m)
         zone_layer = blocks.clipped(blocks.grown(self.zone_bounds(zone), rc.near_half_m), self.world.bounds)
@@ -294,14 +294,33 @@ class LunaPipeline:
         self.blocks_prepared += 1
         return self._rover_shaded[key]
 
+    def location_pose(self, zone: str, loc_id: int) -> tuple[float, float, float, int]:
+        """(x, y, yaw_rad, artefact seed) of a location: uniform in the zone less the margin,
+        or with ``rover_blocks`` uniform in its block of the stratified placement (see
+        :mod:`planet_nn.data.blocks`). A pure function of (config, zone, id) either way."""
+        if self.cfg.rover_blocks is None:
+            return location_pose(self.cfg, self.zone_bounds(zone), zone, loc_id)
+        from planet_nn.data.blocks import placement_cell
+        from planet_nn.data.plan import zone_bases
+
+        k = loc_id - zone_bases(self.cfg)[zone]
+        area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
+        return location_pose(self.cfg, placement_cell(area, side, k, self.cfg.zones[zone]), zone, loc_id, 0.0)
+
+    def location_area(self, zone: str) -> tuple[float, float, float, float]:
+        """Where the zone's locations lie: the zone less ``location_margin_m`` (the block grid's area)."""
+        x0, y0, x1, y1 = self.zone_bounds(zone)
+        m = self.cfg.location_margin_m
+        return (x0 + m, y0 + m, x1 - m, y1 - m)
+
     def _visit_order(self, zone: str, poses: list) -> list[int]:
         """Indices of ``poses`` in the order they render: block by block when blocks are on."""
         if self.cfg.rover_blocks is None:
             return list(range(len(poses)))
         from planet_nn.data.blocks import block_of, visit_order
 
-        side, bounds = self.cfg.rover_blocks.side_m, self.zone_bounds(zone)
-        return visit_order([block_of(bounds, side, p[0], p[1]) for p in poses])
+        side, area = self.cfg.rover_blocks.side_m, self.location_area(zone)
+        return visit_order([block_of(area, side, p[0], p[1]) for p in poses])
 
     def zone_products(self, root: Path, zone: str):
         """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
@@ -323,10 +342,9 @@ class LunaPipeline:
         import cv2
 
         orbital_map, geo, twin = self.zone_products(root, job.zone)
-        bounds = self.zone_bounds(job.zone)
         zone = self.world.zones[job.zone]
         ids = np.arange(job.first_id, job.first_id + job.count, dtype=np.int64)
-        poses = [location_pose(self.cfg, bounds, job.zone, int(i)) for i in ids]
+        poses = [self.location_pose(job.zone, int(i)) for i in ids]
         out: dict[str, list] = {k: [] for k in ("views", "topdown", "orbital", "z_m")}
         S = self.cfg.image_px
         sun = rover_sun(self.cfg, self.world_cfg.sun, job.zone, job.shard)  # the shard's sun group

@@ -68,10 +68,17 @@ def location_rng(seed: int, zone: str, loc_id: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), zlib.crc32(zone.encode()), int(loc_id)])
 
 
-def location_pose(cfg: DataConfig, zone_bounds: tuple[float, float, float, float], zone: str, loc_id: int):
-    """(x, y, yaw_rad, artefact seed) of a location, uniform in the zone less the margin."""
+def location_pose(
+    cfg: DataConfig,
+    zone_bounds: tuple[float, float, float, float],
+    zone: str,
+    loc_id: int,
+    margin_m: float | None = None,
+):
+    """(x, y, yaw_rad, artefact seed) of a location, uniform in ``zone_bounds`` less the margin
+    (``margin_m``, default the config's ``location_margin_m``)."""
     x0, y0, x1, y1 = zone_bounds
-    m = cfg.location_margin_m
+    m = cfg.location_margin_m if margin_m is None else margin_m
     if x1 - x0 <= 2 * m or y1 - y0 <= 2 * m:
         raise ConfigError(
             f"location_margin_m={m} leaves no room in zone '{zone}' of {x1 - x0:g} x {y1 - y0:g} m"
