@@ -13,6 +13,11 @@ is reset), one JSON object per line and a summary:
 
     python bench/generate.py --zone-sizes 120,250 --locations 8 [--modes blocks,whole]
     python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
+
+Repair cost: the val zone in 4 shards rendered fresh, one shard truncated, the rerun timed
+(it re-renders that shard alone), per mode; the repaired shard must be byte-identical:
+
+    python bench/generate.py --repair --locations 24 [--modes blocks,whole]
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ def main() -> int:
     ap.add_argument("--zone-sizes", default=None, help="instead: sweep val zone sides, metres, e.g. 120,250")
     ap.add_argument("--modes", default="blocks,whole", help="sweep: rover terrain modes (blocks, whole)")
     ap.add_argument("--block-side", type=float, default=50.0, help="sweep: rover_blocks.side_m")
+    ap.add_argument("--repair", action="store_true", help="instead: time fresh vs one-shard repair")
     ap.add_argument("--one-size", type=float, default=None, help=argparse.SUPPRESS)  # a sweep's child
     ap.add_argument("--mode", default="blocks", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -54,6 +60,8 @@ def main() -> int:
         return one_size(args)
     if args.zone_sizes:
         return sweep(args)
+    if args.repair:
+        return repair(args)
     n = args.locations
     overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 6)}"]
     cfg = load_config(DataConfig, args.config, overrides)
@@ -111,7 +119,8 @@ def one_size(args: argparse.Namespace) -> int:
 
     from planet_nn.data import shards
     from planet_nn.data.pipeline import LunaPipeline
-    from planet_nn.data.plan import prepare_root
+    from planet_nn.data.plan import all_jobs, prepare_root
+    from planet_nn.data.world_dataset import render_and_write
 
     torch.set_num_threads(1)  # as a generate worker
     cfg = sized_config(args, args.one_size)
@@ -120,28 +129,40 @@ def one_size(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         pipe = LunaPipeline.from_config(cfg)
         prepare_root(root, pipe.config_hash(), pipe.save_configs)
-        pipe.ensure_zone_files(root, "val", pipe.config_hash(), shards.new_manifest(pipe.config_hash()))
+        manifest = shards.new_manifest(pipe.config_hash())  # as generate writes it before any shard
+        pipe.ensure_zone_files(root, "val", pipe.config_hash(), manifest)
+        manifest["files"].update(shards.zone_file_hashes(root, "val"))
+        shards.write_json_atomic(root / shards.MANIFEST_NAME, manifest)
         zone_s = time.perf_counter() - t0
         del pipe
         gc.collect()
         Path("/proc/self/clear_refs").write_text("5")  # reset the peak: from here, the render phase
-        s = generate(cfg, root, workers=1, progress=False)
+        t0 = time.perf_counter()
+        pipe = LunaPipeline.from_config(cfg)  # as a worker: the shards of the zone, one by one
+        pipe.progress = False
+        for job in all_jobs(cfg):
+            render_and_write(pipe, root, job)
+        render_s = time.perf_counter() - t0
         peak_kb = _status_kb("VmHWM")
-    print(
-        json.dumps(
-            {
-                "zone_m": args.one_size,
-                "mode": args.mode,
-                "block_side_m": args.block_side if args.mode == "blocks" else None,
-                "locations": args.locations,
-                "locations_per_s": round(args.locations / s["render_seconds"], 3),
-                "render_seconds": round(s["render_seconds"], 1),
-                "zone_files_seconds": round(zone_s, 1),
-                "peak_rss_gb": round(peak_kb / 2**20, 2),
-            }
-        ),
-        flush=True,
-    )
+    n = args.locations
+    per_loc = (render_s - pipe.terrain_seconds) / n
+    row = {
+        "zone_m": args.one_size,
+        "mode": args.mode,
+        "block_side_m": args.block_side if args.mode == "blocks" else None,
+        "locations": n,
+        "locations_per_s": round(n / render_s, 3),
+        "render_seconds": round(render_s, 1),
+        "terrain_seconds": round(pipe.terrain_seconds, 1),
+        "blocks_prepared": pipe.blocks_prepared,
+        "seconds_per_location_less_terrain": round(per_loc, 2),
+        "zone_files_seconds": round(zone_s, 1),
+        "peak_rss_gb": round(peak_kb / 2**20, 2),
+    }
+    if pipe.blocks_prepared:  # what a dataset with 20 locations per block would reach
+        per_block = pipe.terrain_seconds / pipe.blocks_prepared
+        row["projected_locations_per_s_at_20_per_block"] = round(1.0 / (per_loc + per_block / 20), 3)
+    print(json.dumps(row), flush=True)
     return 0
 
 
@@ -161,14 +182,50 @@ def sweep(args: argparse.Namespace) -> int:
         for mode in args.modes.split(","):
             cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
             cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
-            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-            rows.append(json.loads(out.strip().splitlines()[-1]))
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                sys.exit(f"zone {side:g} m, {mode}: the child failed:\n{proc.stderr[-2000:]}")
+            rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
             print(json.dumps(rows[-1]), flush=True)
     summary: dict = {"machine": platform.processor() or platform.machine(), "torch_threads": 1}
     for mode in args.modes.split(","):
         peaks = [r["peak_rss_gb"] for r in rows if r["mode"] == mode]
         summary[f"{mode}_peak_rss_ratio_max_over_min"] = round(max(peaks) / min(peaks), 2)
     print(json.dumps(summary))
+    return 0
+
+
+def repair(args: argparse.Namespace) -> int:
+    """Fresh generate (2 workers) of the val zone in 4 shards, then the repair of one truncated shard."""
+    from planet_nn.data import shards
+
+    n = args.locations
+    rows = []
+    for mode in args.modes.split(","):
+        overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 4)}"]
+        if mode == "blocks":
+            overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+        cfg = load_config(DataConfig, args.config, overrides)
+        with tempfile.TemporaryDirectory() as tmp:
+            root = Path(tmp) / "data"
+            fresh = generate(cfg, root, workers=2, progress=False)
+            shard = root / shards.shard_relpath("val", 1)
+            before = shard.read_bytes()
+            shard.write_bytes(before[: len(before) // 2])  # a damaged shard
+            fixed = generate(cfg, root, workers=1, progress=False)
+            rows.append(
+                {
+                    "mode": mode,
+                    "locations": n,
+                    "shards": fresh["rendered_shards"],
+                    "fresh_render_seconds_2_workers": round(fresh["render_seconds"], 1),
+                    "fresh_zone_files_seconds": round(fresh["zone_seconds"], 1),
+                    "repair_seconds": round(fixed["seconds"], 1),
+                    "repaired_shards": fixed["rendered_shards"],
+                    "repaired_shard_identical": shard.read_bytes() == before,
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
     return 0
 
 

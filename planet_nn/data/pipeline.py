@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,7 @@ class LunaPipeline:
         self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
         self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
         self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
+        self.terrain_seconds = 0.0  # time spent preparing rover terrain (zone layer or blocks)
 
     @classmethod
     def from_config(cls, cfg: DataConfig) -> LunaPipeline:
@@ -220,10 +222,12 @@ class LunaPipeline:
         if key not in self._rover_shaded:
             from planet_nn.render.surface import prepare_terrain
 
+            t0 = time.perf_counter()
             self._rover_shaded.clear()  # free the last sun's fields before computing the next
             self._rover_shaded[key] = prepare_terrain(
                 self._rover_layers(zone), sun, self.render_api.rover_cfg
             )
+            self.terrain_seconds += time.perf_counter() - t0
         return self._rover_shaded[key]
 
     def _rover_layers(self, zone: str):
@@ -267,6 +271,7 @@ class LunaPipeline:
 
         while len(self._rover_shaded) >= self.cfg.rover_blocks.cache:  # free before computing
             self._rover_shaded.pop(next(iter(self._rover_shaded)))
+        t0 = time.perf_counter()
         rc, opts = self.world_cfg.rover, self.cfg.rover_blocks
         cell = blocks.block_bounds(self.location_area(zone), opts.side_m, block)
         reach = blocks.shadow_reach_m(self.world.max_relief_m(), sun.elevation_deg, opts.shadow_cap_m)
@@ -292,6 +297,7 @@ class LunaPipeline:
         layers = [near, shaded.layers[1]]
         self._rover_shaded[key] = ShadedTerrain(layers=layers, fields=fields, shading_baked=False)
         self.blocks_prepared += 1
+        self.terrain_seconds += time.perf_counter() - t0
         return self._rover_shaded[key]
 
     def location_pose(self, zone: str, loc_id: int) -> tuple[float, float, float, int]:
