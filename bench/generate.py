@@ -17,12 +17,13 @@ is reset), one JSON object per line and a summary:
 Repair cost: the val zone in 4 shards rendered fresh, one shard truncated, the rerun timed
 (it re-renders that shard alone), per mode; the repaired shard must be byte-identical:
 
-    python bench/generate.py --repair --locations 24 [--modes blocks,whole]
+    python bench/generate.py --repair --locations 24 [--modes blocks,whole] [--zone-sizes 250]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import shutil
@@ -166,6 +167,12 @@ def one_size(args: argparse.Namespace) -> int:
     return 0
 
 
+def load_world_zone_side(cfg: DataConfig) -> float:
+    from planet_nn.data.pipeline import resolve_setup
+
+    return resolve_setup(cfg).world.zones.val_m
+
+
 def _status_kb(key: str) -> int:
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith(key + ":"):
@@ -202,10 +209,15 @@ def repair(args: argparse.Namespace) -> int:
     n = args.locations
     rows = []
     for mode in args.modes.split(","):
-        overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 4)}"]
-        if mode == "blocks":
-            overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
-        cfg = load_config(DataConfig, args.config, overrides)
+        args.mode = mode
+        if args.zone_sizes:  # the val zone resized (the first size given)
+            cfg = sized_config(args, float(args.zone_sizes.split(",")[0]))
+            cfg = dataclasses.replace(cfg, shard_size=max(1, n // 4))
+        else:
+            overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 4)}"]
+            if mode == "blocks":
+                overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+            cfg = load_config(DataConfig, args.config, overrides)
         with tempfile.TemporaryDirectory() as tmp:
             root = Path(tmp) / "data"
             fresh = generate(cfg, root, workers=2, progress=False)
@@ -215,6 +227,7 @@ def repair(args: argparse.Namespace) -> int:
             fixed = generate(cfg, root, workers=1, progress=False)
             rows.append(
                 {
+                    "zone_m": load_world_zone_side(cfg),
                     "mode": mode,
                     "locations": n,
                     "shards": fresh["rendered_shards"],
