@@ -59,10 +59,10 @@ def main() -> int:
         return sheets(Path(args.sheets), args.sheet_data)
     if args.one_size is not None:
         return one_size(args)
-    if args.zone_sizes:
-        return sweep(args)
     if args.repair:
         return repair(args)
+    if args.zone_sizes:
+        return sweep(args)
     n = args.locations
     overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 6)}"]
     cfg = load_config(DataConfig, args.config, overrides)

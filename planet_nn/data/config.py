@@ -102,12 +102,13 @@ class WorldFamily:
 class RoverBlocks:
     """Shade the rover terrain per block of a zone instead of over the whole zone.
 
-    A block is a ``side_m`` square tile of the zone (the last row / column may be narrower);
-    its fine layer covers the block plus ``overlap_m`` (unset: the near-field reach
-    ``rover.near_half_m``) on every side, never beyond the whole-zone layer, and is shaded
-    with a halo towards the sun of ``relief / tan(elevation)``, at most ``shadow_cap_m``, so
-    cast shadows from outside the layer up to that length are kept.
-    See :mod:`planet_nn.data.blocks`.
+    A block is a ``side_m`` square tile of the area where the zone's locations lie (the zone
+    less ``location_margin_m``; the last row / column may be narrower). Its fine layer covers
+    the block plus ``overlap_m`` (unset: the near-field reach ``rover.near_half_m``) on every
+    side, never beyond the whole-zone layer, and is shaded with a halo towards the sun of
+    ``relief / tan(elevation)``, at most ``shadow_cap_m``, so cast shadows from outside the
+    layer up to that length are kept. Setting it also stratifies the locations by block (a
+    shard covers a run of neighbouring blocks). See :mod:`planet_nn.data.blocks`.
     """
 
     side_m: float = 50.0  # block side, metres
