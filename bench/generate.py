@@ -5,11 +5,25 @@ location costs the same; the zone files (orbital map + twin world) are made once
 dataset and timed separately.
 
     python bench/generate.py [--locations 24] [--config configs/data/luna_tiny.yaml]
+
+Zone-size sweep: the val zone resized to each side (the world grown to hold it), rendered by
+one worker in its own process, whole-zone and/or block-wise rover terrain; per size and mode
+the render phase's locations/s and peak RSS (the zone files are made first, then the peak
+is reset), one JSON object per line and a summary:
+
+    python bench/generate.py --zone-sizes 120,250 --locations 8 [--modes blocks,whole]
+    python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
+
+Repair cost: the val zone in 4 shards rendered fresh, one shard truncated, the rerun timed
+(it re-renders that shard alone), per mode; the repaired shard must be byte-identical:
+
+    python bench/generate.py --repair --locations 24 [--modes blocks,whole] [--zone-sizes 250]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import shutil
@@ -20,8 +34,9 @@ from pathlib import Path
 import torch
 
 from planet_nn.config import load_config
-from planet_nn.data.config import DataConfig
+from planet_nn.data.config import DataConfig, resolve_path
 from planet_nn.data.generate import generate
+from planet_nn.world.config import WorldConfig
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -33,9 +48,21 @@ def main() -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--sheets", default=None, help="instead: write the contact sheets into this folder")
     ap.add_argument("--sheet-data", default=None, help="dataset folder for the twin contact sheet")
+    ap.add_argument("--zone-sizes", default=None, help="instead: sweep val zone sides, metres, e.g. 120,250")
+    ap.add_argument("--modes", default="blocks,whole", help="sweep: rover terrain modes (blocks, whole)")
+    ap.add_argument("--block-side", type=float, default=50.0, help="sweep: rover_blocks.side_m")
+    ap.add_argument("--repair", action="store_true", help="instead: time fresh vs one-shard repair")
+    ap.add_argument("--one-size", type=float, default=None, help=argparse.SUPPRESS)  # a sweep's child
+    ap.add_argument("--mode", default="blocks", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.sheets:
         return sheets(Path(args.sheets), args.sheet_data)
+    if args.one_size is not None:
+        return one_size(args)
+    if args.repair:
+        return repair(args)
+    if args.zone_sizes:
+        return sweep(args)
     n = args.locations
     overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 6)}"]
     cfg = load_config(DataConfig, args.config, overrides)
@@ -67,12 +94,160 @@ def main() -> int:
     return 0
 
 
+def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
+    """The bench config with its val zone ``side_m`` wide, in a world just large enough."""
+    base = load_config(DataConfig, args.config)
+    world = load_config(WorldConfig, resolve_path(base.world, "world config"), base.world_overrides)
+    z = world.zones
+    x_end = z.margin_m + z.train_m + z.gap_m + side_m + z.margin_m
+    y_end = z.margin_m + side_m + z.gap_m + z.test_m + z.margin_m
+    size = max(world.size_m, x_end, y_end)
+    n = args.locations
+    overrides = [
+        f"zones={{val: {n}}}",
+        f"shard_size={max(1, n // 2)}",
+        f"world_overrides=[{', '.join([*base.world_overrides, f'zones.val_m={side_m}', f'size_m={size}'])}]",
+    ]
+    if args.mode == "blocks":
+        overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+    return load_config(DataConfig, args.config, overrides)
+
+
+def one_size(args: argparse.Namespace) -> int:
+    """One zone size and mode in this process: zone files, then the render phase's peak RSS."""
+    import gc
+    import time
+
+    from planet_nn.data import shards
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import all_jobs, prepare_root
+    from planet_nn.data.world_dataset import render_and_write
+
+    torch.set_num_threads(1)  # as a generate worker
+    cfg = sized_config(args, args.one_size)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp) / "data"
+        t0 = time.perf_counter()
+        pipe = LunaPipeline.from_config(cfg)
+        prepare_root(root, pipe.config_hash(), pipe.save_configs)
+        manifest = shards.new_manifest(pipe.config_hash())  # as generate writes it before any shard
+        pipe.ensure_zone_files(root, "val", pipe.config_hash(), manifest)
+        manifest["files"].update(shards.zone_file_hashes(root, "val"))
+        shards.write_json_atomic(root / shards.MANIFEST_NAME, manifest)
+        zone_s = time.perf_counter() - t0
+        del pipe
+        gc.collect()
+        Path("/proc/self/clear_refs").write_text("5")  # reset the peak: from here, the render phase
+        t0 = time.perf_counter()
+        pipe = LunaPipeline.from_config(cfg)  # as a worker: the shards of the zone, one by one
+        pipe.progress = False
+        for job in all_jobs(cfg):
+            render_and_write(pipe, root, job)
+        render_s = time.perf_counter() - t0
+        peak_kb = _status_kb("VmHWM")
+    n = args.locations
+    per_loc = (render_s - pipe.terrain_seconds) / n
+    row = {
+        "zone_m": args.one_size,
+        "mode": args.mode,
+        "block_side_m": args.block_side if args.mode == "blocks" else None,
+        "locations": n,
+        "locations_per_s": round(n / render_s, 3),
+        "render_seconds": round(render_s, 1),
+        "terrain_seconds": round(pipe.terrain_seconds, 1),
+        "blocks_prepared": pipe.blocks_prepared,
+        "seconds_per_location_less_terrain": round(per_loc, 2),
+        "zone_files_seconds": round(zone_s, 1),
+        "peak_rss_gb": round(peak_kb / 2**20, 2),
+    }
+    if pipe.blocks_prepared:  # what a dataset with 20 locations per block would reach
+        per_block = pipe.terrain_seconds / pipe.blocks_prepared
+        row["projected_locations_per_s_at_20_per_block"] = round(1.0 / (per_loc + per_block / 20), 3)
+    print(json.dumps(row), flush=True)
+    return 0
+
+
+def load_world_zone_side(cfg: DataConfig) -> float:
+    from planet_nn.data.pipeline import resolve_setup
+
+    return resolve_setup(cfg).world.zones.val_m
+
+
+def _status_kb(key: str) -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(key + ":"):
+            return int(line.split()[1])
+    raise RuntimeError(f"{key} not in /proc/self/status")
+
+
+def sweep(args: argparse.Namespace) -> int:
+    """Each zone size and mode in a child process (its own peak RSS); a summary line last."""
+    import subprocess
+
+    rows = []
+    for side in [float(v) for v in args.zone_sizes.split(",")]:
+        for mode in args.modes.split(","):
+            cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
+            cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                sys.exit(f"zone {side:g} m, {mode}: the child failed:\n{proc.stderr[-2000:]}")
+            rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+            print(json.dumps(rows[-1]), flush=True)
+    summary: dict = {"machine": platform.processor() or platform.machine(), "torch_threads": 1}
+    for mode in args.modes.split(","):
+        peaks = [r["peak_rss_gb"] for r in rows if r["mode"] == mode]
+        summary[f"{mode}_peak_rss_ratio_max_over_min"] = round(max(peaks) / min(peaks), 2)
+    print(json.dumps(summary))
+    return 0
+
+
+def repair(args: argparse.Namespace) -> int:
+    """Fresh generate (2 workers) of the val zone in 4 shards, then the repair of one truncated shard."""
+    from planet_nn.data import shards
+
+    n = args.locations
+    rows = []
+    for mode in args.modes.split(","):
+        args.mode = mode
+        if args.zone_sizes:  # the val zone resized (the first size given)
+            cfg = sized_config(args, float(args.zone_sizes.split(",")[0]))
+            cfg = dataclasses.replace(cfg, shard_size=max(1, n // 4))
+        else:
+            overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 4)}"]
+            if mode == "blocks":
+                overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+            cfg = load_config(DataConfig, args.config, overrides)
+        with tempfile.TemporaryDirectory() as tmp:
+            root = Path(tmp) / "data"
+            fresh = generate(cfg, root, workers=2, progress=False)
+            shard = root / shards.shard_relpath("val", 1)
+            before = shard.read_bytes()
+            shard.write_bytes(before[: len(before) // 2])  # a damaged shard
+            fixed = generate(cfg, root, workers=1, progress=False)
+            rows.append(
+                {
+                    "zone_m": load_world_zone_side(cfg),
+                    "mode": mode,
+                    "locations": n,
+                    "shards": fresh["rendered_shards"],
+                    "fresh_render_seconds_2_workers": round(fresh["render_seconds"], 1),
+                    "fresh_zone_files_seconds": round(fresh["zone_seconds"], 1),
+                    "repair_seconds": round(fixed["seconds"], 1),
+                    "repaired_shards": fixed["rendered_shards"],
+                    "repaired_shard_identical": shard.read_bytes() == before,
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+    return 0
+
+
 PIT = REPO.parent / "shared" / "realdata" / "lroc_tranquillitatis_pit"
 
 
 def sheets(folder: Path, data: str | None) -> int:
     """Write twin_contact_sheet.png (from a generated dataset) and twin_real_pit.png."""
-    from planet_nn.data.generate import contact_sheet
+    from planet_nn.data.contact_sheet import contact_sheet
 
     out = {}
     if data:
@@ -92,7 +267,8 @@ def real_pit_sheet(path: Path) -> Path:
 
     from planet_nn.base.camera import load_rig
     from planet_nn.base.sun import SunConfig
-    from planet_nn.data.generate import _label, _to_uint8
+    from planet_nn.data.contact_sheet import label as _label
+    from planet_nn.data.render_api import to_uint8 as _to_uint8
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.config import SurfaceRenderConfig
     from planet_nn.render.surface import render_views

@@ -45,6 +45,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step-m", type=float, default=5.0, help="candidate spacing on the map, metres")
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="data config overrides, e.g. seed=3",
+    )
     world = parser.add_argument_group("world and light (default: the data config's own)")
     world.add_argument("--world-seed", type=int, default=None, help="seed of another procedural world")
     world.add_argument(
@@ -108,28 +114,35 @@ def rover_sun(args: argparse.Namespace, orbital_sun):
 def run(args: argparse.Namespace) -> int:
     from planet_nn.config import load_config
     from planet_nn.data.config import DataConfig, resolve_path
+    from planet_nn.runtime.localise import check_search_flags
     from planet_nn.world.config import WorldConfig
 
+    # every flag and the model before any work: building the world takes 10-25 s
+    check_search_flags(top=args.top, step_m=args.step_m, nms_m=args.nms_m)
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
     model = Path(args.model)
     if not (model / "query_tower.onnx").is_file():
         raise InputError(f"{model} holds no exported model (query_tower.onnx); run planet-nn export first")
-    cfg = load_config(DataConfig, args.config)
+    cfg = load_config(DataConfig, args.config, args.overrides)
     base = load_config(WorldConfig, resolve_path(cfg.world, "world config"), cfg.world_overrides)
-    extra = world_overrides(args, base.craters.K)  # every option checked before the slow imports
+    extra = world_overrides(args, base.craters.K)  # the world and sun options, before the slow imports
     cfg = dataclasses.replace(cfg, world_overrides=[*cfg.world_overrides, *extra])
 
     import torch
 
-    from planet_nn.data.generate import LunaPipeline
+    from planet_nn.data.pipeline import LunaPipeline
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise
+    from planet_nn.search.onnx_scorer import OnnxScorer
 
+    OnnxScorer(model, threads=1)  # a corrupt graph or model card is refused here
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()
 
-    pipe = LunaPipeline(cfg)
+    pipe = LunaPipeline.from_config(cfg)
     sun = rover_sun(args, pipe.world_cfg.sun)
     pipe.check_zones([args.zone])
     zone = pipe.world.zones[args.zone]

@@ -20,27 +20,22 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from planet_nn.data import suite as suite_files
+from planet_nn.data.suite import SUITE_FILE, SUITE_FORMAT  # noqa: F401  (re-exported for callers)
 from planet_nn.errors import DataError
-
-SUITE_FILE = "suite.json"
-SUITE_FORMAT = "planet_nn.suite/1"
 
 
 def read_suite(root: str | Path) -> dict[str, Any] | None:
-    """The parsed ``suite.json`` of ``root``, or None when ``root`` is not a suite."""
-    path = Path(root) / SUITE_FILE
-    if not path.is_file():
+    """The parsed ``suite.json`` of ``root`` (with at least one member), or None: not a suite."""
+    if not suite_files.is_suite(root):
         return None
-    try:
-        suite = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise DataError(f"{path} is unreadable ({exc}); regenerate the suite") from None
-    if not isinstance(suite, dict) or suite.get("format") != SUITE_FORMAT:
-        raise DataError(f"{path} is not a {SUITE_FORMAT} file (format {suite.get('format')!r})")
-    members = suite.get("members")
+    data = suite_files.read_suite(root)
+    members = data.get("members")
     if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
-        raise DataError(f"{path} lists no members; a suite needs at least one member dataset")
-    return suite
+        raise DataError(
+            f"{Path(root) / SUITE_FILE} lists no members; a suite needs at least one member dataset"
+        )
+    return data
 
 
 def is_eval_only(root: str | Path) -> bool:

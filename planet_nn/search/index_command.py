@@ -12,7 +12,6 @@ import argparse
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
@@ -27,11 +26,14 @@ from planet_nn.search.index import (
 )
 from planet_nn.search.scorer import SiameseScorer
 
+OUT_IS_FILE = True  # --out names the index file (the CLI checks its folder before any work)
+
 
 def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
-    image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
-    if image is None:
-        raise InputError(f"map image {path} is missing or not an image")
+    from planet_nn.base.pixels import read_grey
+
+    # the dtype rules of base.pixels, then uint8 as the index has always stored (exact for uint8)
+    image = np.round(read_grey(path, "map") * 255.0).astype(np.uint8)
     geo = MapGeo.load(geo_path or Path(path).with_suffix(".json"))
     if image.shape != (geo.height_px, geo.width_px):
         raise InputError(
@@ -119,10 +121,9 @@ def _cmd_query(args: argparse.Namespace) -> int:
     fp = make_fingerprint(scorer_hash(scorer), array_hash(image), grid.params(), shape)
     if stored.fingerprint != fp:
         load_index(args.index, expected_fingerprint=fp)  # raises the stale-index DataError
-    query = cv2.imread(args.query, cv2.IMREAD_GRAYSCALE)
-    if query is None:
-        raise InputError(f"query image {args.query} is missing or not an image")
-    q = torch.from_numpy(query.astype(np.float32) / 255.0)[None, None]
+    from planet_nn.base.pixels import read_grey
+
+    q = torch.from_numpy(read_grey(args.query, "query"))[None, None]
     result = sliding_search(scorer, q, stored, args.top, args.nms_m)
     if args.score_map:
         from planet_nn.fileio import save_image_atomic

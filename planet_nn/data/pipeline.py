@@ -1,0 +1,422 @@
+"""What renders one location of a dataset: the resolved setup and the pipeline built on it.
+
+:func:`resolve_setup` reads the world and rig YAML and types the render configs once, at the
+entry; the resulting :class:`GenerationSetup` is what worker processes receive (no worker
+reads a YAML file). :class:`LunaPipeline` holds the world and the renderers of one process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.base.rig_config import RigConfig
+from planet_nn.data import shards
+from planet_nn.data.config import DataConfig, identity
+from planet_nn.data.plan import ShardJob, location_pose, rover_sun
+from planet_nn.data.render_api import RenderAPI, RenderSettings, resolve_render_settings
+from planet_nn.data.twin_files import ZONE_FILES, load_twin_products, save_npy_atomic
+from planet_nn.errors import InputError
+from planet_nn.world.config import WorldConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class GenerationSetup:
+    """A data config with everything it references resolved and typed."""
+
+    data: DataConfig  # the data config as loaded
+    world_path: Path  # the world YAML it names
+    world: WorldConfig  # that world with the data config's world_overrides applied
+    rig: RigConfig  # the rover's camera rig
+    render: RenderSettings  # rover / twin render and reprojection settings
+
+
+def resolve_setup(cfg: DataConfig) -> GenerationSetup:
+    """Read the world and rig files of ``cfg`` and type its render settings (once per run)."""
+    from planet_nn.base.camera import load_rig
+    from planet_nn.config import load_config
+    from planet_nn.data.config import resolve_path
+
+    world_path = resolve_path(cfg.world, "world config")
+    return GenerationSetup(
+        data=cfg,
+        world_path=world_path,
+        world=load_config(WorldConfig, world_path, cfg.world_overrides),
+        rig=load_rig(resolve_path(cfg.rig, "rig config")).cfg,
+        render=resolve_render_settings(cfg),
+    )
+
+
+class LunaPipeline:
+    """Everything needed to render one location: world, rig, twin worlds and configs.
+
+    Built once per process from a :class:`GenerationSetup`; zone products (orbital map, twin)
+    are loaded lazily per zone.
+    """
+
+    def __init__(self, setup: GenerationSetup, progress: bool = True) -> None:
+        import torch
+
+        from planet_nn.world.terrain import World
+
+        self.setup = setup
+        self.cfg = setup.data
+        self.device = torch.device(self.cfg.device)
+        self.world_path = setup.world_path
+        self.world_cfg = setup.world
+        self.world = World(self.world_cfg)
+        self.render_api = RenderAPI(setup.rig, setup.render)
+        self._zone_cache: dict[str, Any] = {}
+        self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
+        self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
+        self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
+        self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
+        self.terrain_seconds = 0.0  # time spent preparing rover terrain (zone layer or blocks)
+
+    @classmethod
+    def from_config(cls, cfg: DataConfig) -> LunaPipeline:
+        return cls(resolve_setup(cfg))
+
+    # --------------------------------------------------------------- identity
+
+    def resolved(self) -> dict[str, Any]:
+        from planet_nn.config import to_dict
+
+        return {
+            "data": identity(self.cfg),
+            "world": to_dict(self.world_cfg),
+            "rig": self.render_api.rig_dict(),
+        }
+
+    def config_hash(self) -> str:
+        """Hash of what determines the bytes: data config (less paths/device) + world + rig."""
+        import hashlib
+        import json
+
+        r = self.resolved()
+        for key in ("world", "rig", "world_overrides", "device"):
+            r["data"].pop(key, None)
+        return hashlib.sha256(json.dumps(r, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def save_configs(self, root: Path) -> None:
+        import yaml
+
+        from planet_nn.fileio import atomic_open
+
+        r = self.resolved()
+        for name in ("data", "world", "rig"):
+            file = "config" if name == "data" else name
+            with atomic_open(root / f"{file}.yaml", "w") as f:
+                yaml.safe_dump(r[name], f, sort_keys=False)
+
+    def check_zones(self, names: list[str]) -> None:
+        for name in names:
+            if name not in self.world.zones:
+                raise InputError(
+                    f"zone '{name}' does not exist in the world {self.world_path}; its zones are "
+                    f"{sorted(self.world.zones)}"
+                )
+
+    def zone_bounds(self, zone: str) -> tuple[float, float, float, float]:
+        return tuple(float(v) for v in self.world.zones[zone].bounds)
+
+    # --------------------------------------------------------------- zone products
+
+    def orbital_geo(self, zone: str):
+        from planet_nn.world.twin import snapped_geo
+
+        x0, y0, x1, y1 = self.zone_bounds(zone)
+        m = self.cfg.orbital_margin_m
+        return snapped_geo((x0 - m, y0 - m, x1 + m, y1 + m), self.cfg.orbital_res_m)
+
+    def render_orbital(self, geo) -> np.ndarray:
+        """The orbital image of ``geo`` (H, W) uint8, by a sensor of ``orbital_res_scale`` x its pixel."""
+        from planet_nn.world.orbital import render_orbital
+
+        w = self.world_cfg
+        scale = self.cfg.orbital_res_scale
+        if scale == 1.0:
+            image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+            return self._as_uint8(np.asarray(image))
+        native = _sensor_geo(geo, scale)
+        image = render_orbital(self.world, native, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+        return _resample_onto(self._as_uint8(np.asarray(image)), native, geo)
+
+    def shade_raster(self, raster: Any) -> np.ndarray:
+        """The orbital image of an already evaluated raster (no tiling, no halo)."""
+        from planet_nn.world.orbital import render_orbital_raster
+
+        w = self.world_cfg
+        image = render_orbital_raster(raster, w.sun, w.orbital, w.seed, w.photometry, w.albedo.base)
+        return self._as_uint8(np.asarray(image))
+
+    def _as_uint8(self, image: np.ndarray) -> np.ndarray:
+        if image.dtype != np.uint8:  # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays)
+            bits = self.world_cfg.orbital.bits
+            image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
+        return image
+
+    def ensure_zone_files(self, root: Path, zone: str, digest: str, manifest: dict | None = None) -> None:
+        """Write DATA/zones/<zone>_* unless present, stamped with this config's hash and
+        matching the sha256 that ``manifest`` lists for them."""
+        import json
+
+        from planet_nn.fileio import save_image_atomic
+        from planet_nn.world.twin import build_twin_products
+
+        zdir = root / "zones"
+        names = [zdir / f"{zone}_{n}" for n in ZONE_FILES]
+        if all(p.is_file() for p in names):
+            stamp = json.loads((zdir / f"{zone}_orbital.json").read_text()).get("config_hash")
+            intact = not shards.zone_file_problems(root, zone, manifest or shards.new_manifest(digest))
+            if stamp == digest and intact:
+                return
+        geo = self.orbital_geo(zone)
+        orbital = self.render_orbital(geo)
+        products = build_twin_products(
+            self.world,
+            geo,
+            orbital,
+            self.render_orbital,
+            dem_res_m=self.cfg.twin_dem_res_m,
+            supersample=self.cfg.twin_supersample,
+            far_margin_m=self.cfg.twin_far_margin_m,
+            far_res_m=self.cfg.twin_far_res_m,
+            shade_raster=self.shade_raster,
+        )
+        sun = self.world_cfg.sun
+        extra = {
+            "config_hash": digest,
+            "zone": zone,
+            "sun": {"elevation_deg": sun.elevation_deg, "azimuth_deg": sun.azimuth_deg},
+        }
+        save_image_atomic(zdir / f"{zone}_twin_far.png", products.far_texture)
+        products.far_geo.save(zdir / f"{zone}_twin_far.json", extra)
+        save_npy_atomic(zdir / f"{zone}_twin_dem.npy", products.dem_m)
+        products.dem_geo.save(zdir / f"{zone}_twin_dem.json", {**extra, "unit": "m"})
+        save_image_atomic(zdir / f"{zone}_orbital.png", orbital)
+        geo.save(zdir / f"{zone}_orbital.json", extra)  # last: it stamps the zone complete
+
+    def rover_terrain(self, zone: str, sun: Any, xy: tuple[float, float] | None = None):
+        """The rover terrain with normals and cast shadows for ``sun`` that renders ``xy``.
+
+        Whole zone (``rover_blocks`` unset): one fine layer over the whole zone (plus the
+        near-field reach) and one far layer, evaluated once per zone: shading a few-Mpx layer
+        per location cost ~1 s, more than the render itself. It is shaded once per sun (a sun
+        group's shards come one after another); only the last zone and sun are kept.
+        Block-wise: the prepared block holding ``xy`` (see :meth:`rover_block`).
+        """
+        if self.cfg.rover_blocks is not None:
+            if xy is None:
+                raise InputError("rover_blocks is set: rover_terrain needs the location (x, y)")
+            from planet_nn.data.blocks import block_of
+
+            side = self.cfg.rover_blocks.side_m
+            return self.rover_block(zone, sun, block_of(self.location_area(zone), side, *xy))
+        key = (zone, sun.elevation_deg, sun.azimuth_deg)
+        if key not in self._rover_shaded:
+            from planet_nn.render.surface import prepare_terrain
+
+            t0 = time.perf_counter()
+            self._rover_shaded.clear()  # free the last sun's fields before computing the next
+            self._rover_shaded[key] = prepare_terrain(
+                self._rover_layers(zone), sun, self.render_api.rover_cfg
+            )
+            self.terrain_seconds += time.perf_counter() - t0
+        return self._rover_shaded[key]
+
+    def _rover_layers(self, zone: str):
+        """The zone's rover RasterStack (near + far layer), evaluated once per zone."""
+        if zone not in self._rover_stack:
+            from planet_nn.base.raster import RasterStack
+
+            self._rover_stack.clear()
+            rc, bounds = self.world_cfg.rover, self.zone_bounds(zone)
+            near = self._layer(bounds, rc.near_half_m, rc.near_res_m, progress=self.progress)
+            far = self._layer(bounds, rc.far_half_m, rc.far_res_m)
+            self._rover_stack[zone] = RasterStack([near, far])
+        return self._rover_stack[zone]
+
+    def _layer(self, bounds: tuple, margin_m: float, res_m: float, progress: bool = False):
+        """World raster of ``bounds`` grown by ``margin_m`` (clipped to the world) at ``res_m``."""
+        from planet_nn.data.blocks import clipped, grown
+        from planet_nn.world.twin import snapped_geo
+
+        geo = snapped_geo(clipped(grown(bounds, margin_m), self.world.bounds), res_m)
+        return self.world.raster(geo, progress=progress)
+
+    def rover_block(self, zone: str, sun: Any, block: tuple[int, int]):
+        """Block ``block`` (column, row) of ``zone`` as a ShadedTerrain for ``sun`` (LRU-cached).
+
+        Near layer: the block plus ``rover_blocks.overlap_m`` (default ``rover.near_half_m``)
+        on every side, within the whole-zone layer (the zone plus ``rover.near_half_m``), so
+        every point within the near-field reach of a location in the block is in it; its cast shadows
+        computed on a window grown towards the sun by the shadow reach (the world's relief
+        over tan(elevation), at most ``rover_blocks.shadow_cap_m``) and cropped back. Far
+        layer: the block plus ``rover.far_half_m``, as the whole-zone far layer is for the zone.
+        """
+        key = (zone, sun.elevation_deg, sun.azimuth_deg, block)
+        if key in self._rover_shaded:
+            self._rover_shaded[key] = self._rover_shaded.pop(key)  # most recently used last
+            return self._rover_shaded[key]
+        from planet_nn.base.raster import Raster, RasterStack
+        from planet_nn.data import blocks
+        from planet_nn.render.surface import ShadedTerrain, prepare_terrain
+        from planet_nn.world.twin import snapped_geo
+
+        while len(self._rover_shaded) >= self.cfg.rover_blocks.cache:  # free before computing
+            self._rover_shaded.pop(next(iter(self._rover_shaded)))
+        t0 = time.perf_counter()
+        rc, opts = self.world_cfg.rover, self.cfg.rover_blocks
+        cell = blocks.block_bounds(self.location_area(zone), opts.side_m, block)
+        reach = blocks.shadow_reach_m(self.world.max_relief_m(), sun.elevation_deg, opts.shadow_cap_m)
+        overlap = rc.near_half_m if opts.overlap_m is None else max(opts.overlap_m, rc.near_half_m)
+        zone_layer = blocks.clipped(blocks.grown(self.zone_bounds(zone), rc.near_half_m), self.world.bounds)
+        view = blocks.clipped(blocks.grown(cell, overlap), zone_layer)
+        shade_geo = snapped_geo(
+            blocks.clipped(blocks.towards_sun(view, reach, sun.azimuth_deg), self.world.bounds), rc.near_res_m
+        )
+        near_geo = snapped_geo(view, rc.near_res_m)
+        far = self._layer(cell, rc.far_half_m, rc.far_res_m)
+        stack = RasterStack([self.world.raster(shade_geo), far])
+        shaded = prepare_terrain(stack, sun, self.render_api.rover_cfg)
+        del stack
+        # crop the shading window to the near layer: the same lattice, so an index window
+        i0 = round((shade_geo.y_max_m - near_geo.y_max_m) / rc.near_res_m)
+        j0 = round((near_geo.x_min_m - shade_geo.x_min_m) / rc.near_res_m)
+        rows = slice(i0, i0 + near_geo.height_px)
+        cols = slice(j0, j0 + near_geo.width_px)
+        wide = shaded.layers[0]
+        near = Raster(wide.height_m[rows, cols].clone(), wide.albedo[rows, cols].clone(), near_geo)
+        fields = [shaded.fields[0][:, rows, cols].clone(), shaded.fields[1]]
+        layers = [near, shaded.layers[1]]
+        self._rover_shaded[key] = ShadedTerrain(layers=layers, fields=fields, shading_baked=False)
+        self.blocks_prepared += 1
+        self.terrain_seconds += time.perf_counter() - t0
+        return self._rover_shaded[key]
+
+    def location_pose(self, zone: str, loc_id: int) -> tuple[float, float, float, int]:
+        """(x, y, yaw_rad, artefact seed) of a location: uniform in the zone less the margin,
+        or with ``rover_blocks`` uniform in its block of the stratified placement (see
+        :mod:`planet_nn.data.blocks`). A pure function of (config, zone, id) either way."""
+        if self.cfg.rover_blocks is None:
+            return location_pose(self.cfg, self.zone_bounds(zone), zone, loc_id)
+        from planet_nn.data.blocks import placement_cell
+        from planet_nn.data.plan import zone_bases
+
+        k = loc_id - zone_bases(self.cfg)[zone]
+        area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
+        return location_pose(self.cfg, placement_cell(area, side, k, self.cfg.zones[zone]), zone, loc_id, 0.0)
+
+    def location_area(self, zone: str) -> tuple[float, float, float, float]:
+        """Where the zone's locations lie: the zone less ``location_margin_m`` (the block grid's area)."""
+        x0, y0, x1, y1 = self.zone_bounds(zone)
+        m = self.cfg.location_margin_m
+        return (x0 + m, y0 + m, x1 - m, y1 - m)
+
+    def _visit_order(self, zone: str, poses: list) -> list[int]:
+        """Indices of ``poses`` in the order they render: block by block when blocks are on."""
+        if self.cfg.rover_blocks is None:
+            return list(range(len(poses)))
+        from planet_nn.data.blocks import block_of, visit_order
+
+        side, area = self.cfg.rover_blocks.side_m, self.location_area(zone)
+        return visit_order([block_of(area, side, p[0], p[1]) for p in poses])
+
+    def zone_products(self, root: Path, zone: str):
+        """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
+        if zone not in self._zone_cache:
+            from planet_nn.world.twin import twin_raster
+
+            products = load_twin_products(root, zone)
+            self._zone_cache[zone] = (
+                products.near_texture,
+                products.near_geo,
+                twin_raster(products, self.device),
+            )
+        return self._zone_cache[zone]
+
+    # --------------------------------------------------------------- locations
+
+    def render_shard(self, root: Path, job: ShardJob) -> dict[str, np.ndarray]:
+        """Every array of one shard (see ZoneArrays), rendered location by location."""
+        import cv2
+
+        orbital_map, geo, twin = self.zone_products(root, job.zone)
+        zone = self.world.zones[job.zone]
+        ids = np.arange(job.first_id, job.first_id + job.count, dtype=np.int64)
+        poses = [self.location_pose(job.zone, int(i)) for i in ids]
+        out: dict[str, list] = {k: [] for k in ("views", "topdown", "orbital", "z_m")}
+        S = self.cfg.image_px
+        sun = rover_sun(self.cfg, self.world_cfg.sun, job.zone, job.shard)  # the shard's sun group
+        for x, y, _, _ in poses:
+            # zones never leak: a location (and its whole square) lies inside its zone
+            if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
+                raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
+        rover = [None] * len(poses)
+        for k in self._visit_order(job.zone, poses):  # block by block: each block prepared once
+            x, y, yaw, art_seed = poses[k]
+            terrain = self.rover_terrain(job.zone, sun, (x, y))
+            rover[k] = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
+        for (x, y, _, _), (views, topdown, z) in zip(poses, rover, strict=True):
+            out["views"].append(views)
+            out["topdown"].append(topdown)
+            out["z_m"].append(z)
+            i, j = geo.xy_to_ij(x, y)
+            out["orbital"].append(cv2.getRectSubPix(orbital_map, (S, S), (float(j), float(i))))
+        xy = np.array([(p[0], p[1]) for p in poses], dtype=np.float64)
+        yaw = np.array([p[2] for p in poses], dtype=np.float64)
+        twin_views = []
+        for s in range(0, len(ids), self.cfg.twin_batch):
+            sl = slice(s, s + self.cfg.twin_batch)
+            # the twin's texture is the orbital map: it is lit (baked) by the orbital sun
+            twin_views.append(self.render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
+        return {
+            "index": ids,
+            "xy_m": xy,
+            "z_m": np.array(out["z_m"], dtype=np.float64),
+            "yaw_rad": yaw,
+            "views": np.stack(out["views"]),
+            "topdown": np.stack(out["topdown"]),
+            "orbital": np.stack(out["orbital"]),
+            "twin_views": np.concatenate(twin_views),
+            "sun_rad": np.tile(
+                [math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)], (len(ids), 1)
+            ),
+        }
+
+
+def _sensor_geo(geo: Any, scale: float):
+    """The grid of a sensor with pixels ``scale`` x those of ``geo``, covering ``geo``."""
+    from planet_nn.base.mapgeo import MapGeo
+
+    res = geo.res_m * scale
+    return MapGeo(
+        x_min_m=geo.x_min_m,
+        y_max_m=geo.y_max_m,
+        res_m=res,
+        width_px=math.ceil(geo.width_px / scale),
+        height_px=math.ceil(geo.height_px / scale),
+    )
+
+
+def _resample_onto(image: np.ndarray, src: Any, dst: Any) -> np.ndarray:
+    """``image`` on grid ``src`` resampled bilinearly onto grid ``dst`` (same dtype)."""
+    import cv2
+
+    i, j = np.meshgrid(np.arange(dst.height_px), np.arange(dst.width_px), indexing="ij")
+    x, y = dst.ij_to_xy(i.astype(np.float64), j.astype(np.float64))
+    si, sj = src.xy_to_ij(x, y)
+    out = cv2.remap(
+        image.astype(np.float32),
+        sj.astype(np.float32),
+        si.astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    return np.round(out).clip(0, np.iinfo(image.dtype).max).astype(image.dtype)

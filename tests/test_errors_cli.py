@@ -1,0 +1,559 @@
+"""Every user mistake of issue 14 as one row: a real ``python -m planet_nn.cli`` subprocess on
+real files, and what it must print (one ``error:`` line, exit 2) or leave behind.
+
+To add a case, add a :class:`Case` to ``CASES``: ``argv`` is formatted with ``{tmp}`` (a fresh
+folder per case), ``{file}`` (an existing plain file) and ``{ro}`` (a folder on a read-only
+file system: the case then runs inside ``unshare -m``). ``error`` lists words the one line
+must hold; ``check(tmp, proc)`` asserts what the case must (not) leave on disk.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import functools
+import os
+import re
+import shutil
+import subprocess
+import sys
+import typing
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from conftest import check_one_line_error
+
+import planet_nn
+
+# the tree whose planet_nn is imported (PYTHONPATH): subprocesses run there, so the same file
+# can be pointed at another checkout to see which cases it fails
+REPO = Path(planet_nn.__file__).resolve().parents[1]
+WORLD = "configs/world/tiny.yaml"
+DATA = "configs/data/luna_tiny.yaml"
+RUN = "configs/model/v0_tiny.yaml"
+EVAL = "configs/search/eval_tiny.yaml"
+# training on synthetic zones: no dataset needed, a few seconds
+SYNTH = [
+    "data.synthetic=true",
+    "data.synthetic_locations=16",
+    "train.batch_size=8",
+    "data.max_val_pairs=16",
+    "train.threads=1",
+    "train.progress=false",
+    "train.warmup_steps=0",
+]
+
+
+@dataclasses.dataclass
+class Case:
+    id: str
+    argv: list[str]
+    error: list[str] = dataclasses.field(default_factory=list)  # words of the one error line
+    absent: list[str] = dataclasses.field(default_factory=list)  # words it must not print
+    check: Callable[[Path, subprocess.CompletedProcess], None] | None = None
+    setup: Callable[[Path, Path], None] | None = None  # setup(tmp, assets) prepares files first
+    rc: int = 2  # 2: the one-line error; another code: ``error`` words are looked for in stderr
+
+
+def _nothing_written(tmp: Path, proc) -> None:
+    assert not (tmp / "w").exists(), "refused before any work, so no partial output"
+
+
+def _demo_did_no_work(tmp: Path, proc) -> None:
+    assert not proc.stdout.strip(), f"refused before building the world, but it printed {proc.stdout!r}"
+    assert not (tmp / "d").exists() or not any((tmp / "d").iterdir())
+
+
+def _no_model_written(tmp: Path, proc) -> None:
+    assert not (tmp / "m").exists() or not any((tmp / "m").iterdir()), "a refused export writes nothing"
+
+
+def _held_model(tmp: Path, assets: Path) -> None:
+    (tmp / "m").mkdir()
+    (tmp / "m" / "model_card.json").write_text("{}\n")
+
+
+def _corrupt_model(tmp: Path, assets: Path) -> None:
+    shutil.copytree(REPO / "models" / "v0_tiny", tmp / "cm")
+    graph = tmp / "cm" / "query_tower.onnx"
+    graph.write_bytes(graph.read_bytes()[:1000])
+
+
+def _no_result(tmp: Path, proc) -> None:
+    assert not (tmp / "o" / "localise.json").exists(), "no ranking with NaN scores is written"
+
+
+def _no_best(tmp: Path, proc) -> None:
+    assert not (tmp / "r" / "best.pt").exists(), "a non-finite model must never become best.pt"
+
+
+# One minimal valid command line per command, with its --out replaced by OUT.
+COMMANDS = {
+    "world": ["world", "--config", WORLD, "--out", "OUT"],
+    "generate": ["generate", "--config", DATA, "--out", "OUT"],
+    "train": ["train", "--config", RUN, "--out", "OUT"],
+    "evaluate": ["evaluate", "--config", EVAL, "--out", "OUT", "methods=[sad]"],
+    "export": ["export", "--checkpoint", "{file}", "--out", "OUT"],
+    "localise": [
+        "localise",
+        "--model",
+        "models/v0_tiny",
+        "--map",
+        "{file}",
+        "--query",
+        "{file}",
+        "--out",
+        "OUT",
+    ],
+    "demo": ["demo", "--out", "OUT"],
+}
+
+
+def _with_out(name: str, out: str) -> list[str]:
+    return [out if a == "OUT" else a for a in COMMANDS[name]]
+
+
+LOCALISE = ["localise", "--model", "models/v0_tiny", "--map", "{assets}/map.png", "--out", "{tmp}/o"]
+CASES = [
+    # --- config values: numbers as a user writes them, NaN / inf named, list items
+    Case(
+        "sci_notation_train_lr",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=1e-3", "train.min_lr=2e-3"],
+        error=["min_lr must be in [0, train.lr]"],  # 1e-3 and 2e-3 were read and compared as numbers
+        absent=["must be a number"],
+    ),
+    Case(
+        "sci_notation_res_m",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "orbital.res_m=2e-1", "size_m=100"],
+        error=["zones need a world"],  # the config was read up to its last check
+        absent=["must be a number"],
+    ),
+    Case(
+        "nan_sun_azimuth_up_front",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "sun.azimuth_deg=.nan"],
+        error=["sun.azimuth_deg", "finite"],
+        check=_nothing_written,
+    ),
+    Case(
+        "inf_res_m_names_key",
+        ["world", "--config", WORLD, "--out", "{tmp}/w", "orbital.res_m=.inf"],
+        error=["orbital.res_m", "finite"],
+        check=_nothing_written,
+    ),
+    Case(
+        "inf_lr",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "train.lr=.inf"],
+        error=["train.lr", "finite"],
+    ),
+    Case(
+        "list_item_override",
+        [
+            "evaluate",
+            "--config",
+            EVAL,
+            "--out",
+            "{tmp}/e",
+            "regions[0].num_queries=5",
+            "methods=[sad]",
+            "dataset={tmp}/nodata",
+        ],
+        error=["nodata"],  # the override was accepted; the missing dataset is what stops it
+        absent=["unknown key"],
+    ),
+    Case(
+        "list_item_out_of_range",
+        ["evaluate", "--config", EVAL, "--out", "{tmp}/e", "regions[7].num_queries=5"],
+        error=["regions has 2 items"],
+    ),
+    # --- training: non-finite loss, --stop-at-step
+    Case(
+        "nonfinite_loss_stops_training",
+        [
+            "train",
+            "--config",
+            RUN,
+            "--out",
+            "{tmp}/r",
+            *SYNTH,
+            "train.lr=1e30",
+            "train.steps=10",
+            "train.val_every=1",
+            "train.max_skipped_steps=1",
+        ],
+        error=["not finite", "2 steps in a row", "train.lr"],
+        check=_no_best,
+    ),
+    Case(
+        "stop_at_step_negative",
+        ["train", "--config", RUN, "--out", "{tmp}/r", "--stop-at-step", "-1", *SYNTH],
+        error=["--stop-at-step", "at least 1"],
+    ),
+]
+CASES += [
+    # --- export
+    Case(
+        "export_opset_3",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m", "--opset", "3"],
+        error=["--opset"],
+    ),
+    Case(
+        "export_refuses_to_overwrite",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m"],
+        error=["already holds an exported model", "--force"],
+        setup=_held_model,
+    ),
+    Case(
+        "random_file_as_checkpoint",
+        ["export", "--checkpoint", "{file}", "--out", "{tmp}/m"],
+        error=["cannot be read", "not a planet_nn checkpoint"],
+        absent=["weights_only"],
+    ),
+    Case(
+        "export_refuses_nonfinite_model",
+        ["export", "--checkpoint", "{assets}/nan.pt", "--out", "{tmp}/m"],
+        error=["non-finite"],
+        check=_no_model_written,
+    ),
+    # --- localise
+    Case(
+        "localise_threads_negative",
+        [*LOCALISE, "--query", "{assets}/query.png", "--threads", "-2"],
+        error=["--threads"],
+    ),
+    Case(
+        "localise_geo_missing_names_it",
+        [*LOCALISE, "--query", "{assets}/query.png", "--geo", "{tmp}/nothere.json"],
+        error=["--geo", "nothere.json", "does not exist"],
+        absent=["pass --geo"],
+    ),
+    Case(
+        "localise_float_query_0_255",
+        [*LOCALISE, "--query", "{assets}/q_float_0_255.tiff"],
+        error=["float image", "[0, 1]", "255"],
+    ),
+    Case(
+        "localise_never_prints_nan",
+        [*LOCALISE[:2], "{assets}/nan_model", *LOCALISE[3:], "--query", "{assets}/query.png"],
+        error=["non-finite"],
+        check=_no_result,
+    ),
+    # --- demo: every flag and the model checked before the world is built
+    *[
+        Case(f"demo_{name}", ["demo", "--out", "{tmp}/d", *flags], error=words, check=_demo_did_no_work)
+        for name, flags, words in [
+            ("top_0", ["--top", "0"], ["--top"]),
+            ("step_m_0", ["--step-m", "0"], ["--step-m"]),
+            ("nms_m_negative", ["--nms-m", "-1"], ["--nms-m"]),
+            ("seed_negative", ["--seed", "-1"], ["--seed"]),
+        ]
+    ],
+    Case(
+        "demo_corrupt_model",
+        ["demo", "--out", "{tmp}/d", "--model", "{tmp}/cm"],
+        error=["query_tower.onnx"],
+        check=_demo_did_no_work,
+        setup=_corrupt_model,
+    ),
+]
+EVAL_FAKE = [
+    "evaluate",
+    "--config",
+    EVAL,
+    "--out",
+    "{tmp}/e",
+    "methods=[sad]",
+    "grid.step_m=10.0",
+    "overlay_queries=0",
+    "dataset={tmp}/data",
+]
+
+
+def _changed_zone_file(tmp: Path, assets: Path) -> None:
+    """The dataset with its orbital map replaced by another valid PNG of the same size."""
+    import cv2
+    import numpy as np
+
+    shutil.copytree(assets / "data", tmp / "data")
+    png = tmp / "data" / "zones" / "test_orbital.png"
+    cv2.imwrite(str(png), 255 - cv2.imread(str(png), cv2.IMREAD_UNCHANGED).astype(np.uint8))
+
+
+CASES += [
+    Case(
+        "zone_file_changed_is_refused",
+        [*EVAL_FAKE, "regions=[{name: zone, size_m: null, num_queries: 4}]"],
+        error=["zones/test_orbital.png", "sha256"],
+        setup=_changed_zone_file,
+    ),
+    Case(
+        "num_queries_larger_than_zone_says_so",
+        [*EVAL_FAKE[:-1], "dataset={assets}/data", "regions=[{name: zone, size_m: null, num_queries: 500}]"],
+        error=["num_queries=500 but only 8"],
+        rc=0,
+    ),
+]
+# --out that is an existing file, and --out on a read-only file system, for every command
+CASES += [Case(f"out_is_a_file_{n}", _with_out(n, "{file}"), error=["is an existing file"]) for n in COMMANDS]
+CASES += [
+    Case(f"out_read_only_{n}", _with_out(n, "{ro}/out"), error=["read-only file system"]) for n in COMMANDS
+]
+# `index build --out` names a file: a folder there is refused, a read-only folder too
+INDEX = ["index", "build", "--map", "{assets}/map.png", "--scorer", "sad", "--out"]
+CASES += [
+    Case("index_out_is_a_folder", [*INDEX, "{tmp}"], error=["is a folder"]),
+    Case("index_out_read_only", [*INDEX, "{ro}/i.npz"], error=["read-only file system"]),
+    Case(
+        "index_map_float_0_255",
+        ["index", "build", "--map", "{assets}/q_float_0_255.tiff", "--scorer", "sad", "--out", "{tmp}/i.npz"],
+        error=["float image", "[0, 1]"],
+    ),
+]
+
+
+def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:
+    """Run the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    file = tmp / "existing.txt"
+    file.write_text("not a folder\n")
+    ro = tmp / "ro"
+    ro.mkdir(exist_ok=True)
+    if case.setup is not None:
+        case.setup(tmp, assets)
+    places = {"{tmp}": tmp, "{file}": file, "{ro}": ro, "{assets}": assets}
+    argv = [
+        functools.reduce(lambda a, kv: a.replace(kv[0], str(kv[1])), places.items(), a) for a in case.argv
+    ]
+    cmd = [sys.executable, "-m", "planet_nn.cli", *argv]
+    if any("{ro}" in a for a in case.argv):
+        if not _can_unshare():
+            return None
+        mount = f'mount -t tmpfs -o ro tmpfs {ro} && exec "$@"'
+        cmd = ["unshare", "-m", "sh", "-c", mount, "sh", *cmd]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONDONTWRITEBYTECODE": "1"}
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, env=env, timeout=300)
+
+
+@functools.cache
+def _can_unshare() -> bool:
+    return shutil.which("unshare") is not None and subprocess.run(["unshare", "-m", "true"]).returncode == 0
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory) -> Path:
+    """Shared inputs: a small map with its sidecar, queries, a NaN checkpoint and ONNX model."""
+    import cv2
+    import numpy as np
+
+    a = tmp_path_factory.mktemp("assets")
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(a / "map.png"), rng.integers(0, 256, (256, 256), dtype=np.uint8))
+    _write_geo(a / "map.json", x_min_m=0.0, y_max_m=64.0, res_m=0.25, width_px=256, height_px=256)
+    query = rng.integers(0, 256, (224, 224), dtype=np.uint8)
+    cv2.imwrite(str(a / "query.png"), query)
+    cv2.imwrite(str(a / "q_float_0_255.tiff"), query.astype(np.float32))  # 0..255 in a float file
+    _fake_dataset(a / "data", rng)
+    _nan_checkpoint(a / "nan.pt")
+    _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")
+    return a
+
+
+def _write_geo(path: Path, **fields) -> None:
+    """A MapGeo JSON sidecar (x_min_m, y_max_m, res_m, width_px, height_px)."""
+    import json
+
+    path.write_text(json.dumps(fields))
+
+
+def _fake_dataset(root: Path, rng) -> None:
+    """A dataset folder as ``generate`` writes it, without rendering: zone "test", 8 locations
+    in one shard on a 200 m map, its zone files listed with sha256 in manifest.json."""
+    import json
+
+    import cv2
+    import numpy as np
+
+    from planet_nn.data import shards
+    from planet_nn.fileio import sha256_file
+
+    (root / "zones").mkdir(parents=True)
+    side, res = 256, 200.0 / 256
+    orbital_map = rng.integers(0, 256, (side, side), dtype=np.uint8)
+    cv2.imwrite(str(root / "zones" / "test_orbital.png"), orbital_map)
+    _write_geo(
+        root / "zones" / "test_orbital.json",
+        x_min_m=0.0,
+        y_max_m=200.0,
+        res_m=res,
+        width_px=side,
+        height_px=side,
+    )
+    n, s = 8, 64
+    arrays = {
+        "index": np.arange(n),
+        "xy_m": rng.uniform(80.0, 120.0, (n, 2)),
+        "z_m": np.zeros(n),
+        "yaw_rad": np.zeros(n),
+        "views": np.zeros((n, 4, 8, 8), np.uint8),
+        "topdown": rng.integers(0, 256, (n, s, s), dtype=np.uint8),
+        "orbital": rng.integers(0, 256, (n, s, s), dtype=np.uint8),
+        "twin_views": np.zeros((n, 4, 8, 8), np.uint8),
+    }
+    sha = shards.write_shard(root / "test" / "shard_00000.npz", arrays)
+    (root / "config.yaml").write_text(
+        "square_m: 50.0\norbital_margin_m: 50.0\nshard_size: 8\nzones: {test: 8}\n"
+    )
+    entry = {
+        "path": "test/shard_00000.npz",
+        "sha256": sha,
+        "locations": n,
+        "zone": "test",
+        "shard": 0,
+        "number": 0,
+        "first_id": 0,
+    }
+    files = {f"zones/{p.name}": sha256_file(p) for p in sorted((root / "zones").iterdir())}
+    manifest = {
+        "version": shards.DATASET_VERSION,
+        "config_hash": "fake",
+        "shards": {"test/0": entry},
+        "files": files,
+    }
+    (root / "manifest.json").write_text(json.dumps(manifest))
+
+
+def _nan_checkpoint(path: Path) -> None:
+    """A v0_tiny checkpoint whose first conv holds NaN (what a diverged run leaves)."""
+    import torch
+
+    from planet_nn.config import load_config, to_dict
+    from planet_nn.models.registry import build_model
+    from planet_nn.train.checkpoint import save_checkpoint
+    from planet_nn.train.config import RunConfig
+
+    cfg = load_config(RunConfig, REPO / RUN)
+    model = build_model(cfg.model)
+    with torch.no_grad():
+        next(model.parameters()).fill_(float("nan"))
+    best = {"metric": "auc", "value": 0.5, "step": 1}
+    save_checkpoint(path, {"config": to_dict(cfg), "model": model.state_dict(), "step": 1, "best": best})
+
+
+def _nan_onnx_model(src: Path, dst: Path) -> None:
+    """The shipped model with NaN in one head weight; its card's sha256 updated to match."""
+    import json
+
+    import numpy as np
+    import onnx
+    from onnx import numpy_helper
+
+    from planet_nn.fileio import sha256_file
+
+    shutil.copytree(src, dst)
+    graph = onnx.load(str(dst / "head.onnx"))
+    init = next(t for t in graph.graph.initializer if t.data_type == onnx.TensorProto.FLOAT)
+    init.CopyFrom(numpy_helper.from_array(np.full_like(numpy_helper.to_array(init), np.nan), init.name))
+    onnx.save(graph, str(dst / "head.onnx"))
+    card = json.loads((dst / "model_card.json").read_text())
+    card["files"]["head.onnx"]["sha256"] = sha256_file(dst / "head.onnx")
+    (dst / "model_card.json").write_text(json.dumps(card))
+
+
+@pytest.fixture(scope="module")
+def started(request, tmp_path_factory, assets):
+    """The selected cases run a few at a time in the background: they mostly wait on imports,
+    so they overlap; a few, not all, to bound memory (each imports torch or onnxruntime)."""
+    params = [getattr(getattr(item, "callspec", None), "params", {}) for item in request.session.items]
+    selected = {p["case"].id for p in params if "case" in p}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
+        futures = {}
+        for case in CASES:
+            if case.id in selected:
+                tmp = tmp_path_factory.mktemp(case.id)
+                futures[case.id] = (tmp, pool.submit(run_case, case, tmp, assets))
+        yield futures
+        pool.shutdown(cancel_futures=True)  # -x or a failure: do not run the rest
+
+
+PROGRESS = re.compile(r"\d+%\|")  # a tqdm bar line ("map index:  40%|####  | 2/5")
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, words: list[str]) -> str:
+    """The CLI's promise (conftest's check), progress bars printed before the error aside."""
+    lines = [x for x in proc.stderr.splitlines() if x.strip() and not PROGRESS.search(x)]
+    kept = subprocess.CompletedProcess(proc.args, proc.returncode, proc.stdout, "\n".join(lines))
+    return check_one_line_error(kept, *words)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_case(case: Case, started) -> None:
+    tmp, future = started[case.id]
+    proc = future.result()
+    if proc is None:
+        pytest.skip("needs unshare -m to mount a read-only file system")
+    if case.rc == 2:
+        said = assert_one_line_error(proc, case.error)
+    else:
+        assert proc.returncode == case.rc, proc.stderr[-3000:]
+        said = proc.stderr
+        for w in case.error:
+            assert w in said, said[-3000:]
+    for w in case.absent:
+        assert w not in said, said
+    if case.check is not None:
+        case.check(tmp, proc)
+
+
+def _float_keys(cls: type, prefix: str = "") -> list[str]:
+    """Dotted keys of every float field of a config dataclass, nested sections included."""
+    keys = []
+    for f in dataclasses.fields(cls):
+        hint = typing.get_type_hints(cls)[f.name]
+        args = [a for a in typing.get_args(hint) if a is not type(None)] or [hint]
+        if float in args:
+            keys.append(f"{prefix}{f.name}")
+        elif dataclasses.is_dataclass(hint):
+            keys += _float_keys(hint, f"{prefix}{f.name}.")
+    return keys
+
+
+def _config_classes():
+    from planet_nn.base.rig_config import RigConfig
+    from planet_nn.data.config import DataConfig
+    from planet_nn.search.config import EvalConfig
+    from planet_nn.train.config import RunConfig
+    from planet_nn.world.config import WorldConfig
+
+    return [WorldConfig, DataConfig, RunConfig, EvalConfig, RigConfig]
+
+
+@pytest.mark.parametrize("value", [".nan", ".inf", "-.inf"])
+def test_every_float_field_refuses_non_finite(value: str) -> None:
+    """In-process companion of the CLI cases: NaN and inf refused in each float field, key named."""
+    from planet_nn.config import load_config
+    from planet_nn.errors import ConfigError
+
+    checked = 0
+    for cls in _config_classes():
+        for key in _float_keys(cls):
+            with pytest.raises(ConfigError, match=re.escape(key)):
+                load_config(cls, None, [f"{key}={value}"])
+            checked += 1
+    assert checked > 50
+
+
+def test_readme_says_which_commands_take_overrides() -> None:
+    """The README's list of commands with key=value overrides is what their --help shows."""
+    from planet_nn.cli import COMMANDS, build_parser
+
+    text = (REPO / "README.md").read_text()
+    assert "Every command takes `key=value`" not in text
+    sentence = re.search(r"((?:`\w+`,? (?:and )?)+)take `key=value` overrides", text)
+    assert sentence, "README must say which commands take key=value overrides"
+    claimed = set(re.findall(r"`(\w+)`", sentence.group(1)))
+    takes = set()
+    for name in COMMANDS:
+        sub = build_parser(name)._subparsers._group_actions[0].choices[name]
+        if any(a.dest == "overrides" for a in sub._actions):
+            takes.add(name)
+    assert claimed == takes
