@@ -15,7 +15,6 @@ false). Evaluation-only data (the held-out worlds and suns) must never reach tra
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -39,18 +38,15 @@ def read_suite(root: str | Path) -> dict[str, Any] | None:
 
 
 def is_eval_only(root: str | Path) -> bool:
-    """True when ``root`` (a suite or a dataset folder) is marked evaluation-only."""
+    """True when ``root`` (a suite or a dataset folder) is marked evaluation-only.
+
+    A suite is evaluation-only when its ``suite.json`` or any member's manifest says so.
+    """
     root = Path(root)
     suite = read_suite(root)
     if suite is not None:
         return bool(suite.get("eval_only", False)) or any(is_eval_only(p) for p in expand_root(root))
-    manifest = root / "manifest.json"
-    if not manifest.is_file():
-        return False
-    try:
-        return bool(json.loads(manifest.read_text()).get("eval_only", False))
-    except (OSError, json.JSONDecodeError, AttributeError):
-        return False  # an unreadable manifest is reported by the loader, with its own message
+    return suite_files.is_eval_only(root)  # any of its manifests (parts of --shard K/N too)
 
 
 def expand_root(root: str | Path) -> list[Path]:
