@@ -48,10 +48,17 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(f"out={args.out}")
     cfg = load_config(EvalConfig, args.config, overrides)
     check_out_dir(cfg.out, "out")  # the config's out when --out is not given
+    scorer = load_scorer(args, cfg.methods)
+    evaluate(cfg, scorer=scorer, progress=not args.quiet)
+    return 0
+
+
+def load_scorer(args: argparse.Namespace, methods: list[str]) -> SiameseScorer | None:
+    """The model named by --checkpoint / --onnx (None when ``methods`` leave the model out)."""
     if args.checkpoint and args.onnx:
         raise InputError("give either --checkpoint or --onnx, not both")
     scorer = None
-    if "model" in cfg.methods:
+    if "model" in methods:
         from planet_nn.search.adapters import load_model, torch_api
 
         if args.checkpoint:
@@ -69,8 +76,7 @@ def run(args: argparse.Namespace) -> int:
                 "methods include 'model': pass --checkpoint CKPT or --onnx DIR, "
                 "or evaluate the baselines only with methods=[sad,ssd,ncc,random]"
             )
-    evaluate(cfg, scorer=scorer, progress=not args.quiet)
-    return 0
+    return scorer
 
 
 # ----------------------------------------------------------------------------- model input
@@ -208,13 +214,17 @@ def _evaluate_region(
             rows.append(opencv_scores(method, zone.topdown[q], zone.orbital_map, grid, seed=cfg.seed + k))
             times.append(time.perf_counter() - t0)
         scores[method], seconds[method] = np.stack(rows), times
-    summary, curves = {}, {}
+    summary, curves, per_query = {}, {}, {}
     for method, s in scores.items():
         best = best_n_batch(s, cand_xy, truth, cfg.distances_m)
-        summary[method] = summarise(
-            best, cfg.distances_m, len(grid), top1_error(s, cand_xy, truth), seconds[method]
-        )
+        err = top1_error(s, cand_xy, truth)
+        summary[method] = summarise(best, cfg.distances_m, len(grid), err, seconds[method])
         curves[method] = summary[method]
+        # per query, in query_ids order, so results can be pooled over datasets or sliced
+        per_query[method] = {
+            "best_n": [[None if np.isnan(v) else float(v) for v in row] for row in best],
+            "top1_error_m": [float(v) for v in err],
+        }
     x0, y0, x1, y1 = grid.region
     res = {
         "bounds_m": [float(v) for v in bounds],
@@ -222,6 +232,7 @@ def _evaluate_region(
         "n_candidates": len(grid),
         "query_ids": [int(zone.index[q]) for q in queries],
         "methods": summary,
+        "per_query": per_query,
     }
     panel = {
         "title": f"region {region.name}",

@@ -36,6 +36,7 @@ RANKS: dict[str, int] = {
     "train": 6,  # training loop, checkpoints
     "search": 7,  # numpy core (grid, ranking, index file) + torch searches and scorers
     "evaluation": 8,  # Best N evaluation of models and baselines
+    "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
     "export": 8,  # ONNX export
     "runtime": 9,  # the rover's onnxruntime localiser
     "demo": 10,  # from nothing to a localised rover

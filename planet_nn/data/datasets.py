@@ -26,7 +26,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from planet_nn.base.mapgeo import MapGeo
-from planet_nn.data.augment import AugmentConfig, photometric
+from planet_nn.data.augment import AugmentConfig, dihedral, draw_dihedral, photometric
 from planet_nn.data.pairs import PairConfig, PairTable, orbital_square, sample_pairs
 from planet_nn.data.zone_arrays import ZoneArrays
 
@@ -45,6 +45,14 @@ def resize_stack(images: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
 
 def _to_float(images: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(images)).float().div_(255.0)
+
+
+def crop_box(side_px: int, min_fraction: float, g: torch.Generator) -> tuple[int, int, int, int]:
+    """(i0, i1, j0, j1) of a random square inside a ``side_px`` square, side >= min_fraction of it."""
+    frac = min_fraction + (1.0 - min_fraction) * float(torch.rand((), generator=g))
+    n = max(1, int(round(side_px * frac)))
+    i0, j0 = (int(torch.randint(0, side_px - n + 1, (), generator=g)) for _ in range(2))
+    return i0, i0 + n, j0, j0 + n
 
 
 def sample_generator(seed: int, epoch: int, index: int, side: int) -> torch.Generator:
@@ -104,6 +112,14 @@ class PairDataset(Dataset):
                 cand = orbital_square(z, float(x), float(y), z.topdown.shape[-1])
         else:
             query, cand = z.views[q], z.twin_views[int(t.cand_row[k])]
+        if self.augment is not None and self.augment.paired_crop < 1.0 and self.mode == "v0":
+            box = crop_box(
+                query.shape[-1], self.augment.paired_crop, sample_generator(self.seed, self.epoch, k, 3)
+            )
+            query, cand = (
+                query[..., box[0] : box[1], box[2] : box[3]],
+                cand[..., box[0] : box[1], box[2] : box[3]],
+            )
         return resize_stack(query, self.image_hw), resize_stack(cand, self.image_hw)
 
     def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
@@ -112,6 +128,9 @@ class PairDataset(Dataset):
             query = photometric(query, self.augment, sample_generator(self.seed, self.epoch, k, 0))
             if self.augment.map_side:
                 cand = photometric(cand, self.augment, sample_generator(self.seed, self.epoch, k, 1))
+            if self.augment.paired_dihedral and self.mode == "v0":
+                turn = draw_dihedral(sample_generator(self.seed, self.epoch, k, 2))
+                query, cand = dihedral(query, turn), dihedral(cand, turn)
         return {
             "query": query,
             "map": cand,
@@ -119,6 +138,71 @@ class PairDataset(Dataset):
             "offset_m": torch.from_numpy(self.table.offset_m[k].copy()),
             "index": torch.tensor(k, dtype=torch.long),
         }
+
+
+def part_seed(seed: int, part: int) -> int:
+    """Seed of the ``part``-th world of a multi-world dataset (part 0 keeps ``seed``)."""
+    return (
+        int(seed)
+        if part == 0
+        else int(np.random.SeedSequence([int(seed), int(part), 31]).generate_state(1)[0])
+    )
+
+
+class ConcatPairDataset(Dataset):
+    """The pairs of several zones (one per world) as one dataset.
+
+    Each part draws its pairs, negatives included, inside its own world, so a negative is
+    never "another world" (too easy); a batch mixes worlds. ``index`` is the global row.
+    """
+
+    def __init__(self, parts: list[PairDataset]) -> None:
+        if not parts:
+            raise ValueError("ConcatPairDataset needs at least one part")
+        self.parts = parts
+        self._offsets = np.zeros(len(parts) + 1, np.int64)
+        self._count()
+
+    def _count(self) -> None:
+        self._offsets[1:] = np.cumsum([len(p) for p in self.parts])
+
+    def set_epoch(self, epoch: int) -> None:
+        for p in self.parts:
+            p.set_epoch(epoch)
+        self._count()
+
+    def __len__(self) -> int:
+        return int(self._offsets[-1])
+
+    def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
+        part = int(np.searchsorted(self._offsets, k, side="right")) - 1
+        item = self.parts[part][k - int(self._offsets[part])]
+        item["index"] = torch.tensor(k, dtype=torch.long)
+        return item
+
+
+def pair_dataset(
+    zones: list[ZoneArrays],
+    mode: str,
+    pairs: PairConfig,
+    image_hw: tuple[int, int],
+    seed: int,
+    augment: AugmentConfig | None = None,
+    max_pairs: int | None = None,
+) -> PairDataset | ConcatPairDataset:
+    """One zone's PairDataset, or a ConcatPairDataset over several (``max_pairs`` split evenly)."""
+    if len(zones) == 1:
+        return PairDataset(zones[0], mode, pairs, image_hw, seed=seed, augment=augment, max_pairs=max_pairs)
+    n = len(zones)
+    shares = (
+        [None] * n if max_pairs is None else [max(1, max_pairs // n + (i < max_pairs % n)) for i in range(n)]
+    )
+    return ConcatPairDataset(
+        [
+            PairDataset(z, mode, pairs, image_hw, seed=part_seed(seed, i), augment=augment, max_pairs=m)
+            for i, (z, m) in enumerate(zip(zones, shares, strict=True))
+        ]
+    )
 
 
 class ShardSampler(Sampler[int]):
@@ -171,7 +255,7 @@ class ShardSampler(Sampler[int]):
 
 
 def make_loader(
-    dataset: PairDataset,
+    dataset: PairDataset | ConcatPairDataset,
     batch_size: int,
     *,
     shuffle: bool,

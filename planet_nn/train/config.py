@@ -71,12 +71,16 @@ class TrainConfig:
 class TrainDataConfig:
     """Where the pairs come from (the ``data:`` section)."""
 
-    root: str = "data/luna_tiny"  # dataset folder written by `planet-nn generate`
+    root: str | list[str] = "data/luna_tiny"  # dataset folder, suite folder (multi-world) or a list of them
     train_zone: str = "train"  # zone whose locations are trained on
     val_zone: str = "val"  # zone whose locations are validated on
     verify: bool = True  # check every shard's sha256 when loading
     max_train_pairs: int | None = None  # use only the first N pairs of each epoch (null = all)
     max_val_pairs: int | None = 1024  # validate on the first N pairs of the fixed val table (null = all)
+    val_pairs_per_location: int | None = None  # pairs per val location (null = pairs.pairs_per_location)
+    val_positive_fraction: float | None = (
+        None  # share of matches among val pairs (null = pairs.positive_fraction)
+    )
     num_workers: int = 0  # DataLoader worker processes per rank
     pairs: PairConfig = dataclasses.field(default_factory=PairConfig)  # pair sampling
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
@@ -84,13 +88,21 @@ class TrainDataConfig:
     synthetic_locations: int = 256  # locations per synthetic zone
 
     def __post_init__(self) -> None:
-        require(bool(self.root), "data.root must name the dataset folder")
+        require(bool(self.root), "data.root must name the dataset folder (or a list of folders)")
         require(self.num_workers >= 0, "data.num_workers must be >= 0")
         require(
             self.max_train_pairs is None or self.max_train_pairs >= 1, "data.max_train_pairs must be >= 1"
         )
         require(self.max_val_pairs is None or self.max_val_pairs >= 1, "data.max_val_pairs must be >= 1")
         require(self.synthetic_locations >= 2, "data.synthetic_locations must be >= 2")
+        require(
+            self.val_positive_fraction is None or 0 < self.val_positive_fraction < 1,
+            "data.val_positive_fraction must be in (0, 1): validation needs matches and non-matches",
+        )
+        require(
+            self.val_pairs_per_location is None or self.val_pairs_per_location >= 1,
+            "data.val_pairs_per_location must be >= 1 (or null)",
+        )
 
 
 @dataclasses.dataclass
@@ -103,6 +115,10 @@ class RunConfig:
     data: TrainDataConfig = dataclasses.field(default_factory=TrainDataConfig)  # the pairs
 
     def __post_init__(self) -> None:
+        require(
+            not (self.data.augment.paired_dihedral and self.mode == "v1"),
+            "data.augment.paired_dihedral turns top-down squares (v0); v1 pairs are perspective views",
+        )
         want = 1 if self.mode == "v0" else 4
         require(
             self.model.in_channels == want,

@@ -1,0 +1,127 @@
+"""Which dataset folders a ``data.root`` names, and which of them training may read.
+
+A *suite* is a folder holding ``suite.json`` and one ordinary dataset folder per member
+(each with its own ``manifest.json``)::
+
+    SUITE/suite.json   {"format": "planet_nn.suite/1", "members": ["w000", ...],
+                        "eval_only": bool, "config_hash": str,
+                        "worlds": [{"name": "w000", ...drawn parameters...}, ...]}
+    SUITE/w000/        a dataset folder as ``planet-nn generate`` writes it
+
+A plain dataset's ``manifest.json`` may carry ``"eval_only": true`` as well (absent means
+false). Evaluation-only data (the held-out worlds and suns) must never reach training:
+:func:`training_roots` refuses it with a :class:`~planet_nn.errors.DataError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from planet_nn.data import suite as suite_files
+from planet_nn.data.suite import SUITE_FILE, SUITE_FORMAT  # noqa: F401  (re-exported for callers)
+from planet_nn.errors import DataError
+
+
+def read_suite(root: str | Path) -> dict[str, Any] | None:
+    """The parsed ``suite.json`` of ``root`` (with at least one member), or None: not a suite."""
+    if not suite_files.is_suite(root):
+        return None
+    data = suite_files.read_suite(root)
+    members = data.get("members")
+    if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
+        raise DataError(
+            f"{Path(root) / SUITE_FILE} lists no members; a suite needs at least one member dataset"
+        )
+    return data
+
+
+def is_eval_only(root: str | Path) -> bool:
+    """True when ``root`` (a suite or a dataset folder) is marked evaluation-only.
+
+    A suite is evaluation-only when its ``suite.json`` or any member's manifest says so.
+    """
+    root = Path(root)
+    suite = read_suite(root)
+    if suite is not None:
+        return bool(suite.get("eval_only", False)) or any(is_eval_only(p) for p in expand_root(root))
+    return suite_files.is_eval_only(root)  # any of its manifests (parts of --shard K/N too)
+
+
+def expand_root(root: str | Path) -> list[Path]:
+    """The dataset folders behind ``root``: a suite's members in order, else ``[root]``."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(
+            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
+            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
+        )
+    suite = read_suite(root)
+    if suite is None:
+        return [root]
+    folders = [root / m for m in suite["members"]]
+    missing = [str(p) for p in folders if not p.is_dir()]
+    if missing:
+        raise DataError(f"suite {root} lists members that are missing: {', '.join(missing)}")
+    return folders
+
+
+def world_params(root: str | Path) -> list[dict[str, Any]]:
+    """One dict of drawn parameters per dataset folder behind ``root`` (``{}`` if unknown)."""
+    root = Path(root)
+    suite = read_suite(root)
+    if suite is None:
+        return [{"name": root.name}]
+    by_name = {w.get("name"): w for w in suite.get("worlds", []) if isinstance(w, dict)}
+    return [by_name.get(m, {"name": m}) for m in suite["members"]]
+
+
+def training_roots(root: str | Sequence[str]) -> list[Path]:
+    """The dataset folders training reads from ``data.root`` (a folder, a suite or a list).
+
+    A DataError when any of them is evaluation-only: held-out worlds stay held out.
+    """
+    roots = [root] if isinstance(root, (str, Path)) else list(root)
+    if not roots:
+        raise DataError("data.root is an empty list; name at least one dataset folder or suite")
+    folders: list[Path] = []
+    for r in roots:
+        members = expand_root(r)
+        if is_eval_only(r):  # a suite is evaluation-only when it or any member says so
+            raise DataError(
+                f"{r} is evaluation-only (eval_only: true) and training must never see it; "
+                "train on a training dataset or suite (e.g. data.root=/work/data/luna_worlds_tiny)"
+            )
+        folders += members
+    return folders
+
+
+def describe_roots(root: str | Sequence[str]) -> list[dict[str, Any]]:
+    """What a ``data.root`` held, for a model card: per root its folder, worlds and ranges.
+
+    For a suite, every numeric parameter its worlds were drawn with becomes ``[min, max]``
+    (nested ones, such as ``orbital_sun.elevation_deg``, by dotted name).
+    """
+    roots = [root] if isinstance(root, (str, Path)) else list(root)
+    out = []
+    for r in roots:
+        entry: dict[str, Any] = {"root": str(r)}
+        suite = read_suite(r) if Path(r).is_dir() else None
+        if suite is not None:
+            entry["worlds"] = len(suite["members"])
+            values: dict[str, list[float]] = {}
+            for world in suite.get("worlds", []):
+                for key, v in _flatten(world):
+                    values.setdefault(key, []).append(v)
+            entry["ranges"] = {k: [min(v), max(v)] for k, v in sorted(values.items())}
+        out.append(entry)
+    return out
+
+
+def _flatten(d: dict[str, Any], prefix: str = ""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flatten(v, f"{prefix}{k}.")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            yield f"{prefix}{k}", float(v)
