@@ -1,5 +1,5 @@
 # The in-distribution test zone and every held-out set in one table (issue 10 section 3).
-# python evaluate.py --config configs/search/eval_heldout_tiny.yaml --onnx models/v0_tiny_worlds
+# python evaluate.py --config configs/search/eval_heldout_tiny.yaml --onnx models/v0_tiny
 # Datasets: planet-nn generate --config configs/data/<name>.yaml --out data/<name> (README).
 base: configs/search/eval_tiny.yaml   # grid (50 m windows every 5 m), search, methods, distances
 base_overrides: []
