@@ -133,7 +133,7 @@ def _member_config(base: Any, s: EvalSetConfig, member: Path, n_queries: int, ou
 
 def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True) -> dict:
     """Evaluate every set, pool each suite's members, write and print the tables."""
-    from planet_nn.data.roots import expand_root
+    from planet_nn.data.suite import member_roots
     from planet_nn.evaluation import evaluate
     from planet_nn.search.config import EvalConfig
 
@@ -144,7 +144,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
     save_config(cfg, out / "config.yaml")
     pooled: dict[str, dict[str, Any]] = {}
     for s in cfg.sets:
-        members = expand_root(s.dataset)
+        members = member_roots(s.dataset)
         k = len(members)
         shares = [cfg.num_queries // k + (i < cfg.num_queries % k) for i in range(k)]
         per_method: dict[str, dict[str, list]] = {}

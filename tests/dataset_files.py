@@ -9,7 +9,7 @@ import numpy as np
 
 from planet_nn.data import shards
 from planet_nn.data.datasets import synthetic_zone
-from planet_nn.data.roots import SUITE_FILE, SUITE_FORMAT
+from planet_nn.data.suite import SUITE_FILE, SUITE_FORMAT
 from planet_nn.fileio import save_image_atomic
 
 

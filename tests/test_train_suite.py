@@ -16,7 +16,8 @@ from test_train_cli import SMALL as TRAIN_SMALL
 
 from planet_nn.data.datasets import ConcatPairDataset, pair_dataset, synthetic_zone
 from planet_nn.data.pairs import PairConfig
-from planet_nn.data.roots import is_eval_only, training_roots, world_params
+from planet_nn.data.roots import training_roots, world_params
+from planet_nn.data.suite import is_eval_only
 from planet_nn.errors import DataError
 
 REPO = Path(__file__).resolve().parents[1]

@@ -10,7 +10,9 @@ A *suite* is a folder holding ``suite.json`` and one ordinary dataset folder per
 
 A plain dataset's ``manifest.json`` may carry ``"eval_only": true`` as well (absent means
 false). Evaluation-only data (the held-out worlds and suns) must never reach training:
-:func:`training_roots` refuses it with a :class:`~planet_nn.errors.DataError`.
+:func:`training_roots` refuses it with a :class:`~planet_nn.errors.DataError`. Reading
+suites (members, the eval-only flag) is :mod:`planet_nn.data.suite`'s job; this module
+decides what training reads.
 """
 
 from __future__ import annotations
@@ -20,59 +22,15 @@ from pathlib import Path
 from typing import Any
 
 from planet_nn.data import suite as suite_files
-from planet_nn.data.suite import SUITE_FILE, SUITE_FORMAT  # noqa: F401  (re-exported for callers)
 from planet_nn.errors import DataError
-
-
-def read_suite(root: str | Path) -> dict[str, Any] | None:
-    """The parsed ``suite.json`` of ``root`` (with at least one member), or None: not a suite."""
-    if not suite_files.is_suite(root):
-        return None
-    data = suite_files.read_suite(root)
-    members = data.get("members")
-    if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
-        raise DataError(
-            f"{Path(root) / SUITE_FILE} lists no members; a suite needs at least one member dataset"
-        )
-    return data
-
-
-def is_eval_only(root: str | Path) -> bool:
-    """True when ``root`` (a suite or a dataset folder) is marked evaluation-only.
-
-    A suite is evaluation-only when its ``suite.json`` or any member's manifest says so.
-    """
-    root = Path(root)
-    suite = read_suite(root)
-    if suite is not None:
-        return bool(suite.get("eval_only", False)) or any(is_eval_only(p) for p in expand_root(root))
-    return suite_files.is_eval_only(root)  # any of its manifests (parts of --shard K/N too)
-
-
-def expand_root(root: str | Path) -> list[Path]:
-    """The dataset folders behind ``root``: a suite's members in order, else ``[root]``."""
-    root = Path(root)
-    if not root.is_dir():
-        raise DataError(
-            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
-            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
-        )
-    suite = read_suite(root)
-    if suite is None:
-        return [root]
-    folders = [root / m for m in suite["members"]]
-    missing = [str(p) for p in folders if not p.is_dir()]
-    if missing:
-        raise DataError(f"suite {root} lists members that are missing: {', '.join(missing)}")
-    return folders
 
 
 def world_params(root: str | Path) -> list[dict[str, Any]]:
     """One dict of drawn parameters per dataset folder behind ``root`` (``{}`` if unknown)."""
     root = Path(root)
-    suite = read_suite(root)
-    if suite is None:
+    if not suite_files.is_suite(root):
         return [{"name": root.name}]
+    suite = suite_files.read_suite(root)
     by_name = {w.get("name"): w for w in suite.get("worlds", []) if isinstance(w, dict)}
     return [by_name.get(m, {"name": m}) for m in suite["members"]]
 
@@ -87,8 +45,8 @@ def training_roots(root: str | Sequence[str]) -> list[Path]:
         raise DataError("data.root is an empty list; name at least one dataset folder or suite")
     folders: list[Path] = []
     for r in roots:
-        members = expand_root(r)
-        if is_eval_only(r):  # a suite is evaluation-only when it or any member says so
+        members = suite_files.member_roots(r)
+        if suite_files.is_eval_only(r):  # a suite is evaluation-only when it or any member says so
             raise DataError(
                 f"{r} is evaluation-only (eval_only: true) and training must never see it; "
                 "train on a training dataset or suite (e.g. data.root=/work/data/luna_worlds_tiny)"
@@ -107,7 +65,7 @@ def describe_roots(root: str | Sequence[str]) -> list[dict[str, Any]]:
     out = []
     for r in roots:
         entry: dict[str, Any] = {"root": str(r)}
-        suite = read_suite(r) if Path(r).is_dir() else None
+        suite = suite_files.read_suite(r) if suite_files.is_suite(r) else None
         if suite is not None:
             entry["worlds"] = len(suite["members"])
             values: dict[str, list[float]] = {}

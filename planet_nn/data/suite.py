@@ -239,7 +239,8 @@ def _generate_member(job: tuple[int, DataConfig, str, dict[str, Any]]) -> tuple[
 
 
 def read_suite(root: str | Path) -> dict[str, Any]:
-    """A suite's ``suite.json``; a missing, unreadable or foreign file is a DataError."""
+    """A suite's ``suite.json``; a missing, unreadable or foreign file, or one without members,
+    is a DataError."""
     path = Path(root) / SUITE_FILE
     try:
         suite = json.loads(path.read_text())
@@ -247,6 +248,9 @@ def read_suite(root: str | Path) -> dict[str, Any]:
         raise DataError(f"{path} is missing or unreadable ({exc}); is {root} a suite of worlds?") from None
     if not isinstance(suite, dict) or suite.get("format") != SUITE_FORMAT:
         raise DataError(f"{path} is not a {SUITE_FORMAT} file")
+    members = suite.get("members")
+    if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
+        raise DataError(f"{path} lists no members; a suite needs at least one member dataset")
     return suite
 
 
@@ -255,16 +259,29 @@ def is_suite(root: str | Path) -> bool:
 
 
 def member_roots(root: str | Path) -> list[Path]:
-    """The dataset folders of a suite, in order; a single dataset is its own one member."""
+    """The dataset folders behind ``root``: a suite's members in order, else ``[root]``."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(
+            f"dataset folder {root} does not exist; make one with 'planet-nn generate --config "
+            f"configs/data/luna_tiny.yaml --out {root}' or set data.root=<folder>"
+        )
     if not is_suite(root):
-        return [Path(root)]
-    return [Path(root) / name for name in read_suite(root)["members"]]
+        return [root]
+    folders = [root / m for m in read_suite(root)["members"]]
+    missing = [str(p) for p in folders if not p.is_dir()]
+    if missing:
+        raise DataError(f"suite {root} lists members that are missing: {', '.join(missing)}")
+    return folders
 
 
 def is_eval_only(root: str | Path) -> bool:
-    """True for evaluation-only data (a held-out set): a suite's flag, or any manifest's."""
+    """True for evaluation-only data (a held-out set): a suite when its ``suite.json`` or any
+    member's manifest says so, a dataset when any of its manifests (``--shard`` parts too) does."""
     from planet_nn.data import shards
 
     if is_suite(root):
-        return bool(read_suite(root)["eval_only"])
+        return bool(read_suite(root).get("eval_only", False)) or any(
+            is_eval_only(m) for m in member_roots(root)
+        )
     return any(shards.read_manifest_file(p).get("eval_only", False) for p in shards.manifest_files(root))
