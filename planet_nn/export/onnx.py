@@ -32,9 +32,10 @@ from planet_nn.config import save_config, to_dict
 from planet_nn.errors import DataError, PlanetNNError
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 from planet_nn.models.modes import eval_mode
+from planet_nn.search.onnx_scorer import GRAPHS
 
 CARD_FORMAT = 1
-FILES = ("query_tower.onnx", "map_tower.onnx", "head.onnx")
+FILES = tuple(f"{name}.onnx" for name in GRAPHS)  # the graphs the runtime loads
 OPSETS = (13, 20)  # opsets the exporter is run with here (torch's TorchScript exporter stops at 20)
 
 

@@ -24,46 +24,26 @@ import numpy as np
 
 from planet_nn.errors import DataError, InputError
 from planet_nn.export.onnx import FILES, validate_onnx
-from planet_nn.fileio import sha256_file
+from planet_nn.search.onnx_scorer import check_graph_sha, graph_path, read_model_card, session_options
 from planet_nn.train.checkpoint import load_checkpoint_model
 
 # ONNX vs eager bound of the export tests (tests/test_export_onnx.py): float32 rounding only
 PARITY_ATOL = 1e-4
 
 
-def read_card(folder: Path) -> dict[str, Any]:
-    """The model card, or a DataError saying the folder is not an exported model."""
-    path = folder / "model_card.json"
-    if not path.is_file():
-        raise DataError(f"{folder} is not an exported model (no model_card.json); run planet-nn export")
-    try:
-        card = json.loads(path.read_text())
-        inp = card["input"]
-        int(inp["channels"]), int(inp["height"]), int(inp["width"])
-        int(card["query_dim"]), int(card["projected_dim"])
-    except (OSError, ValueError, TypeError, KeyError) as exc:
-        raise DataError(f"cannot read {path}: {type(exc).__name__}: {exc}") from None
-    return card
-
-
 def check_graphs(folder: Path, card: dict[str, Any]) -> dict[str, str]:
-    """sha256 against the card, then ``onnx.checker``; {file: sha256}."""
+    """``onnx.checker``, then sha256 against the card; {file: sha256}."""
     import onnx
 
     hashes = {}
     for name in FILES:
-        path = folder / name
-        if not path.is_file():
-            raise DataError(f"{path} is missing; re-export the model with planet-nn export")
+        path = graph_path(folder, Path(name).stem)
         try:
             onnx.checker.check_model(onnx.load(str(path)), full_check=True)
         except Exception as exc:  # noqa: BLE001 - protobuf and onnx raise their own types
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
             raise DataError(f"{path} is not a valid ONNX graph: {first}") from None
-        hashes[name] = sha256_file(path)
-        want = card.get("files", {}).get(name, {}).get("sha256")
-        if want and hashes[name] != want:
-            raise DataError(f"{path} does not match the sha256 in model_card.json (corrupt or replaced)")
+        hashes[name] = check_graph_sha(path, card)
     return hashes
 
 
@@ -77,8 +57,7 @@ def run_declared_shapes(folder: Path, card: dict[str, Any], n_map: int = 3, seed
     c, h, w = (int(card["input"][k]) for k in ("channels", "height", "width"))
     dq, dp = int(card["query_dim"]), int(card["projected_dim"])
     rng = np.random.default_rng(seed)
-    opts = ort.SessionOptions()
-    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    opts = session_options()
     jobs = [
         ("query_tower.onnx", {"query": rng.random((2, c, h, w), dtype=np.float32)}, [(2, dq)]),
         ("map_tower.onnx", {"map": rng.random((n_map, c, h, w), dtype=np.float32)}, [(n_map, dp)]),
@@ -115,7 +94,7 @@ def validate_folder(
 ) -> dict[str, Any]:
     """Every check of the module docstring; the report as a dict (DataError on the first failure)."""
     folder = Path(model_dir)
-    card = read_card(folder)
+    card = read_model_card(folder)
     report: dict[str, Any] = {"model": str(folder), "name": card.get("name")}
     report["sha256"] = check_graphs(folder, card)
     report["output_shapes"] = run_declared_shapes(folder, card)

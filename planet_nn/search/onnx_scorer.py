@@ -37,29 +37,53 @@ def session_options(threads: int = 0) -> ort.SessionOptions:
     return opts
 
 
+def read_model_card(model_dir: Path) -> dict[str, Any]:
+    """The folder's ``model_card.json`` with its input and dimension fields checked.
+
+    A DataError when the folder is not an exported model or the card cannot be read.
+    """
+    path = model_dir / "model_card.json"
+    if not path.is_file():
+        raise DataError(f"{model_dir} is not an exported model (no model_card.json); run planet-nn export")
+    try:
+        card = json.loads(path.read_text())
+        inp = card["input"]
+        int(inp["channels"]), int(inp["height"]), int(inp["width"])
+        int(card["query_dim"]), int(card["projected_dim"])
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        raise DataError(f"cannot read {path}: {type(exc).__name__}: {exc}") from None
+    return card
+
+
+def graph_path(model_dir: Path, name: str) -> Path:
+    """``model_dir/<name>.onnx``; a DataError when it is missing."""
+    path = model_dir / f"{name}.onnx"
+    if not path.is_file():
+        raise DataError(f"{path} is missing; re-export the model with planet-nn export")
+    return path
+
+
+def check_graph_sha(path: Path, card: dict[str, Any]) -> str:
+    """The graph's sha256; a DataError when the card records another one."""
+    sha = sha256_file(path)
+    want = card.get("files", {}).get(path.name, {}).get("sha256")
+    if want and sha != want:
+        raise DataError(f"{path} does not match the sha256 in model_card.json (corrupt or replaced)")
+    return sha
+
+
 class OnnxScorer:
     """Siamese scorer over an exported model folder; arrays are float32 numpy."""
 
     def __init__(self, model_dir: str | os.PathLike, threads: int = 0, verify: bool = True) -> None:
         self.model_dir = Path(model_dir)
-        card_path = self.model_dir / "model_card.json"
-        if not card_path.is_file():
-            raise DataError(
-                f"{self.model_dir} is not an exported model (no model_card.json); run planet-nn export"
-            )
-        try:
-            self.card: dict[str, Any] = json.loads(card_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise DataError(f"cannot read {card_path}: {exc}") from None
+        self.card: dict[str, Any] = read_model_card(self.model_dir)
         self.sessions: dict[str, ort.InferenceSession] = {}
         opts = session_options(threads)
         for name in GRAPHS:
-            path = self.model_dir / f"{name}.onnx"
-            if not path.is_file():
-                raise DataError(f"{path} is missing; re-export the model with planet-nn export")
-            want = self.card.get("files", {}).get(path.name, {}).get("sha256")
-            if verify and want and sha256_file(path) != want:
-                raise DataError(f"{path} does not match the sha256 in model_card.json (corrupt or replaced)")
+            path = graph_path(self.model_dir, name)
+            if verify:
+                check_graph_sha(path, self.card)
             try:
                 self.sessions[name] = ort.InferenceSession(
                     str(path), opts, providers=["CPUExecutionProvider"]
