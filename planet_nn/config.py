@@ -33,7 +33,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from planet_nn.errors import ConfigError
+from planet_nn.errors import ConfigError, InputError
 from planet_nn.fileio import atomic_open
 
 T = TypeVar("T")
@@ -112,6 +112,20 @@ def parse_override(item: str) -> tuple[list[str], Any]:
     except yaml.YAMLError:
         value = raw
     return keys, value
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``--shard K/N`` -> (K, N): the part K (from 0) of N; an InputError unless N >= 1, 0 <= K < N."""
+    try:
+        k_s, n_s = text.split("/")
+        k, n = int(k_s), int(n_s)
+    except ValueError:
+        raise InputError(f"--shard must look like K/N with integers, e.g. 0/4; got {text!r}") from None
+    if n < 1:
+        raise InputError(f"--shard {text}: the shard count N must be at least 1")
+    if not 0 <= k < n:
+        raise InputError(f"--shard {text}: K must be in 0..{n - 1} (shards are numbered from 0)")
+    return k, n
 
 
 def from_dict(cls: type[T], data: Mapping[str, Any], source: str = "<dict>", prefix: str = "") -> T:

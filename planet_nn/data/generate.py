@@ -41,6 +41,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from planet_nn.config import parse_shard
 from planet_nn.data.config import DataConfig
 from planet_nn.errors import InputError
 
@@ -57,26 +58,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("overrides", nargs="*", help="config overrides key=value, e.g. shard_size=10")
 
 
-def parse_part(text: str | None) -> tuple[int, int] | None:
-    """``"K/N"`` -> (K, N); None stays None. N >= 1 and 0 <= K < N, else an InputError."""
-    if text is None:
-        return None
-    try:
-        k_s, n_s = text.split("/")
-        k, n = int(k_s), int(n_s)
-    except ValueError:
-        raise InputError(f"--shard must look like K/N with integers, e.g. 0/4; got {text!r}") from None
-    if n < 1:
-        raise InputError(f"--shard {text}: the shard count N must be at least 1")
-    if not 0 <= k < n:
-        raise InputError(f"--shard {text}: K must be in 0..{n - 1} (shards are numbered from 0)")
-    return k, n
-
-
 def run(args: argparse.Namespace) -> int:
     from planet_nn.config import load_config
 
-    part = parse_part(args.shard)
+    part = None if args.shard is None else parse_shard(args.shard)
     if args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     cfg = load_config(DataConfig, args.config, args.overrides)

@@ -112,16 +112,6 @@ def part_range(total: int, part: tuple[int, int]) -> tuple[int, int]:
     return (k * total) // n, ((k + 1) * total) // n
 
 
-def parse_shard(text: str) -> tuple[int, int]:
-    """``"K/N"`` -> (K, N)."""
-    try:
-        k, n = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise InputError(f"--shard must look like K/N (e.g. 0/4), got {text!r}") from None
-    part_range(1, (k, n))
-    return k, n
-
-
 def project_index(
     scorer: SiameseScorer,
     candidates: Callable[[np.ndarray], Any],

@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
+from planet_nn.config import parse_shard
 from planet_nn.errors import InputError
 from planet_nn.search.index import (
     array_hash,
     load_index,
     make_fingerprint,
     merge_parts,
-    parse_shard,
     save_index,
 )
 from planet_nn.search.scorer import SiameseScorer
