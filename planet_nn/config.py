@@ -122,9 +122,9 @@ def parse_shard(text: str) -> tuple[int, int]:
     except ValueError:
         raise InputError(f"--shard must look like K/N with integers, e.g. 0/4; got {text!r}") from None
     if n < 1:
-        raise InputError(f"--shard {text}: the shard count N must be at least 1")
+        raise InputError(f"--shard {text} (K/N): the shard count N must be at least 1")
     if not 0 <= k < n:
-        raise InputError(f"--shard {text}: K must be in 0..{n - 1} (shards are numbered from 0)")
+        raise InputError(f"--shard {text} (K/N): K must be in 0..{n - 1} (shards are numbered from 0)")
     return k, n
 
 
