@@ -16,7 +16,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from planet_nn.errors import InputError
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.errors import DataError, InputError
 
 RULE = "uint8 (0..255), uint16 (0..65535) or float in [0, 1]"
 
@@ -52,3 +53,28 @@ def read_grey(path: str | Path, what: str) -> np.ndarray:
         code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
         image = cv2.cvtColor(image, code)
     return to_unit_float(image, f"the {what} image {path}")
+
+
+def read_map(map_path: str | Path, geo_path: str | Path | None = None) -> tuple[np.ndarray, MapGeo]:
+    """A grey orbital map (H, W) float32 in [0, 1] and its ``MapGeo`` sidecar (default: the
+    map's path with ``.json``); an InputError when the sidecar is missing or disagrees."""
+    map_path = Path(map_path)
+    image = read_grey(map_path, "map")
+    if geo_path is not None:
+        geo_path = Path(geo_path)
+        if not geo_path.is_file():
+            raise InputError(f"--geo {geo_path} does not exist; check the path of the map's sidecar")
+    else:
+        geo_path = map_path.with_suffix(".json")
+        if not geo_path.is_file():
+            raise InputError(f"the map's georeference sidecar {geo_path} does not exist; pass --geo")
+    try:
+        geo = MapGeo.load(geo_path)
+    except (DataError, InputError, TypeError) as exc:
+        raise InputError(f"bad georeference {geo_path}: {exc}") from None
+    if image.shape != (geo.height_px, geo.width_px):
+        raise InputError(
+            f"map image {map_path} is {image.shape[1]} x {image.shape[0]} px but {geo_path} says "
+            f"{geo.width_px} x {geo.height_px}; use the map's own sidecar"
+        )
+    return image, geo

@@ -31,8 +31,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from planet_nn.base.mapgeo import MapGeo
-from planet_nn.base.pixels import read_grey, to_unit_float
+from planet_nn.base.pixels import read_grey, read_map, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.search.grid import make_grid, orbital_windows
@@ -148,25 +147,7 @@ def localise(
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
-    map_path = Path(map_path)
-    if geo_path is not None:
-        geo_path = Path(geo_path)
-        if not geo_path.is_file():
-            raise InputError(f"--geo {geo_path} does not exist; check the path of the map's sidecar")
-    else:
-        geo_path = map_path.with_suffix(".json")
-        if not geo_path.is_file():
-            raise InputError(f"the map's georeference sidecar {geo_path} does not exist; pass --geo")
-    try:
-        geo = MapGeo.load(geo_path)
-    except (DataError, InputError, TypeError) as exc:
-        raise InputError(f"bad georeference {geo_path}: {exc}") from None
-    image = read_grey(map_path, "map")
-    if image.shape != (geo.height_px, geo.width_px):
-        raise InputError(
-            f"map image {map_path} is {image.shape[1]} x {image.shape[0]} px but {geo_path} says "
-            f"{geo.width_px} x {geo.height_px}; use the map's own sidecar"
-        )
+    image, geo = read_map(map_path, geo_path)
     query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
     cand = make_grid(geo, window_m, step_m)
     xy_m, (rows, cols) = cand.xy_m, cand.shape

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -30,16 +29,11 @@ OUT_IS_FILE = True  # --out names the index file (the CLI checks its folder befo
 
 
 def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
-    from planet_nn.base.pixels import read_grey
+    from planet_nn.base.pixels import read_map
 
     # the dtype rules of base.pixels, then uint8 as the index has always stored (exact for uint8)
-    image = np.round(read_grey(path, "map") * 255.0).astype(np.uint8)
-    geo = MapGeo.load(geo_path or Path(path).with_suffix(".json"))
-    if image.shape != (geo.height_px, geo.width_px):
-        raise InputError(
-            f"map {path} is {image.shape} px but its sidecar says {geo.height_px}x{geo.width_px}"
-        )
-    return image, geo
+    image, geo = read_map(path, geo_path)
+    return np.round(image * 255.0).astype(np.uint8), geo
 
 
 def _scorer(args: argparse.Namespace) -> SiameseScorer:
