@@ -231,6 +231,10 @@ def _evaluate_region(
         "grid_shape": list(grid.shape),
         "n_candidates": len(grid),
         "query_ids": [int(zone.index[q]) for q in queries],
+        # the rover's sun of each query, degrees (None for datasets made before shards stored it)
+        "query_sun_elevation_deg": [
+            None if zone.sun_rad is None else float(np.degrees(zone.sun_rad[q, 0])) for q in queries
+        ],
         "methods": summary,
         "per_query": per_query,
     }

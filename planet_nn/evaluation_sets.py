@@ -102,18 +102,6 @@ def slug(name: str) -> str:
 # ----------------------------------------------------------------------------- data
 
 
-def location_sun_deg(root: str | Path, zone: str) -> dict[int, float]:
-    """Location id -> the rover's sun elevation (degrees) from the shards' ``sun_rad``."""
-    from planet_nn.data import shards
-
-    out: dict[int, float] = {}
-    for e in shards.zone_entries(shards.read_manifests(root), zone):
-        a = shards.read_shard(Path(root) / e["path"])
-        if "sun_rad" in a:
-            out.update(zip(a["index"].tolist(), np.degrees(a["sun_rad"][:, 0]).tolist(), strict=True))
-    return out
-
-
 def _member_config(base: Any, s: EvalSetConfig, member: Path, n_queries: int, out: Path):
     """The base EvalConfig aimed at one member's zone, the whole zone as the one region."""
     from planet_nn.search.config import RegionConfig
@@ -154,8 +142,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
                 continue
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
             region = evaluate(mcfg, scorer=scorer, progress=progress)["regions"]["zone"]
-            suns = location_sun_deg(member, s.zone)
-            sun += [suns.get(int(i), float("nan")) for i in region["query_ids"]]
+            sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
