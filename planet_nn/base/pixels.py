@@ -1,7 +1,8 @@
 """What an input image's dtype means, in one place for every reader (numpy and OpenCV only).
 
 - ``uint8``: 0..255 is black..white (divided by 255);
-- ``uint16``: 0..65535 is black..white (divided by 65535; 12-bit maps use the low 4096);
+- ``uint16``: 0..65535 is black..white (divided by 65535); a reader that knows the file's bit
+  depth (a GeoTIFF's ``NBITS=12``) passes ``bits`` and 0..2**bits - 1 is black..white;
 - ``float16/32/64``: already in [0, 1]; every value must be finite and inside [0, 1], so a
   float image holding 0..255 is refused instead of being read as 255 times too bright;
 - anything else (signed integers, bool, complex) is refused.
@@ -22,10 +23,18 @@ from planet_nn.errors import DataError, InputError
 RULE = "uint8 (0..255), uint16 (0..65535) or float in [0, 1]"
 
 
-def to_unit_float(image: np.ndarray, what: str) -> np.ndarray:
-    """``image`` as float32 in [0, 1] by the rules above; InputError naming ``what`` otherwise."""
+def to_unit_float(image: np.ndarray, what: str, bits: int | None = None) -> np.ndarray:
+    """``image`` as float32 in [0, 1] by the rules above; InputError naming ``what`` otherwise.
+
+    ``bits``: the bit depth of a uint16 image stored in its low bits (12: 0..4095).
+    """
     if image.dtype == np.uint8:
         return image.astype(np.float32) / 255.0
+    if image.dtype == np.uint16 and bits is not None:
+        top = (1 << bits) - 1
+        if image.size and int(image.max()) > top:
+            raise InputError(f"{what} says {bits} bits but holds values up to {int(image.max())} (> {top})")
+        return image.astype(np.float32) / float(top)
     if image.dtype == np.uint16:
         return image.astype(np.float32) / 65535.0
     if not np.issubdtype(image.dtype, np.floating):

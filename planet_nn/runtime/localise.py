@@ -1,7 +1,8 @@
 """``planet-nn localise``: where on the orbital map is the rover? onnxruntime only, no torch.
 
-1. load the exported model (``OnnxScorer``) and the orbital map (grey image + JSON sidecar
-   with the ``MapGeo`` fields: x_min_m, y_max_m, res_m, width_px, height_px);
+1. load the exported model (``OnnxScorer``) and the orbital map: a grey image + JSON sidecar
+   with the ``MapGeo`` fields (x_min_m, y_max_m, res_m, width_px, height_px), or a GeoTIFF
+   read by tiles with its CRS (``planet_nn.runtime.map_input``);
 2. build the map index (``map_tower.onnx`` over every window of ``window_m`` at ``step_m``,
    row-major from the map's north-west corner: ``planet_nn.search.grid``) or load it from
    the cached ``OUT/index_<fingerprint>.npz`` (``planet_nn.search.index``);
@@ -31,10 +32,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from planet_nn.base.pixels import read_grey, read_map, to_unit_float
+from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
-from planet_nn.search.grid import make_grid, orbital_windows
+from planet_nn.runtime.map_input import add_map_coordinates, map_candidates, open_dtm_for
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -132,10 +133,14 @@ def localise(
     threads: int = 0,
     batch_size: int = 64,
     nms_m: float = 0.0,
+    dtm_path: str | Path | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
     ``nms_m`` > 0 returns N distinct places: no two of the top N closer than ``nms_m`` metres.
+    The map is a PNG/TIFF with its sidecar or a GeoTIFF (``runtime/map_input.py``); with a
+    GeoTIFF each place also gets its CRS coordinates, latitude / longitude and, given
+    ``dtm_path`` (a GeoTIFF in the map's CRS), the DTM height ``z_m`` under it.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
@@ -147,15 +152,15 @@ def localise(
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
-    image, geo = read_map(map_path, geo_path)
     query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
-    cand = make_grid(geo, window_m, step_m)
-    xy_m, (rows, cols) = cand.xy_m, cand.shape
-    grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
+    maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw)
+    dtm = open_dtm_for(maps, dtm_path) if dtm_path is not None else None
+    grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
     out = Path(out_dir)
     meta = {"grid": grid, "model": str(model_dir), "map": str(map_path)}
-    windows = orbital_windows(image, cand, scorer.input_hw)
-    proj, index_path, built, t_index = cached_index(scorer, out, image, grid, xy_m, windows, meta, batch_size)
+    proj, index_path, built, t_index = cached_index(
+        scorer, out, maps.pixels, grid, xy_m, maps.windows, meta, batch_size
+    )
     result = {
         "model": str(model_dir),
         "map": str(map_path),
@@ -168,7 +173,11 @@ def localise(
         "index_seconds": round(t_index, 4),
         "nms_m": float(nms_m),
         **rank(scorer, query, proj, xy_m, top, nms_m),
+        **maps.report(scorer.input_hw),
     }
+    result["frame"].update(add_map_coordinates(result["top"], maps, dtm))
+    if dtm_path is not None:
+        result["dtm"] = str(dtm_path)
     write_json_atomic(out / "localise.json", result)
     return result
 
@@ -255,7 +264,12 @@ def localise_views(
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", required=True, help="folder written by planet-nn export")
     parser.add_argument(
-        "--map", default=None, help="v0: orbital map image (grey PNG/TIFF) with a .json sidecar"
+        "--map",
+        default=None,
+        help="v0: orbital map: a GeoTIFF (north up, metres), or a grey PNG/TIFF with a .json sidecar",
+    )
+    parser.add_argument(
+        "--dtm", default=None, help="v0: a DTM GeoTIFF in the map's CRS: each place gets its height z_m"
     )
     parser.add_argument(
         "--geo", default=None, help="v0: georeference sidecar (default: the map path with .json)"
@@ -318,17 +332,30 @@ def run(args: argparse.Namespace) -> int:
             threads=args.threads,
             batch_size=args.batch_size,
             nms_m=args.nms_m,
+            dtm_path=args.dtm,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
+        rs, skipped = result["resampling"], result["skipped_nodata"]
+        print(
+            f"map {rs['map_res_m']:g} m/px: each {result['window_m']:g} m window ({rs['window_px']} px) "
+            f"{rs['direction']} to {rs['input_px'][1]} px ({rs['model_res_m']:g} m/px) with {rs['method']}"
+            + (f"; {skipped} windows skipped as mostly no-data" if skipped else "")
+        )
+        print(f"coordinates: {result['frame']['crs'] or result['frame']['axes']}")
     built = "built" if result["index_built"] else "cached"
     print(
         f"{where}, index {built} in {result['index_seconds']:.2f} s, "
         f"query {result['query_seconds'] * 1000:.1f} ms"
     )
-    has_est = "est_x_m" in result["top"][0]
-    print("rank      x_m        y_m      score" + ("      est_x      est_y" if has_est else ""))
+    has_est, has_ll = "est_x_m" in result["top"][0], "lat_deg" in result["top"][0]
+    print(
+        "rank      x_m        y_m      score"
+        + ("      est_x      est_y" if has_est else "")
+        + ("     lat_deg     lon_deg" if has_ll else "")
+    )
     for t in result["top"]:
         est = f" {t['est_x_m']:10.2f} {t['est_y_m']:10.2f}" if has_est else ""
-        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{est}")
+        ll = f" {t['lat_deg']:11.6f} {t['lon_deg']:11.6f}" if has_ll else ""
+        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{est}{ll}")
     print(f"wrote {Path(args.out) / 'localise.json'}")
     return 0

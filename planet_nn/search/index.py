@@ -51,7 +51,8 @@ class MapIndex:
     @property
     def grid_shape(self) -> tuple[int, int] | None:
         g = self.meta.get("grid") or {}
-        return (g["rows"], g["cols"]) if "rows" in g and self.is_complete else None
+        full = "rows" in g and g["rows"] * g["cols"] == len(self)  # no window skipped as no-data
+        return (g["rows"], g["cols"]) if full and self.is_complete else None
 
     @property
     def is_complete(self) -> bool:
@@ -87,16 +88,20 @@ def make_fingerprint(scorer_sha: str, map_sha: str, grid_params: dict, input_sha
 
 
 def image_index_fingerprint(
-    scorer_sha: str, images: np.ndarray, grid: dict[str, Any], input_shape: tuple[int, ...]
+    scorer_sha: str, images: np.ndarray | str, grid: dict[str, Any], input_shape: tuple[int, ...]
 ) -> str:
     """sha256 over (scorer, map pixels or candidate views, grid, input shape), as the rover
-    runtime names its cached ``index_<fingerprint>.npz``.
+    runtime names its cached ``index_<fingerprint>.npz``. ``images`` is the array, or the
+    sha256 of the pixels of a map read by tiles (``raster_windows.scan_windows``).
 
     A second formula beside :func:`make_fingerprint` because the runtime's cached indexes on
     disk already carry it; both only ever compare against their own kind.
     """
-    h = hashlib.sha256(f"v{FORMAT_VERSION}|{scorer_sha}|{images.dtype}|{images.shape}".encode())
-    h.update(np.ascontiguousarray(images).tobytes())
+    if isinstance(images, str):
+        h = hashlib.sha256(f"v{FORMAT_VERSION}|{scorer_sha}|sha256:{images}".encode())
+    else:
+        h = hashlib.sha256(f"v{FORMAT_VERSION}|{scorer_sha}|{images.dtype}|{images.shape}".encode())
+        h.update(np.ascontiguousarray(images).tobytes())
     h.update(json.dumps({**grid, "input": list(input_shape)}, sort_keys=True).encode())
     return h.hexdigest()
 

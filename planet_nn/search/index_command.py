@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +28,7 @@ from planet_nn.search.index import (
 )
 from planet_nn.search.scorer import SiameseScorer
 
+Region = tuple[float, float, float, float]
 OUT_IS_FILE = True  # --out names the index file (the CLI checks its folder before any work)
 
 
@@ -34,6 +38,39 @@ def _read_map(path: str, geo_path: str | None) -> tuple[np.ndarray, MapGeo]:
     # the dtype rules of base.pixels, then uint8 as the index has always stored (exact for uint8)
     image, geo = read_map(path, geo_path)
     return np.round(image * 255.0).astype(np.uint8), geo
+
+
+def _map_windows(
+    args: argparse.Namespace, window_m: float, step_m: float, region: Region | None, input_px: int
+) -> tuple[str, dict[str, Any], np.ndarray, Callable[[np.ndarray], Any], int]:
+    """(map sha256, grid params, (N, 2) centres of the windows scored, their candidate source,
+    windows skipped as mostly no-data). A GeoTIFF is read by tiles (``raster_windows``)."""
+    import torch
+
+    from planet_nn.base.georaster import GeoRaster, is_geotiff
+    from planet_nn.search.grid import make_grid
+    from planet_nn.search.torch_index import orbital_candidates
+
+    sidecar = Path(args.map).with_suffix(".json").is_file()
+    if args.geo is not None or not is_geotiff(args.map) or sidecar:
+        image, geo = _read_map(args.map, args.geo)
+        grid = make_grid(geo, window_m, step_m, region)
+        return array_hash(image), grid.params(), grid.xy_m, orbital_candidates(image, grid, input_px), 0
+    from planet_nn.search.raster_windows import (
+        NODATA_MAX_FRACTION,
+        kept_windows,
+        raster_windows,
+        scan_windows,
+    )
+
+    raster = GeoRaster(args.map, "map")
+    grid = make_grid(raster.geo, window_m, step_m, region)
+    sha, nodata = scan_windows(raster, grid, progress=not getattr(args, "quiet", False))
+    where = f"the map {args.map}" + (f" in --region {args.region}" if region else "")
+    keep, skipped = kept_windows(nodata, where)
+    windows = raster_windows(raster, grid, keep, (input_px, input_px))
+    params = {**grid.params(), "crs": raster.crs.wkt, "nodata_max_fraction": NODATA_MAX_FRACTION}
+    return sha, params, grid.xy_m[keep], lambda pos: torch.from_numpy(windows(pos)), skipped
 
 
 def _scorer(args: argparse.Namespace) -> SiameseScorer:
@@ -61,23 +98,25 @@ def _parse_region(text: str | None) -> tuple[float, float, float, float] | None:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from planet_nn.search.grid import make_grid
-    from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash
+    from planet_nn.search.torch_index import build_index, scorer_hash
 
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
-    image, geo = _read_map(args.map, args.geo)
     region = _parse_region(args.region)
-    grid = make_grid(geo, args.window_m, args.step_m, region)
     part = parse_shard(args.shard)
+    map_sha, grid, xy_m, candidates, skipped = _map_windows(
+        args, args.window_m, args.step_m, region, args.input_px
+    )
     scorer = _scorer(args)
     shape = (1, args.input_px, args.input_px)
-    fp = make_fingerprint(scorer_hash(scorer), array_hash(image), grid.params(), shape)
-    meta = {"grid": grid.params(), "region": list(region) if region else None, "map": str(args.map)}
+    fp = make_fingerprint(scorer_hash(scorer), map_sha, grid, shape)
+    meta = {"grid": grid, "region": list(region) if region else None, "map": str(args.map)}
+    if skipped:
+        meta["skipped_nodata"] = skipped
     index = build_index(
         scorer,
-        orbital_candidates(image, grid, args.input_px),
-        grid.xy_m,
+        candidates,
+        xy_m,
         fp,
         meta,
         batch_size=args.batch_size,
@@ -85,9 +124,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     save_index(index, args.out)
-    print(
-        json.dumps({"index": str(args.out), "candidates": len(index), "part": list(part), "total": len(grid)})
-    )
+    summary = {"index": str(args.out), "candidates": len(index), "part": list(part), "total": len(xy_m)}
+    print(json.dumps({**summary, "skipped_nodata": skipped}))
     return 0
 
 
@@ -101,18 +139,18 @@ def _cmd_merge(args: argparse.Namespace) -> int:
 def _cmd_query(args: argparse.Namespace) -> int:
     import torch
 
-    from planet_nn.search.grid import make_grid
     from planet_nn.search.sliding import score_map_image, sliding_search
     from planet_nn.search.torch_index import scorer_hash
 
-    image, geo = _read_map(args.map, args.geo)
     stored = load_index(args.index)  # corrupt or partial files fail here, before any work
     g = stored.meta.get("grid") or {}
     region = stored.meta.get("region")
-    grid = make_grid(geo, g.get("window_m", 50.0), g.get("step_m", 5.0), tuple(region) if region else None)
-    scorer = _scorer(args)
     shape = tuple(stored.meta["input_shape"])
-    fp = make_fingerprint(scorer_hash(scorer), array_hash(image), grid.params(), shape)
+    map_sha, grid, _, _, _ = _map_windows(
+        args, g.get("window_m", 50.0), g.get("step_m", 5.0), tuple(region) if region else None, shape[-1]
+    )
+    scorer = _scorer(args)
+    fp = make_fingerprint(scorer_hash(scorer), map_sha, grid, shape)
     if stored.fingerprint != fp:
         load_index(args.index, expected_fingerprint=fp)  # raises the stale-index DataError
     from planet_nn.base.pixels import read_grey
@@ -135,7 +173,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="index_command", required=True, metavar="ACTION")
 
     def common(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("--map", required=True, help="orbital map image (grey PNG)")
+        sp.add_argument(
+            "--map", required=True, help="orbital map: a GeoTIFF, or a grey PNG with a JSON sidecar"
+        )
         sp.add_argument("--geo", help="its MapGeo JSON sidecar (default: the map path with .json)")
         sp.add_argument(
             "--scorer", default="ncc", choices=["sad", "ssd", "ncc", "random"], help="classical scorer"

@@ -1,0 +1,137 @@
+"""The map side of ``planet-nn localise``: candidate windows and the frame of the answer.
+
+Two kinds of map:
+
+- a PNG/TIFF with the project's JSON sidecar (``base/pixels.read_map``): read whole, its
+  coordinates are the sidecar's metres (x east, y north), no CRS;
+- a GeoTIFF (``base/georaster.GeoRaster``, rasterio imported only then): read by tiles, its
+  geotransform and CRS kept; windows more than half no-data are skipped, not scored; each
+  place is also given in the CRS (x, y in metres), as latitude / longitude on the CRS's
+  datum (pyproj) and, with ``--dtm``, with the DTM's height under it.
+
+Either way each window of ``window_m`` (``window_m / res_m`` map pixels) is resampled to the
+model input with ``cv2.INTER_AREA``, and the output says so (``resampling``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.search.grid import CandidateGrid, make_grid, orbital_windows
+from planet_nn.search.raster_windows import (
+    NODATA_MAX_FRACTION,
+    kept_windows,
+    raster_windows,
+    resampling,
+    scan_windows,
+)
+
+PNG_FRAME = "the map's own frame from its JSON sidecar: x east, y north, metres (no CRS)"
+
+
+@dataclasses.dataclass
+class MapCandidates:
+    """The candidate windows of one map, ready for the index."""
+
+    geo: MapGeo  # the map's georeference (CRS metres for a GeoTIFF)
+    cand: CandidateGrid  # every window of the grid, skipped ones included
+    grid: dict[str, Any]  # the grid as the index fingerprint and meta hold it
+    xy_m: np.ndarray  # (N, 2) float64 centres of the windows that are scored
+    pixels: np.ndarray | str  # the map pixels, or their sha256 for a map read by tiles
+    windows: Callable[[np.ndarray], np.ndarray]  # positions (k,) -> (k, 1, H, W) model inputs
+    skipped: int  # windows more than NODATA_MAX_FRACTION no-data, not scored
+    raster: Any = None  # the open GeoRaster of a GeoTIFF map (None for a PNG)
+
+    @property
+    def crs(self) -> Any:
+        return None if self.raster is None else self.raster.crs
+
+    def report(self, size_hw: tuple[int, int]) -> dict[str, Any]:
+        """Keys of ``localise.json`` on the map: resampling, skipped windows, the frame."""
+        frame: dict[str, Any] = {"crs": None, "units": "metre", "axes": PNG_FRAME}
+        if self.crs is not None:
+            frame = {
+                "crs": self.crs.name,
+                "units": self.crs.units,
+                "axes": "x_m, y_m (= crs_x, crs_y): easting, northing in the CRS, metres",
+                "crs_wkt": self.crs.wkt,
+            }
+        return {
+            "resampling": resampling(self.geo.res_m, self.cand.window_m, size_hw),
+            "skipped_nodata": self.skipped,
+            "nodata_max_fraction": NODATA_MAX_FRACTION,
+            "frame": frame,
+        }
+
+
+def map_candidates(
+    map_path: str | Path,
+    geo_path: str | Path | None,
+    window_m: float,
+    step_m: float,
+    size_hw: tuple[int, int],
+    progress: bool = True,
+) -> MapCandidates:
+    """The windows of ``window_m`` every ``step_m`` over the map; InputError for a bad map."""
+    from planet_nn.base.georaster import GeoRaster, is_geotiff
+
+    if geo_path is None and is_geotiff(map_path) and not Path(map_path).with_suffix(".json").is_file():
+        raster = GeoRaster(map_path, "map")
+        cand = make_grid(raster.geo, window_m, step_m)
+        sha, nodata = scan_windows(raster, cand, progress)
+        keep, skipped = kept_windows(nodata, f"the map {map_path}")
+        rows, cols = cand.shape
+        grid = {
+            "window_m": window_m,
+            "step_m": float(step_m),
+            "rows": rows,
+            "cols": cols,
+            "geo": raster.geo.to_json(),
+            "crs": raster.crs.wkt,
+            "nodata_max_fraction": NODATA_MAX_FRACTION,
+        }
+        windows = raster_windows(raster, cand, keep, size_hw)
+        return MapCandidates(raster.geo, cand, grid, cand.xy_m[keep], sha, windows, skipped, raster)
+    from planet_nn.base.pixels import read_map
+
+    image, geo = read_map(map_path, geo_path)
+    cand = make_grid(geo, window_m, step_m)
+    rows, cols = cand.shape
+    grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
+    return MapCandidates(geo, cand, grid, cand.xy_m, image, orbital_windows(image, cand, size_hw), 0)
+
+
+def open_dtm_for(maps: MapCandidates, dtm_path: str | Path) -> Any:
+    """The ``--dtm`` GeoTIFF, checked against the map's CRS (one-line InputError)."""
+    from planet_nn.base.georaster import open_dtm
+
+    return open_dtm(dtm_path, maps.crs)
+
+
+def add_map_coordinates(top: list[dict[str, Any]], maps: MapCandidates, dtm: Any = None) -> dict[str, Any]:
+    """Give each place of ``top`` its CRS coordinates, latitude / longitude and DTM height.
+
+    Returns the description of the latitude / longitude (datum, body), empty without a CRS.
+    """
+    if maps.crs is None or not top:
+        return {}
+    from planet_nn.base.georaster import lat_lon, sample_heights
+
+    xy = np.array([[t["x_m"], t["y_m"]] for t in top], np.float64)
+    geodetic = lat_lon(maps.crs, xy)
+    heights = sample_heights(dtm, xy) if dtm is not None else None
+    for k, t in enumerate(top):
+        t["crs_x"], t["crs_y"] = t["x_m"], t["y_m"]
+        if geodetic is not None:
+            t["lat_deg"], t["lon_deg"] = float(geodetic[0][k]), float(geodetic[1][k])
+        if heights is not None:
+            t["z_m"] = heights[k]
+    if geodetic is None:
+        return {"lat_lon": None}
+    return {"lat_lon": {"units": "degree", **geodetic[2]}}
