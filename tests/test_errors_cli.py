@@ -311,6 +311,74 @@ CASES += [
 ]
 
 
+# --- real maps (GeoTIFF, written by rasterio in the assets): one line each, exit 2
+GEO_LOCALISE = [*LOCALISE[:4], "{assets}/geo/moon.tif", *LOCALISE[5:], "--query", "{assets}/query.png"]
+CASES += [
+    Case(
+        "geotiff_without_georeferencing",
+        [*LOCALISE[:4], "{assets}/geo/nogeo.tif", *LOCALISE[5:], "--query", "{assets}/query.png"],
+        error=["no georeferencing", "--geo"],
+    ),
+    *[
+        Case(
+            f"geotiff_pixel_type_{dtype}",
+            [*INDEX[:3], f"{{assets}}/geo/{dtype}.tif", *INDEX[4:], "{tmp}/i.npz"],
+            error=[dtype, "uint8, uint16"],
+        )
+        for dtype in ("int32", "complex64")
+    ],
+    Case(
+        "geotiff_rotated_not_flipped",
+        [*LOCALISE[:4], "{assets}/geo/rotated.tif", *LOCALISE[5:], "--query", "{assets}/query.png"],
+        error=["rotated or sheared", "north up"],
+    ),
+    Case(
+        "dtm_in_another_crs_than_the_map",
+        [*GEO_LOCALISE, "--dtm", "{assets}/geo/dtm_clon180.tif"],
+        error=["DTM", "is in", "but the map is in", "reproject"],
+        check=_no_result,
+    ),
+    Case(
+        "localise_map_entirely_nodata",
+        [*LOCALISE[:4], "{assets}/geo/nodata.tif", *LOCALISE[5:], "--query", "{assets}/query.png"],
+        error=["more than 50% no-data"],
+        check=_no_result,
+    ),
+    Case(
+        "index_region_entirely_nodata",
+        [*INDEX[:3], "{assets}/geo/east_nodata.tif", *INDEX[4:], "{tmp}/i.npz", "--region", "70,0,128,64"],
+        error=["more than 50% no-data", "--region"],
+    ),
+]
+
+
+def _geotiffs(root: Path, rng) -> None:
+    """Small GeoTIFFs in the Moon's equirectangular CRS (and broken ones) for the rows above."""
+    import numpy as np
+    import rasterio
+    from rasterio.transform import Affine, from_origin
+
+    root.mkdir()
+
+    def write(name, data, crs="IAU_2015:30110", transform=None, **kw):
+        transform = from_origin(0.0, 64.0, 0.25, 0.25) if transform is None else transform
+        h, w = data.shape
+        profile = {"driver": "GTiff", "width": w, "height": h, "count": 1, "dtype": data.dtype.name}
+        with rasterio.open(root / name, "w", crs=crs, transform=transform, **profile, **kw) as f:
+            f.write(data, 1)
+
+    image = rng.integers(1, 256, (256, 256), dtype=np.uint8)
+    write("moon.tif", image)
+    write("nogeo.tif", image, crs=None, transform=Affine.identity())
+    write("int32.tif", image.astype(np.int32))
+    write("complex64.tif", image.astype(np.complex64))
+    write("rotated.tif", image, transform=Affine(0.25, 0.05, 0.0, 0.0, -0.25, 64.0))
+    write("dtm_clon180.tif", image.astype(np.float32), crs="IAU_2015:30115")
+    write("nodata.tif", np.zeros_like(image), nodata=0)
+    east = np.concatenate([image, np.zeros_like(image)], axis=1)  # x 64..128 m is no-data
+    write("east_nodata.tif", east, nodata=0)
+
+
 def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:
     """Run the case's subprocess in ``tmp`` (None: it cannot run on this machine)."""
     tmp.mkdir(parents=True, exist_ok=True)
@@ -352,6 +420,8 @@ def assets(tmp_path_factory) -> Path:
     query = rng.integers(0, 256, (224, 224), dtype=np.uint8)
     cv2.imwrite(str(a / "query.png"), query)
     cv2.imwrite(str(a / "q_float_0_255.tiff"), query.astype(np.float32))  # 0..255 in a float file
+    _write_geo(a / "q_float_0_255.json", x_min_m=0.0, y_max_m=56.0, res_m=0.25, width_px=224, height_px=224)
+    _geotiffs(a / "geo", np.random.default_rng(13))
     _fake_dataset(a / "data", rng)
     _nan_checkpoint(a / "nan.pt")
     _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")

@@ -35,7 +35,7 @@ import numpy as np
 from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
-from planet_nn.runtime.map_input import add_map_coordinates, map_candidates, open_dtm_for
+from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -153,14 +153,18 @@ def localise(
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
     query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
-    maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw)
-    dtm = open_dtm_for(maps, dtm_path) if dtm_path is not None else None
+    maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
     out = Path(out_dir)
     meta = {"grid": grid, "model": str(model_dir), "map": str(map_path)}
-    proj, index_path, built, t_index = cached_index(
-        scorer, out, maps.pixels, grid, xy_m, maps.windows, meta, batch_size
-    )
+    try:
+        proj, index_path, built, t_index = cached_index(
+            scorer, out, maps.pixels, grid, xy_m, maps.windows, meta, batch_size
+        )
+        ranked = rank(scorer, query, proj, xy_m, top, nms_m)
+        coordinates = add_map_coordinates(ranked["top"], maps)
+    finally:
+        maps.close()
     result = {
         "model": str(model_dir),
         "map": str(map_path),
@@ -172,10 +176,10 @@ def localise(
         "index_built": built,
         "index_seconds": round(t_index, 4),
         "nms_m": float(nms_m),
-        **rank(scorer, query, proj, xy_m, top, nms_m),
+        **ranked,
         **maps.report(scorer.input_hw),
     }
-    result["frame"].update(add_map_coordinates(result["top"], maps, dtm))
+    result["frame"].update(coordinates)
     if dtm_path is not None:
         result["dtm"] = str(dtm_path)
     write_json_atomic(out / "localise.json", result)

@@ -47,6 +47,12 @@ class MapCandidates:
     windows: Callable[[np.ndarray], np.ndarray]  # positions (k,) -> (k, 1, H, W) model inputs
     skipped: int  # windows more than NODATA_MAX_FRACTION no-data, not scored
     raster: Any = None  # the open GeoRaster of a GeoTIFF map (None for a PNG)
+    dtm: Any = None  # the open GeoRaster of the DTM beside it (None without one)
+
+    def close(self) -> None:
+        for raster in (self.raster, self.dtm):
+            if raster is not None:
+                raster.close()
 
     @property
     def crs(self) -> Any:
@@ -76,13 +82,19 @@ def map_candidates(
     window_m: float,
     step_m: float,
     size_hw: tuple[int, int],
+    dtm_path: str | Path | None = None,
     progress: bool = True,
 ) -> MapCandidates:
-    """The windows of ``window_m`` every ``step_m`` over the map; InputError for a bad map."""
-    from planet_nn.base.georaster import GeoRaster, is_geotiff
+    """The windows of ``window_m`` every ``step_m`` over the map; InputError for a bad map.
+
+    A GeoTIFF map is used as one unless a sidecar is given (``geo_path``) or lies beside it.
+    ``dtm_path`` (a GeoTIFF) is opened and checked against the map's CRS before any work.
+    """
+    from planet_nn.base.georaster import GeoRaster, is_geotiff, open_dtm
 
     if geo_path is None and is_geotiff(map_path) and not Path(map_path).with_suffix(".json").is_file():
         raster = GeoRaster(map_path, "map")
+        dtm = open_dtm(dtm_path, raster.crs) if dtm_path is not None else None
         cand = make_grid(raster.geo, window_m, step_m)
         sha, nodata = scan_windows(raster, cand, progress)
         keep, skipped = kept_windows(nodata, f"the map {map_path}")
@@ -97,24 +109,19 @@ def map_candidates(
             "nodata_max_fraction": NODATA_MAX_FRACTION,
         }
         windows = raster_windows(raster, cand, keep, size_hw)
-        return MapCandidates(raster.geo, cand, grid, cand.xy_m[keep], sha, windows, skipped, raster)
+        return MapCandidates(raster.geo, cand, grid, cand.xy_m[keep], sha, windows, skipped, raster, dtm)
     from planet_nn.base.pixels import read_map
 
     image, geo = read_map(map_path, geo_path)
+    if dtm_path is not None:
+        open_dtm(dtm_path, None)  # refuses: a PNG map has no CRS to check the DTM against
     cand = make_grid(geo, window_m, step_m)
     rows, cols = cand.shape
     grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
     return MapCandidates(geo, cand, grid, cand.xy_m, image, orbital_windows(image, cand, size_hw), 0)
 
 
-def open_dtm_for(maps: MapCandidates, dtm_path: str | Path) -> Any:
-    """The ``--dtm`` GeoTIFF, checked against the map's CRS (one-line InputError)."""
-    from planet_nn.base.georaster import open_dtm
-
-    return open_dtm(dtm_path, maps.crs)
-
-
-def add_map_coordinates(top: list[dict[str, Any]], maps: MapCandidates, dtm: Any = None) -> dict[str, Any]:
+def add_map_coordinates(top: list[dict[str, Any]], maps: MapCandidates) -> dict[str, Any]:
     """Give each place of ``top`` its CRS coordinates, latitude / longitude and DTM height.
 
     Returns the description of the latitude / longitude (datum, body), empty without a CRS.
@@ -125,7 +132,7 @@ def add_map_coordinates(top: list[dict[str, Any]], maps: MapCandidates, dtm: Any
 
     xy = np.array([[t["x_m"], t["y_m"]] for t in top], np.float64)
     geodetic = lat_lon(maps.crs, xy)
-    heights = sample_heights(dtm, xy) if dtm is not None else None
+    heights = sample_heights(maps.dtm, xy) if maps.dtm is not None else None
     for k, t in enumerate(top):
         t["crs_x"], t["crs_y"] = t["x_m"], t["y_m"]
         if geodetic is not None:
