@@ -47,8 +47,7 @@ def write_map(path: Path, size: int) -> None:
             h = min(512, size - i0)
             strip = cv2.GaussianBlur(rng.random((h, size), dtype=np.float32), (0, 0), 2.0)
             strip = np.clip((strip - 0.5) * 8.0 * 254 + 128, 1, 255).astype(np.uint8)
-            if i0 < size // 2:
-                strip[:, size // 2 :] = 0
+            strip[: max(0, min(h, size // 2 - i0)), size // 2 :] = 0  # rows north of the middle
             f.write(strip, 1, window=rasterio.windows.Window(0, i0, size, h))
     os.replace(tmp, path)
 

@@ -204,5 +204,11 @@ def _draw(out: Path, orbital: np.ndarray, geo, topdown: np.ndarray, truth_xy, re
         "label": "rover",
     }
     return plot_topn_overlay(
-        [item], orbital, (x0, x1, y0, y1), result["window_m"], out / "localised.png", title="planet-nn demo"
+        [item],
+        orbital,
+        (x0, x1, y0, y1),
+        result["window_m"],
+        out / "localised.png",
+        title="planet-nn demo",
+        frame="world frame",
     )

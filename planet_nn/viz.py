@@ -83,11 +83,13 @@ def plot_topn_overlay(
     window_m: float,
     path: str | os.PathLike,
     title: str = "Top-N matches",
+    frame: str | None = None,
 ) -> Path:
     """One row per query: the query, its true orbital crop, the map region with squares.
 
     ``map_image`` (H, W) covers ``extent_m`` = (x_min, x_max, y_min, y_max); each item holds
     ``query`` (h, w), ``truth_crop`` (h, w), ``truth_xy_m`` (2,), ``top_xy_m`` (n, 2), ``label``.
+    ``frame`` names the map's frame on its axes (a CRS name, "world frame").
     """
     fig = Figure(figsize=(12, 3.9 * len(items)), layout="constrained")
     h = window_m / 2
@@ -121,8 +123,9 @@ def plot_topn_overlay(
             ax_m.text(x - h + 1, y + h - 1, str(k + 1), color="yellow", fontsize=7, va="top")
         ax_m.set_xlim(extent_m[0], extent_m[1])
         ax_m.set_ylim(extent_m[2], extent_m[3])
-        ax_m.set_xlabel("x east (m)")
-        ax_m.set_ylabel("y north (m)")
+        where = f", {frame}" if frame else ""
+        ax_m.set_xlabel(f"x east (m{where})")
+        ax_m.set_ylabel(f"y north (m{where})")
         ax_m.set_title(f"map: truth (grey) and top {len(it['top_xy_m'])} (white)")
         ax_m.legend(loc="lower right", fontsize=7)
     fig.suptitle(title)

@@ -237,3 +237,22 @@ def test_real_nac_orthoimage_as_a_lunar_geotiff(tmp_path):
     assert [(t["x_m"], t["y_m"]) for t in out["top"]] == [(t["x_m"], t["y_m"]) for t in png["top"]]
     np.testing.assert_allclose([t["score"] for t in out["top"]], [t["score"] for t in png["top"]], atol=1e-5)
     assert all(abs(t["lat_deg"] - 8.33) < 0.01 and abs(t["lon_deg"] - 33.22) < 0.01 for t in out["top"])
+
+
+def test_index_build_and_query_on_a_geotiff_skip_nodata(tmp_path, capsys):
+    from planet_nn.cli import main
+
+    data = smooth(200, seed=5)
+    data[data == 0] = 1
+    data[:, 130:] = 0  # as in the localise test: 2 of 11 columns of windows are mostly no-data
+    write_tif(tmp_path / "m.tif", data, nodata=0)
+    build = ["index", "build", "--map", tmp_path / "m.tif", "--scorer", "ncc", "--input-px", 32]
+    assert main([str(a) for a in [*build, "--step-m", 5, "--quiet", "--out", tmp_path / "i.npz"]]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["skipped_nodata"] == 22 and summary["candidates"] == summary["total"] == 99
+    query = cv2.resize(data[40:140, 30:130], (32, 32), interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(tmp_path / "q.png"), query)
+    ask = ["index", "query", "--map", tmp_path / "m.tif", "--scorer", "ncc", "--index", tmp_path / "i.npz"]
+    assert main([str(a) for a in [*ask, "--query", tmp_path / "q.png", "--top", 1]]) == 0
+    ((x, y, _),) = json.loads(capsys.readouterr().out.splitlines()[-1])["top"]
+    assert (x, y) == (1040.0, 1955.0)  # the query's own window: columns 30..130, rows 40..140
