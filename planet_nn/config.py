@@ -176,6 +176,17 @@ def _unknown_key_message(source: str, prefix: str, key: str, fields: Mapping[str
     return f"{source}: unknown key '{prefix}{key}'{hint}"
 
 
+def _default_instance(cls: type) -> Any:
+    """``cls()`` for the defaults of absent lists, or None when ``cls`` has no valid default
+    (e.g. a config whose list must not be empty): an override must not fail on that."""
+    if not dataclasses.is_dataclass(cls):
+        return None
+    try:
+        return cls()
+    except ConfigError:
+        return None
+
+
 def _set_dotted(cls: type, data: dict, keys: list[str], value: Any, source: str) -> None:
     """Set ``data[k0][k1]... = value``, checking each key against the dataclass fields.
 
@@ -184,7 +195,7 @@ def _set_dotted(cls: type, data: dict, keys: list[str], value: Any, source: str)
     """
     node: Any = data
     node_cls: Any = cls
-    default: Any = cls() if dataclasses.is_dataclass(cls) else None
+    default: Any = _default_instance(cls)
     prefix = ""
     for i, key in enumerate(keys):
         last = i == len(keys) - 1

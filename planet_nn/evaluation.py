@@ -164,6 +164,19 @@ def evaluate(
     input_px = _model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
     zone_bounds = zone_region(zone.orbital_geo, _dataset_margin(cfg))
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
+    if cfg.sun_align and scorer is not None:
+        from planet_nn.search.sun_align import align, map_sun_azimuth
+
+        sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
+        scorer, results["sun_align"] = align(
+            scorer, map_sun_azimuth(sidecar), cfg.model_sun_azimuth_deg, f"zone {zone.zone} ({sidecar})"
+        )
+        print(
+            f"sun alignment: map sun from {results['sun_align']['map_sun_azimuth_deg']:g} deg, "
+            f"{results['sun_align']['quarter_turns']} quarter turn(s) -> "
+            f"{results['sun_align']['seen_sun_azimuth_deg']:g} deg (model: "
+            f"{results['sun_align']['model_sun_azimuth_deg']:g} deg)"
+        )
     panels = []
     for region in cfg.regions:
         res, panel = _evaluate_region(cfg, region, zone, zone_bounds, scorer, input_px, out, progress)

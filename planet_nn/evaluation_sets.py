@@ -137,11 +137,15 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
         shares = [cfg.num_queries // k + (i < cfg.num_queries % k) for i in range(k)]
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
+        turns: list[int] = []
         for member, n in zip(members, shares, strict=True):
             if n == 0:
                 continue
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
-            region = evaluate(mcfg, scorer=scorer, progress=progress)["regions"]["zone"]
+            member_result = evaluate(mcfg, scorer=scorer, progress=progress)
+            region = member_result["regions"]["zone"]
+            if "sun_align" in member_result:
+                turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
@@ -158,6 +162,8 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
             },
             "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
         }
+        if turns:
+            pooled[s.name]["sun_quarter_turns"] = turns
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
     write_json_atomic(out / "results.json", results)
     text = format_tables(results)
@@ -260,6 +266,13 @@ def format_tables(results: dict) -> str:
                 f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
                 f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
             )
+    turned = {name: s["sun_quarter_turns"] for name, s in results["sets"].items() if "sun_quarter_turns" in s}
+    if turned:
+        lines += [
+            "",
+            "Sun alignment (quarter turns of query and map windows, per world): "
+            + "; ".join(f"{name} {sorted(set(k))}" for name, k in turned.items()),
+        ]
     return "\n".join(lines)
 
 

@@ -25,7 +25,8 @@ def write_dataset(
     """A dataset folder of synthetic zones in the format ``planet-nn generate`` writes.
 
     ``eval_only`` None leaves the key out of the manifest (the format before it existed).
-    Every location records ``sun_rad`` (elevation, azimuth) = ``sun_deg`` in radians.
+    Every location records ``sun_rad`` (elevation, azimuth) = ``sun_deg`` in radians, and
+    the orbital sidecar the same sun (degrees), as a dataset without ``rover_sun``.
     """
     root.mkdir(parents=True, exist_ok=True)
     manifest = shards.new_manifest(f"test{seed}")
@@ -39,7 +40,8 @@ def write_dataset(
     for k, zone in enumerate(zones):
         za = synthetic_zone(zone, n_locations=locations, square_px=square_px, seed=seed * 10 + k)
         save_image_atomic(root / "zones" / f"{zone}_orbital.png", za.orbital_map)
-        za.orbital_geo.save(root / "zones" / f"{zone}_orbital.json")
+        sun = {"elevation_deg": float(sun_deg[0]), "azimuth_deg": float(sun_deg[1])}
+        za.orbital_geo.save(root / "zones" / f"{zone}_orbital.json", extra={"sun": sun})
         arrays = {name: getattr(za, name) for name in shards.SHARD_ARRAYS}
         arrays["index"] = arrays["index"] + first
         arrays["sun_rad"] = np.tile(np.radians(np.asarray(sun_deg, np.float64)), (locations, 1))

@@ -123,6 +123,7 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
             "--checkpoint",
             str(ckpt),
             "--quiet",
+            'base_overrides=["sun_align=true", "model_sun_azimuth_deg=90"]',
         ],
         capture_output=True,
         text=True,
@@ -138,5 +139,8 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
     assert [r["n_queries"] for r in res["sets"]["in"]["sun_slice"]] == [0, 6, 0]
     assert set(res["targets"]["held out"]["beats"]) == {"ncc", "random"}
     assert (tmp_path / "out" / "held_out" / "w001" / "results.json").is_file()
+    # the sun alignment: the held-out map's sun from 240 deg is turned twice, the 90 deg one not
+    assert held["sun_quarter_turns"] == [2, 2] and res["sets"]["in"]["sun_quarter_turns"] == [0]
+    assert "held out [2]" in (tmp_path / "out" / "table.md").read_text()
     table = (tmp_path / "out" / "table.md").read_text()
     assert "| held out | ncc | 6 |" in table and "| held out | 10-20 deg | 6 |" in table

@@ -106,6 +106,8 @@ class EvalConfig:
     seed: int = 0  # query selection and the random baseline
     index_dir: str | None = None  # where map indexes are cached; null = <out>/index
     zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
+    sun_align: bool = False  # turn query + map windows toward the model's sun (search/sun_align.py)
+    model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
 
     def __post_init__(self) -> None:
         for m in self.methods:

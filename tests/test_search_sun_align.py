@@ -1,0 +1,111 @@
+"""Sun alignment: the quarter turn that brings the map's light to the model's, checked
+against the real shading renderer, and what it does to a scorer and an evaluation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.photometry import PhotometryConfig
+from planet_nn.base.raster import Raster
+from planet_nn.base.sun import SunConfig
+from planet_nn.errors import InputError
+from planet_nn.search.sun_align import SunAlignedScorer, align, quarter_turns, turn, turned_azimuth
+from planet_nn.world.orbital import shade
+
+
+@pytest.mark.parametrize(
+    ("light", "model", "k"),
+    [(90, 90, 0), (240, 90, 2), (180, 90, 1), (0, 90, 3), (100, 90, 0), (136, 90, 1), (359, 0, 0)],
+)
+def test_quarter_turns_bring_the_light_within_45_deg(light, model, k):
+    assert quarter_turns(light, model) == k
+    seen = turned_azimuth(light, k)
+    assert abs((seen - model + 180) % 360 - 180) <= 45
+
+
+def test_quarter_turns_refuse_nan():
+    with pytest.raises(InputError, match="finite"):
+        quarter_turns(float("nan"), 90.0)
+
+
+def _shaded(height: np.ndarray, azimuth_deg: float) -> np.ndarray:
+    """The orbital renderer's radiance of a bumpy height field under a 30 deg sun."""
+    geo = MapGeo(
+        x_min_m=0.0,
+        y_max_m=float(height.shape[0]),
+        res_m=1.0,
+        width_px=height.shape[1],
+        height_px=height.shape[0],
+    )
+    raster = Raster(torch.from_numpy(height), torch.full(height.shape, 0.15), geo)
+    sun = SunConfig(elevation_deg=30.0, azimuth_deg=azimuth_deg)
+    return shade(raster, sun, PhotometryConfig()).numpy()
+
+
+def _ncc(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = a - a.mean(), b - b.mean()
+    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
+
+
+@pytest.mark.parametrize("light", [0.0, 180.0, 240.0, 300.0])
+def test_turned_shading_is_the_shading_under_the_model_sun(light):
+    """turn(render(T, sun a), k) == render(turn(T, k), sun a - 90 k): the turn the module
+    picks is the one a renderer agrees with, and the opposite turn is not."""
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[0:64, 0:64].astype(np.float32)
+    height = np.zeros((64, 64), np.float32)
+    for cy, cx, r in rng.uniform([8, 8, 3], [56, 56, 8], size=(6, 3)):  # bowl craters, asymmetric layout
+        d = np.hypot(yy - cy, xx - cx) / r
+        height += np.where(d < 1, -r * 0.3 * (1 - d**2), 0).astype(np.float32)
+    k = quarter_turns(light, 90.0)
+    seen = turned_azimuth(light, k)
+    turned = turn(_shaded(height, light), k)
+    right = _shaded(np.ascontiguousarray(np.rot90(height, k)), seen)
+    wrong = _shaded(np.ascontiguousarray(np.rot90(height, k)), (seen + 180.0) % 360.0)
+    assert _ncc(turned, right) > 0.95
+    assert _ncc(turned, wrong) < 0.5
+
+
+class _Recorder:
+    """A scorer that returns what it was given, to see the turn."""
+
+    def fingerprint(self):
+        return "recorder"
+
+    def encode_query(self, q):
+        return q
+
+    def encode_map(self, c):
+        return c
+
+    def project_map(self, f):
+        return f
+
+    def score_projected(self, f, p):
+        return f
+
+
+@pytest.mark.parametrize("as_torch", [False, True])
+def test_the_wrapper_turns_both_sides_and_names_the_turn(as_torch):
+    x = np.arange(2 * 1 * 3 * 3, dtype=np.float32).reshape(2, 1, 3, 3)
+    x = torch.from_numpy(x) if as_torch else x
+    s = SunAlignedScorer(_Recorder(), 2)
+    want = np.rot90(np.asarray(x), 2, axes=(-2, -1))
+    assert np.array_equal(np.asarray(s.encode_query(x)), want)
+    assert np.array_equal(np.asarray(s.encode_map(x)), want)
+    assert s.fingerprint() != SunAlignedScorer(_Recorder(), 1).fingerprint()
+
+
+def test_align_leaves_a_zero_turn_unwrapped_and_needs_both_suns():
+    inner = _Recorder()
+    same, record = align(inner, 80.0, 90.0, "map")
+    assert same is inner and record["quarter_turns"] == 0
+    turned, record = align(inner, 240.0, 90.0, "map")
+    assert isinstance(turned, SunAlignedScorer) and record["seen_sun_azimuth_deg"] == 60.0
+    with pytest.raises(InputError, match="trained under"):
+        align(inner, 240.0, None, "map")
+    with pytest.raises(InputError, match="orbital sun of map"):
+        align(inner, None, 90.0, "map")
