@@ -109,3 +109,15 @@ def test_align_leaves_a_zero_turn_unwrapped_and_needs_both_suns():
         align(inner, 240.0, None, "map")
     with pytest.raises(InputError, match="orbital sun of map"):
         align(inner, None, 90.0, "map")
+
+
+def test_training_sun_is_the_circular_mean_of_the_datasets_suns(tmp_path):
+    from planet_nn.data.roots import training_sun
+
+    for name, az in (("a", 350.0), ("b", 30.0)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "world.yaml").write_text(f"sun: {{elevation_deg: 20.0, azimuth_deg: {az}}}\n")
+    sun = training_sun([str(tmp_path / "a"), str(tmp_path / "b")])
+    assert sun["azimuth_deg"] == pytest.approx(10.0) and sun["azimuth_spread_deg"] == pytest.approx(20.0)
+    assert sun["elevation_deg"] == 20.0
+    assert training_sun(str(tmp_path / "missing")) is None

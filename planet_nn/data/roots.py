@@ -83,3 +83,34 @@ def _flatten(d: dict[str, Any], prefix: str = ""):
             yield from _flatten(v, f"{prefix}{k}.")
         elif isinstance(v, (int, float)) and not isinstance(v, bool):
             yield f"{prefix}{k}", float(v)
+
+
+def training_sun(root: str | Sequence[str]) -> dict[str, float] | None:
+    """The orbital sun that lit a ``data.root``'s maps: the circular mean of the azimuths and
+    the mean elevation over its datasets' ``world.yaml`` (degrees), plus the azimuth spread
+    (largest distance from the mean). A model card records it so the search can turn a map
+    lit from elsewhere toward it (``planet_nn.search.sun_align``). None when not on disk.
+    """
+    import math
+
+    import yaml
+
+    roots = [root] if isinstance(root, (str, Path)) else list(root or [])
+    suns = []
+    try:
+        for r in roots:
+            for folder in suite_files.member_roots(r):
+                sun = yaml.safe_load((Path(folder) / "world.yaml").read_text())["sun"]
+                suns.append((float(sun["elevation_deg"]), float(sun["azimuth_deg"])))
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError, DataError):
+        return None
+    if not suns:
+        return None
+    az = [math.radians(a) for _, a in suns]
+    mean = math.degrees(math.atan2(sum(map(math.sin, az)), sum(map(math.cos, az)))) % 360.0
+    spread = max(abs((a - mean + 180.0) % 360.0 - 180.0) for _, a in suns)
+    return {
+        "azimuth_deg": round(mean, 3),
+        "elevation_deg": round(sum(e for e, _ in suns) / len(suns), 3),
+        "azimuth_spread_deg": round(spread, 3),
+    }

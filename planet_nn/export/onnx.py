@@ -216,6 +216,7 @@ def card_markdown(card: dict[str, Any]) -> str:
         f"- Query features: {card['query_dim']}; map-index vector: {card['projected_dim']}",
         f"- Outputs of head.onnx: score (higher = match){offset}",
         f"- Trained on: {card.get('trained_on', 'not recorded')}",
+        f"- Training sun (orbital; sun alignment turns maps to it): {_sun_line(card.get('training_sun'))}",
         *_training_lines(card.get("training_data")),
         f"- Metrics: {json.dumps(card.get('metrics')) if card.get('metrics') else 'not recorded'}",
         f"- ONNX vs eager max abs diff: {parity}",
@@ -227,6 +228,15 @@ def card_markdown(card: dict[str, Any]) -> str:
     if card.get("notes"):
         lines += ["## Notes", "", card["notes"], ""]
     return "\n".join(lines)
+
+
+def _sun_line(sun: dict[str, float] | None) -> str:
+    if not sun:
+        return "not recorded"
+    return (
+        f"azimuth {sun['azimuth_deg']:g} deg (spread +-{sun.get('azimuth_spread_deg', 0):g}), "
+        f"elevation {sun['elevation_deg']:g} deg"
+    )
 
 
 def _training_lines(data: list[dict[str, Any]] | None) -> list[str]:
@@ -299,6 +309,13 @@ def _training_data(root: Any) -> list[dict[str, Any]] | None:
         return None
 
 
+def _training_sun(root: Any) -> dict[str, float] | None:
+    """The orbital sun of the checkpoint's training data (for sun alignment), when on disk."""
+    from planet_nn.data.roots import training_sun
+
+    return training_sun(root) if root else None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
     parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
@@ -335,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
         "window_m": float(args.window_m),
         "trained_on": data.get("root", "not recorded"),
         "training_data": _training_data(data.get("root")),
+        "training_sun": _training_sun(data.get("root")),
         "checkpoint": {
             "path": str(args.checkpoint),
             "step": ckpt.get("step"),
