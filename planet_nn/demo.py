@@ -158,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
     map_path = out / f"orbital_{args.zone}.png"
     orbital = pipe.render_orbital(geo)
     save_image_atomic(map_path, orbital)
-    geo.save(map_path.with_suffix(".json"), {"zone": args.zone})
+    # the orbital sun in the sidecar lets localise turn the search toward the model's sun
+    geo.save(map_path.with_suffix(".json"), {"zone": args.zone, "sun": dataclasses.asdict(o)})
     print(f"[2/4] orbital map {geo.width_px} x {geo.height_px} px at {geo.res_m:.3f} m/px -> {map_path}")
 
     rng = np.random.default_rng(args.seed)
@@ -174,6 +175,12 @@ def run(args: argparse.Namespace) -> int:
     result = localise(
         model, map_path, query_path, top=args.top, step_m=args.step_m, out_dir=out, nms_m=args.nms_m
     )
+    turns = result["sun_align"].get("quarter_turns", 0)
+    if turns:
+        print(
+            f"      sun alignment: the map's sun ({o.azimuth_deg:g} deg) is turned {turns} quarter turn(s) "
+            f"toward the model's ({result['sun_align']['model_sun_azimuth_deg']:g} deg)"
+        )
     print(
         f"[4/4] {result['candidates']} candidates, index {result['index_seconds']:.2f} s "
         f"({'built' if result['index_built'] else 'cached'}), query {result['query_seconds'] * 1e3:.1f} ms"

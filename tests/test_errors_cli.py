@@ -228,6 +228,18 @@ CASES += [
         absent=["pass --geo"],
     ),
     Case(
+        "localise_sun_align_on_needs_the_map_sun",
+        [*LOCALISE, "--query", "{assets}/query.png", "--sun-align", "on"],
+        error=["sun alignment", "orbital sun", "--map-sun-azimuth-deg"],
+        check=_no_result,
+    ),
+    Case(
+        "localise_map_sun_azimuth_nan",
+        [*LOCALISE, "--query", "{assets}/query.png", "--map-sun-azimuth-deg", "nan"],
+        error=["--map-sun-azimuth-deg", "finite"],
+        check=_no_result,
+    ),
+    Case(
         "localise_float_query_0_255",
         [*LOCALISE, "--query", "{assets}/q_float_0_255.tiff"],
         error=["float image", "[0, 1]", "255"],

@@ -261,3 +261,47 @@ class TestTopPlaces:
         from planet_nn.search.ranking import top_places
 
         assert top_places(self.scores, self.xy, 2, nms_m=5.0).tolist() == [0, 1]
+
+
+def test_sun_alignment_turns_query_and_windows_for_a_map_lit_from_elsewhere(world, tmp_path):
+    """A map lit from 270 deg and a model trained under 90 deg: two quarter turns, and the
+    scores are the eager model's on the turned query and windows; ``off`` and a card
+    without ``training_sun`` leave them unturned."""
+    root = tmp_path
+    shutil.copytree(world["root"] / "model", root / "model")
+    shutil.copy(world["root"] / "map.png", root / "map.png")
+    shutil.copy(world["root"] / "query.png", root / "query.png")
+    world["geo"].save(root / "map.json", extra={"sun": {"elevation_deg": 20.0, "azimuth_deg": 270.0}})
+    res = localise_cmd(root, "--top", 64, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    out = json.loads((root / "out" / "localise.json").read_text())
+    assert out["sun_align"] == {"applied": False, "reason": "auto: the model card's training_sun unknown"}
+    card_path = root / "model" / "model_card.json"
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "training_sun": {"azimuth_deg": 90.0, "elevation_deg": 30.0}}))
+    res = localise_cmd(root, "--top", 64, "--step-m", 10, "--out", root / "turned")
+    assert res.returncode == 0, res.stderr
+    assert "turned 2 quarter turn(s)" in res.stdout
+    turned = json.loads((root / "turned" / "localise.json").read_text())
+    assert turned["sun_align"]["applied"] and turned["sun_align"]["quarter_turns"] == 2
+    model, image, geo = world["model"], world["image"], world["geo"]
+    grey = image.astype(np.float32) / 255.0
+    query = cv2.imread(str(root / "query.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    query = np.rot90(cv2.resize(query, (64, 64), interpolation=cv2.INTER_AREA), 2).copy()
+    by_place = {(t["x_m"], t["y_m"]): t["score"] for t in turned["top"]}
+    centres = sorted(by_place)
+    windows = np.stack(
+        [
+            np.rot90(cv2.resize(geo.crop(grey, x, y, 50.0), (64, 64), interpolation=cv2.INTER_AREA), 2)
+            for x, y in centres
+        ]
+    ).copy()
+    with torch.no_grad():
+        q = torch.from_numpy(query)[None, None].expand(len(centres), -1, -1, -1)
+        plain = model.match_score(model(q, torch.from_numpy(windows)[:, None])).numpy()
+    np.testing.assert_allclose([by_place[c] for c in centres], plain, rtol=1e-4, atol=1e-4)
+    unturned = {(t["x_m"], t["y_m"]): t["score"] for t in out["top"]}
+    assert not np.allclose([unturned[c] for c in centres], plain, atol=1e-3)
+    res = localise_cmd(root, "--top", 3, "--step-m", 10, "--sun-align", "off", "--out", root / "off")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((root / "off" / "localise.json").read_text())["sun_align"]["applied"] is False

@@ -39,7 +39,9 @@ from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
+from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
 
+SUN_ALIGN_MODES = ("auto", "on", "off")
 NONFINITE_HINT = "the model is broken (a diverged run?): export it again from a finite checkpoint"
 
 
@@ -99,6 +101,38 @@ def cached_index(
     return index.proj, index_path, built, time.perf_counter() - t0
 
 
+def sun_alignment(
+    scorer: OnnxScorer,
+    mode: str,
+    map_path: str | Path,
+    geo_path: str | Path | None,
+    map_sun_azimuth_deg: float | None,
+) -> tuple[Any, dict[str, Any]]:
+    """The scorer turned toward the model's training sun, and what was done (``localise.json``).
+
+    ``mode`` ``off``: as it is; ``on``: both suns must be known (an InputError otherwise);
+    ``auto``: turned when both are known, else left as it is with the reason recorded.
+    """
+    if mode not in SUN_ALIGN_MODES:
+        raise InputError(f"--sun-align must be one of {', '.join(SUN_ALIGN_MODES)}, got {mode!r}")
+    if map_sun_azimuth_deg is not None and not np.isfinite(map_sun_azimuth_deg):
+        raise InputError(
+            f"--map-sun-azimuth-deg must be a finite number of degrees, got {map_sun_azimuth_deg}"
+        )
+    if mode == "off":
+        return scorer, {"applied": False, "reason": "--sun-align off"}
+    sidecar = Path(geo_path) if geo_path is not None else Path(map_path).with_suffix(".json")
+    map_az = map_sun_azimuth_deg if map_sun_azimuth_deg is not None else map_sun_azimuth(sidecar)
+    model_az = model_sun_azimuth(scorer)
+    if mode == "auto" and (map_az is None or model_az is None):
+        missing = (
+            "the map's sun (--map-sun-azimuth-deg)" if map_az is None else "the model card's training_sun"
+        )
+        return scorer, {"applied": False, "reason": f"auto: {missing} unknown"}
+    turned, record = align(scorer, map_az, model_az, f"the map {map_path} (give --map-sun-azimuth-deg)")
+    return turned, {"applied": True, **record}
+
+
 def rank(
     scorer: OnnxScorer, query: np.ndarray, proj: np.ndarray, xy_m: np.ndarray, top: int, nms_m: float = 0.0
 ) -> dict[str, Any]:
@@ -134,6 +168,8 @@ def localise(
     batch_size: int = 64,
     nms_m: float = 0.0,
     dtm_path: str | Path | None = None,
+    sun_align: str = "auto",
+    map_sun_azimuth_deg: float | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -141,6 +177,9 @@ def localise(
     The map is a PNG/TIFF with its sidecar or a GeoTIFF (``runtime/map_input.py``); with a
     GeoTIFF each place also gets its CRS coordinates, latitude / longitude and, given
     ``dtm_path`` (a GeoTIFF in the map's CRS), the DTM height ``z_m`` under it.
+    ``sun_align`` (``auto``, ``on``, ``off``): turn the query and the map windows so the map's
+    sun (its sidecar's, or ``map_sun_azimuth_deg``) comes from the model's training sun
+    (``planet_nn.search.sun_align``); ``auto`` does it when both suns are known.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
@@ -153,6 +192,7 @@ def localise(
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
     query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
+    scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
     out = Path(out_dir)
@@ -179,6 +219,7 @@ def localise(
         **ranked,
         **maps.report(scorer.input_hw),
     }
+    result["sun_align"] = sun
     result["frame"].update(coordinates)
     if dtm_path is not None:
         result["dtm"] = str(dtm_path)
@@ -300,6 +341,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--window-m", type=float, default=None, help="v0: window side in metres (default: card)"
     )
+    parser.add_argument(
+        "--sun-align",
+        default="auto",
+        choices=SUN_ALIGN_MODES,
+        help="v0: turn query and map windows so the map's sun comes from the model's training sun "
+        "(auto: when both are known; default auto)",
+    )
+    parser.add_argument(
+        "--map-sun-azimuth-deg",
+        type=float,
+        default=None,
+        help="v0: the orbital image's sun azimuth, degrees clockwise from north (default: the sidecar's)",
+    )
     parser.add_argument("--out", default="localise_out", help="folder for localise.json and the cached index")
     parser.add_argument("--threads", type=int, default=0, help="onnxruntime threads (0 = all cores)")
     parser.add_argument(
@@ -337,6 +391,8 @@ def run(args: argparse.Namespace) -> int:
             batch_size=args.batch_size,
             nms_m=args.nms_m,
             dtm_path=args.dtm,
+            sun_align=args.sun_align,
+            map_sun_azimuth_deg=args.map_sun_azimuth_deg,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
@@ -346,6 +402,13 @@ def run(args: argparse.Namespace) -> int:
             + (f"; {skipped} windows skipped as mostly no-data" if skipped else "")
         )
         print(f"coordinates: {result['frame']['crs'] or result['frame']['axes']}")
+        sun = result["sun_align"]
+        if sun["applied"] and sun["quarter_turns"]:
+            print(
+                f"sun alignment: map sun from {sun['map_sun_azimuth_deg']:g} deg, model trained under "
+                f"{sun['model_sun_azimuth_deg']:g} deg: query and windows turned {sun['quarter_turns']} "
+                "quarter turn(s) counter-clockwise"
+            )
     built = "built" if result["index_built"] else "cached"
     print(
         f"{where}, index {built} in {result['index_seconds']:.2f} s, "
