@@ -1,5 +1,5 @@
 """``planet-nn``: world | generate | train | curves | index | evaluate | export | validate | localise |
-demo.
+demo | coregister.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),
     "demo": ("planet_nn.demo", "from nothing to a localised rover with the shipped model"),
+    "coregister": ("planet_nn.analysis.coregister", "the offset between two rasters of one place"),
 }
 
 

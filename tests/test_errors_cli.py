@@ -107,6 +107,7 @@ COMMANDS = {
         "OUT",
     ],
     "demo": ["demo", "--out", "OUT"],
+    "coregister": ["coregister", "--moving", "{file}", "--fixed", "{file}", "--out", "OUT"],
 }
 
 
@@ -307,6 +308,50 @@ CASES += [
         "index_map_float_0_255",
         ["index", "build", "--map", "{assets}/q_float_0_255.tiff", "--scorer", "sad", "--out", "{tmp}/i.npz"],
         error=["float image", "[0, 1]"],
+    ),
+]
+
+
+def _all_nodata_mask(tmp: Path, assets: Path) -> None:
+    import cv2
+    import numpy as np
+
+    cv2.imwrite(str(tmp / "mask.png"), np.full((256, 256), 255, np.uint8))
+
+
+# --- coregister: inputs that cannot be co-registered, refused before any output
+COREG = ["coregister", "--fixed", "{assets}/map.png", "--out", "{tmp}/c"]
+
+
+def _no_coreg_output(tmp: Path, proc) -> None:
+    assert not (tmp / "c" / "coregister.json").exists(), "a refused co-registration writes nothing"
+
+
+CASES += [
+    Case(
+        "coregister_sizes_differ",
+        [*COREG, "--moving", "{assets}/query.png"],
+        error=["224 x 224", "256 x 256", "same size"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_missing_file",
+        [*COREG, "--moving", "{tmp}/nothere.pgm"],
+        error=["--moving", "nothere.pgm", "does not exist"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_mask_of_another_size",
+        [*COREG, "--moving", "{assets}/map.png", "--moving-mask", "{assets}/query.png"],
+        error=["--moving-mask", "224 x 224", "256 x 256"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_all_nodata_mask",
+        [*COREG, "--moving", "{assets}/map.png", "--fixed-mask", "{tmp}/mask.png"],
+        error=["--fixed-mask", "every pixel as no-data", "--mask-nonzero valid"],
+        setup=_all_nodata_mask,
+        check=_no_coreg_output,
     ),
 ]
 

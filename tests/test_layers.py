@@ -38,6 +38,7 @@ RANKS: dict[str, int] = {
     "evaluation": 8,  # Best N evaluation of models and baselines
     "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
     "export": 8,  # ONNX export
+    "analysis": 8,  # co-registration of two rasters, realism report (synthetic vs real maps)
     "runtime": 9,  # the rover's onnxruntime localiser
     "demo": 10,  # from nothing to a localised rover
     "cli": 10,  # the `planet-nn` command
