@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from planet_nn.analysis.coreg import Offset, register, shift_raster
-from planet_nn.base.pixels import read_grey, to_unit_float
+from planet_nn.base.pixels import read_grey
 from planet_nn.errors import InputError
 from planet_nn.fileio import save_image_atomic, sha256_file, write_json_atomic
 
@@ -58,16 +58,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def read_raster(path: str, what: str) -> tuple[np.ndarray, np.ndarray]:
-    """(H, W) float32 in [0, 1] and the raw pixels (for the aligned output, same dtype)."""
-    if not Path(path).is_file():
-        raise InputError(f"{what} {path} does not exist")
+    """(H, W) float32 in [0, 1] and the raw grey pixels (for the aligned output, same dtype)."""
+    image = read_grey(path, what)
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if raw is None:
-        raise InputError(f"cannot read {what} {path}; give a PNG/PGM/TIFF image")
-    if raw.ndim == 3:
-        code = cv2.COLOR_BGR2GRAY if raw.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-        return read_grey(path, what), cv2.cvtColor(raw, code)
-    return to_unit_float(raw, f"{what} {path}"), raw
+    return image, raw if raw.ndim == 2 else cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
 
 
 def read_valid(path: str | None, shape: tuple[int, int], what: str, nonzero: str) -> np.ndarray:
