@@ -1,5 +1,5 @@
 """``planet-nn``: world | generate | train | curves | index | evaluate | export | validate | localise |
-demo | coregister.
+demo | coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),
     "demo": ("planet_nn.demo", "from nothing to a localised rover with the shipped model"),
     "coregister": ("planet_nn.analysis.coregister", "the offset between two rasters of one place"),
+    "realism": ("planet_nn.analysis.realism", "statistics of synthetic orbital maps against real NAC crops"),
 }
 
 

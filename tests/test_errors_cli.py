@@ -108,6 +108,7 @@ COMMANDS = {
     ],
     "demo": ["demo", "--out", "OUT"],
     "coregister": ["coregister", "--moving", "{file}", "--fixed", "{file}", "--out", "OUT"],
+    "realism": ["realism", "--world", "{file}", "--real", "{file}", "--out", "OUT"],
 }
 
 
@@ -352,6 +353,31 @@ CASES += [
         error=["--fixed-mask", "every pixel as no-data", "--mask-nonzero valid"],
         setup=_all_nodata_mask,
         check=_no_coreg_output,
+    ),
+]
+
+
+def _crops_named_test(tmp: Path, assets: Path) -> None:
+    (tmp / "test").mkdir()
+    shutil.copy(assets / "map.png", tmp / "test" / "crop.png")
+
+
+# --- realism: the evaluation-only crops and a folder that is no world
+CASES += [
+    Case(
+        "realism_refuses_test_crops",
+        ["realism", "--world", "{tmp}", "--real", "{tmp}/test", "--out", "{tmp}/r"],
+        error=["test", "evaluation only", "train"],
+        setup=_crops_named_test,
+    ),
+    Case(
+        "realism_world_is_not_a_world",
+        ["realism", "--world", "{tmp}/test", "--real", "{tmp}/train", "--out", "{tmp}/r"],
+        error=["--world", "neither a finished world folder", "planet-nn world"],
+        setup=lambda tmp, assets: (
+            [(tmp / d).mkdir() for d in ("test", "train")]
+            and shutil.copy(assets / "map.png", tmp / "train" / "crop.png")
+        ),
     ),
 ]
 
