@@ -88,7 +88,16 @@ def _fake_inputs(tmp: Path) -> tuple[Path, Path]:
 def test_command_compares_both_sets(tmp_path):
     data, real = _fake_inputs(tmp_path)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "planet_nn.cli", "realism", "--world", str(data), "--real", str(real)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "planet_nn.cli",
+        "realism",
+        "--world",
+        f"synthetic={data}",
+        "--real",
+        str(real),
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, env=env)
     assert proc.returncode == 0, proc.stderr

@@ -33,13 +33,18 @@ SPECTRUM_WAVELENGTHS_M = (100.0, 1.0)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--world", nargs="+", required=True, help="world or dataset folder(s) with orbital maps")
+    p.add_argument(
+        "--world",
+        nargs="+",
+        required=True,
+        metavar="[NAME=]FOLDER",
+        help="world or dataset folder(s) of orbital maps, each a set named NAME (default: the folder name)",
+    )
     p.add_argument(
         "--real", required=True, help="folder of real crops with crater boxes (lroc_nac_crops/train)"
     )
     p.add_argument("--res-m", type=float, default=0.5, help="pixel size the statistics are computed at")
     p.add_argument("--real-res-m", type=float, default=0.5, help="pixel size of the real crops (m/px)")
-    p.add_argument("--label", default="synthetic", help="name of the synthetic set in the JSON and figure")
     p.add_argument("--out", required=True, help="output folder")
 
 
@@ -168,11 +173,16 @@ def run(args: argparse.Namespace) -> int:
     real_dir = Path(args.real)
     if not real_dir.is_dir():
         raise InputError(f"--real {real_dir} is not a folder")
+    named = [w.split("=", 1) if "=" in w else (Path(w).name, w) for w in args.world]
+    if len({name for name, _ in named} | {"real"}) != len(named) + 1:
+        raise InputError("--world sets need distinct names other than 'real'; name them NAME=FOLDER")
     real = real_stats(real_dir, args.real_res_m, args.res_m)
-    synthetic = [m for w in args.world for m in synthetic_stats(Path(w), args.res_m)]
-    if not synthetic:
-        raise InputError(f"--world {' '.join(args.world)} holds no orbital maps")
-    sets = {"real": summarise(real, args.res_m), args.label: summarise(synthetic, args.res_m)}
+    per_map = {"real": real}
+    for name, folder in named:
+        per_map[name] = synthetic_stats(Path(folder), args.res_m)
+        if not per_map[name]:
+            raise InputError(f"--world {folder} holds no orbital maps")
+    sets = {name: summarise(maps, args.res_m) for name, maps in per_map.items()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     report = {
@@ -183,15 +193,15 @@ def run(args: argparse.Namespace) -> int:
         "craters": "real: labelled boxes of the .txt files (D = mean of box width and height); "
         "synthetic: the world's own crater list, centres inside the map",
         "sets": sets,
-        "per_map": {"real": real, args.label: synthetic},
+        "per_map": per_map,
     }
     write_json_atomic(out / "realism.json", report)
     from planet_nn.analysis.realism_figure import plot_realism
 
     plot_realism(out / "realism.png", sets, args.res_m)
-    print(f"{'statistic':24s} {'real':>16s} {args.label:>16s}")
+    print(f"{'statistic':24s} " + " ".join(f"{name:>16s}" for name in sets))
     for key in sets["real"]["mean"]:
-        cells = [f"{sets[n]['mean'][key]:8.3f} ± {sets[n]['std'][key]:5.3f}" for n in ("real", args.label)]
+        cells = [f"{s['mean'][key]:8.3f} ± {s['std'][key]:5.3f}" for s in sets.values()]
         print(f"{key:24s} {' '.join(cells)}")
     for name, s in sets.items():
         dens = ", ".join(

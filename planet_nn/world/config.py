@@ -18,8 +18,11 @@ from planet_nn.config import require
 class CraterConfig:
     """Crater population: cumulative N(>D) = K D^-b per m^2 (D in metres)."""
 
-    K: float = 10**-1.1  # SFD coefficient, craters per m^2 larger than 1 m (mare equilibrium)
-    b: float = 2.0  # SFD slope of the cumulative law (equilibrium about 2, production about 3)
+    # K and b: fitted to the crater boxes of the real LROC NAC train crops over 4-64 m and to
+    # their power spectrum (README "How lunar is the virtual Moon?"); the tiny and thesis
+    # worlds pin the earlier mare-equilibrium K = 10^-1.1, b = 2.0 (Trask 1966)
+    K: float = 0.11  # SFD coefficient, craters per m^2 larger than 1 m
+    b: float = 2.2  # SFD slope of the cumulative law (equilibrium about 2, production about 3)
     d_min_m: float = 1.0  # smallest crater drawn at every resolution, metres
     d_min_fine_m: float = 0.2  # smallest crater in fine rasters (rover near field), metres
     d_max_m: float = 100.0  # largest crater, metres
@@ -81,6 +84,12 @@ class NoiseConfig:
             0 < self.wavelength_min_m <= self.wavelength_max_m,
             "noise needs 0 < wavelength_min_m <= wavelength_max_m",
         )
+
+
+def _orbital_sun_default() -> SunConfig:
+    # 20 deg, not 30: the real NAC train crops' mean contrast and shadow share (realism
+    # report); the tiny and thesis worlds pin 30 deg
+    return SunConfig(elevation_deg=20.0, azimuth_deg=90.0)
 
 
 def _micro_default() -> NoiseConfig:
@@ -165,7 +174,7 @@ class WorldConfig:
     micro: NoiseConfig = dataclasses.field(default_factory=_micro_default)  # regolith micro-relief
     albedo: AlbedoConfig = dataclasses.field(default_factory=AlbedoConfig)  # albedo model
     zones: ZonesConfig = dataclasses.field(default_factory=ZonesConfig)  # train/val/test zones
-    sun: SunConfig = dataclasses.field(default_factory=SunConfig)  # sun for the orbital images
+    sun: SunConfig = dataclasses.field(default_factory=_orbital_sun_default)  # sun for the orbital images
     photometry: PhotometryConfig = dataclasses.field(default_factory=PhotometryConfig)  # reflectance law
     orbital: SensorConfig = dataclasses.field(default_factory=SensorConfig)  # orbital camera
     rover: RoverTerrainConfig = dataclasses.field(default_factory=RoverTerrainConfig)  # rover layers
