@@ -107,6 +107,8 @@ COMMANDS = {
         "OUT",
     ],
     "demo": ["demo", "--out", "OUT"],
+    "coregister": ["coregister", "--moving", "{file}", "--fixed", "{file}", "--out", "OUT"],
+    "realism": ["realism", "--world", "{file}", "--real", "{file}", "--out", "OUT"],
 }
 
 
@@ -364,6 +366,50 @@ CASES += [
 ]
 
 
+def _all_nodata_mask(tmp: Path, assets: Path) -> None:
+    import cv2
+    import numpy as np
+
+    cv2.imwrite(str(tmp / "mask.png"), np.full((256, 256), 255, np.uint8))
+
+
+# --- coregister: inputs that cannot be co-registered, refused before any output
+COREG = ["coregister", "--fixed", "{assets}/map.png", "--out", "{tmp}/c"]
+
+
+def _no_coreg_output(tmp: Path, proc) -> None:
+    assert not (tmp / "c" / "coregister.json").exists(), "a refused co-registration writes nothing"
+
+
+CASES += [
+    Case(
+        "coregister_sizes_differ",
+        [*COREG, "--moving", "{assets}/query.png"],
+        error=["224 x 224", "256 x 256", "same size"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_missing_file",
+        [*COREG, "--moving", "{tmp}/nothere.pgm"],
+        error=["--moving", "nothere.pgm", "does not exist"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_mask_of_another_size",
+        [*COREG, "--moving", "{assets}/map.png", "--moving-mask", "{assets}/query.png"],
+        error=["--moving-mask", "224 x 224", "256 x 256"],
+        check=_no_coreg_output,
+    ),
+    Case(
+        "coregister_all_nodata_mask",
+        [*COREG, "--moving", "{assets}/map.png", "--fixed-mask", "{tmp}/mask.png"],
+        error=["--fixed-mask", "every pixel as no-data", "--mask-nonzero valid"],
+        setup=_all_nodata_mask,
+        check=_no_coreg_output,
+    ),
+]
+
+
 def _geotiffs(root: Path, rng) -> None:
     """Small GeoTIFFs in the Moon's equirectangular CRS (and broken ones) for the rows above."""
     import numpy as np
@@ -389,6 +435,31 @@ def _geotiffs(root: Path, rng) -> None:
     write("nodata.tif", np.zeros_like(image), nodata=0)
     east = np.concatenate([image, np.zeros_like(image)], axis=1)  # x 64..128 m is no-data
     write("east_nodata.tif", east, nodata=0)
+
+
+def _crops_named_test(tmp: Path, assets: Path) -> None:
+    (tmp / "test").mkdir()
+    shutil.copy(assets / "map.png", tmp / "test" / "crop.png")
+
+
+# --- realism: the evaluation-only crops and a folder that is no world
+CASES += [
+    Case(
+        "realism_refuses_test_crops",
+        ["realism", "--world", "{tmp}", "--real", "{tmp}/test", "--out", "{tmp}/r"],
+        error=["test", "evaluation only", "train"],
+        setup=_crops_named_test,
+    ),
+    Case(
+        "realism_world_is_not_a_world",
+        ["realism", "--world", "{tmp}/test", "--real", "{tmp}/train", "--out", "{tmp}/r"],
+        error=["--world", "neither a finished world folder", "planet-nn world"],
+        setup=lambda tmp, assets: (
+            [(tmp / d).mkdir() for d in ("test", "train")]
+            and shutil.copy(assets / "map.png", tmp / "train" / "crop.png")
+        ),
+    ),
+]
 
 
 def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:
