@@ -115,6 +115,30 @@ def _with_out(name: str, out: str) -> list[str]:
 
 
 LOCALISE = ["localise", "--model", "models/v0_tiny", "--map", "{assets}/map.png", "--out", "{tmp}/o"]
+VIEWS = ["{tmp}/front.png", "{tmp}/right.png", "{tmp}/rear.png", "{tmp}/left.png"]
+ROVER = [*LOCALISE, "--rig", "{tmp}/rig.yaml", "--views"]
+
+
+def _rover(edit: Callable[[dict], None] | None = None, right_px: tuple[int, int] = (256, 144)):
+    """setup(tmp, assets): configs/rig/tiny.yaml as tmp/rig.yaml after ``edit``, and one grey
+    image per view of it (the right one ``right_px`` = (width, height))."""
+
+    def setup(tmp: Path, assets: Path) -> None:
+        import cv2
+        import numpy as np
+        import yaml
+
+        rig = yaml.safe_load((REPO / "configs" / "rig" / "tiny.yaml").read_text())
+        if edit is not None:
+            edit(rig)
+        (tmp / "rig.yaml").write_text(yaml.safe_dump(rig))
+        for name in ("front", "right", "rear", "left"):
+            w, h = right_px if name == "right" else (256, 144)
+            cv2.imwrite(str(tmp / f"{name}.png"), np.full((h, w), 100, np.uint8))
+
+    return setup
+
+
 CASES = [
     # --- config values: numbers as a user writes them, NaN / inf named, list items
     Case(
@@ -237,6 +261,72 @@ CASES += [
         [*LOCALISE[:2], "{assets}/nan_model", *LOCALISE[3:], "--query", "{assets}/query.png"],
         error=["non-finite"],
         check=_no_result,
+    ),
+    # --- localise from the rover's camera images and its rig YAML (v0)
+    Case(
+        "rover_rig_view_lacks_a_field",
+        [*ROVER, *VIEWS],
+        error=["rig.yaml", "views[3].yaw_deg", "missing"],
+        setup=_rover(lambda rig: rig["views"][3].pop("yaw_deg")),
+    ),
+    Case(
+        "rover_rig_has_no_views",
+        [*ROVER, *VIEWS],
+        error=["rig.yaml", "views", "non-empty list"],
+        setup=_rover(lambda rig: rig.update(views=[])),
+    ),
+    Case(
+        "rover_views_count_vs_rig",
+        [*ROVER, *VIEWS[:3]],
+        error=["--views gives 3 images", "4 views", "front, right, rear, left"],
+        setup=_rover(),
+    ),
+    Case(
+        "rover_rig_misses_a_view",
+        [*ROVER, *VIEWS],
+        error=["--views gives 4 images", "3 views", "front, right, rear"],
+        setup=_rover(lambda rig: rig["views"].pop()),
+    ),
+    Case(
+        "rover_image_size_vs_calibration",
+        [*ROVER, *VIEWS],
+        error=["right view", "200 x 100 px", "256 x 144 px"],
+        setup=_rover(right_px=(200, 100)),
+    ),
+    Case(
+        "rover_rig_negative_mast_height",
+        [*ROVER, *VIEWS],
+        error=["mast_height_m", "positive", "-1"],
+        setup=_rover(lambda rig: rig.update(mast_height_m=-1.0)),
+    ),
+    Case(
+        "rover_rig_nan_tilt",
+        [*ROVER, *VIEWS],
+        error=["tilt_deg", "finite"],
+        setup=_rover(lambda rig: rig["views"][0].update(tilt_deg=float("nan"))),
+    ),
+    Case(
+        "rover_rig_duplicate_view_names",
+        [*ROVER, *VIEWS],
+        error=["view names must be unique"],
+        setup=_rover(lambda rig: rig["views"][1].update(name="front")),
+    ),
+    Case(
+        "rover_yaw_without_rig",
+        [*LOCALISE, "--views", *VIEWS, "--yaw-deg", "10"],
+        error=["--yaw-deg", "--rig"],
+    ),
+    Case(
+        "rover_rig_with_query",
+        [*ROVER, *VIEWS, "--query", "{assets}/query.png"],
+        error=["either --query", "not both"],
+        setup=_rover(),
+    ),
+    Case(
+        "rover_nonfinite_yaw",
+        [*ROVER, *VIEWS, "--yaw-deg", "nan"],
+        error=["--yaw-deg", "finite"],
+        setup=_rover(),
     ),
     # --- demo: every flag and the model checked before the world is built
     *[

@@ -29,18 +29,19 @@ from collections.abc import Iterable
 import torch
 import torch.nn.functional as F
 
-from planet_nn.base.rig_config import DistortionConfig, RigConfig, ViewConfig
-from planet_nn.config import load_config, read_yaml
-from planet_nn.errors import ConfigError
+from planet_nn.base.rig_config import (
+    DistortionConfig,
+    RigConfig,
+    ViewConfig,
+    load_rig_config,
+    pinhole_matrix,
+    tilt_matrix,
+)
 
 
 def intrinsics(view: ViewConfig) -> torch.Tensor:
     """Pinhole matrix K (3, 3) float64 of a view from its field of view and size."""
-    fx = view.width_px / (2.0 * math.tan(math.radians(view.hfov_deg) / 2.0))
-    fy = view.height_px / (2.0 * math.tan(math.radians(view.vfov_deg) / 2.0))
-    cx = (view.width_px - 1) / 2.0
-    cy = (view.height_px - 1) / 2.0
-    return torch.tensor([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    return torch.from_numpy(pinhole_matrix(view))
 
 
 def world_to_camera(azimuth_rad: torch.Tensor, tilt_rad: torch.Tensor | float) -> torch.Tensor:
@@ -59,8 +60,7 @@ def world_to_camera(azimuth_rad: torch.Tensor, tilt_rad: torch.Tensor | float) -
 
 def tilt_rotation(tilt_rad: float) -> torch.Tensor:
     """Rotation (3, 3) float64 from level-camera to tilted-camera coordinates (about camera x)."""
-    c, s = math.cos(tilt_rad), math.sin(tilt_rad)
-    return torch.tensor([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]], dtype=torch.float64)
+    return torch.from_numpy(tilt_matrix(tilt_rad))
 
 
 def distortion_vector(d: DistortionConfig) -> torch.Tensor:
@@ -217,33 +217,5 @@ class Rig:
 
 
 def load_rig(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Rig:
-    """Load a rig YAML in which every field is stated (a calibration must not silently default).
-
-    A missing field, an unknown one or a value out of range is a ConfigError naming it.
-    """
-    data = read_yaml(path)
-    _require_fields(RigConfig, data, str(path), "")
-    return Rig(load_config(RigConfig, path, overrides))
-
-
-def _require_fields(cls: type, data: dict, source: str, prefix: str) -> None:
-    """Every init field of dataclass ``cls`` must appear in ``data`` (recursively, into views)."""
-    for f in dataclasses.fields(cls):
-        if f.name not in data:
-            raise ConfigError(
-                f"{source}: rig field '{prefix}{f.name}' is missing; a rig file must state every "
-                f"field (see configs/rig/thesis.yaml)"
-            )
-    if cls is RigConfig:
-        views = data["views"]
-        if not isinstance(views, list) or not views:
-            raise ConfigError(f"{source}: rig field 'views' must be a non-empty list of cameras")
-        for i, v in enumerate(views):
-            if not isinstance(v, dict):
-                raise ConfigError(f"{source}: views[{i}] must be a mapping of camera fields")
-            _require_fields(ViewConfig, v, source, f"views[{i}].")
-    if cls is ViewConfig:
-        d = data["distortion"]
-        if not isinstance(d, dict):
-            raise ConfigError(f"{source}: {prefix}distortion must be a mapping of k1, k2, k3, p1, p2")
-        _require_fields(DistortionConfig, d, source, f"{prefix}distortion.")
+    """Load a rig YAML in which every field is stated (``base.rig_config.load_rig_config``)."""
+    return Rig(load_rig_config(path, overrides))

@@ -12,6 +12,10 @@ Each view pixel is kept when its ray meets the plane within ``max_ahead_m`` ahea
 thesis cropped those image rows) and weighted by cos(angle off the optical axis)^p; weight
 and mask are warped with the image, so nothing is computed per ground pixel but the blend.
 
+The maths (homographies, weights) and the OpenCV sampler of the CPU path are numpy code in
+``geometry/ground.py``, shared with the torch-free rover runtime; this module wraps them in
+tensors, undistorts with kornia and adds the kornia sampler for other devices.
+
 The output grid is that of ``MapGeo.crop(orbital, x, y, square_m)`` for a rover at (x, y):
 pixel (i, j) centre lies at x + (j + 0.5) res - square_m / 2 east and
 y + square_m / 2 - (i + 0.5) res north.
@@ -26,45 +30,18 @@ import torch.nn.functional as F
 from planet_nn.base.camera import Rig
 from planet_nn.base.rig_config import RigConfig
 from planet_nn.errors import InputError
+from planet_nn.geometry import ground
 from planet_nn.geometry.config import ReprojectConfig
 
 
 def ground_homographies(rig: Rig, cfg: ReprojectConfig, heading_rad: torch.Tensor) -> torch.Tensor:
     """(B, V, 3, 3) float64: top-down work pixel (j, i, 1) -> pinhole view pixel (u, v, w)."""
-    R = rig.rotations(heading_rad)  # (B, V, 3, 3) world -> camera
-    C = rig.centres(heading_rad)  # (B, V, 3) relative to the ground point under the rover
-    K = rig.intrinsics()  # (V, 3, 3)
-    res, half = cfg.work_res_m, cfg.square_m / 2.0
-    # work pixel -> ground metres (east, north) relative to the rover
-    A = torch.tensor(
-        [[res, 0.0, 0.5 * res - half], [0.0, -res, half - 0.5 * res], [0.0, 0.0, 1.0]], dtype=torch.float64
-    )
-    t = -(R @ C[..., None])[..., 0]  # (B, V, 3): camera coords of the world origin
-    plane = torch.stack([R[..., :, 0], R[..., :, 1], t], -1)  # (B, V, 3, 3): [r1 r2 t]
-    return K[None] @ plane @ A
+    return torch.from_numpy(ground.ground_homographies(rig.cfg, cfg, heading_rad.double().cpu().numpy()))
 
 
 def view_weights(rig: Rig, cfg: ReprojectConfig) -> torch.Tensor:
-    """(V, 2, H, W) float32 per view pixel: blend weight and kept-ground mask.
-
-    A pixel is kept when its ray meets the ground plane no farther than ``max_ahead_m``
-    ahead of the camera (the thesis cropped the rows beyond 25 m); its blend weight is
-    cos(horizontal angle off the optical axis)^blend_power, so the quadrant seams are smooth.
-    Independent of the heading: the rig turns with the rover.
-    """
-    from planet_nn.base.camera import pixel_grid, tilt_rotation
-
-    H, W = rig.size
-    uv1 = torch.cat([pixel_grid(H, W), torch.ones(H, W, 1, dtype=torch.float64)], -1)  # (H, W, 3)
-    out = []
-    for cam, height in zip(rig.cameras, rig.centres(torch.zeros(1))[0, :, 2].tolist(), strict=True):
-        d = (uv1 @ torch.linalg.inv(cam.K).T) @ tilt_rotation(cam.tilt_rad)  # level-camera rays
-        down = d[..., 1]  # level y is down: > 0 meets the ground
-        ahead = torch.where(down > 1e-9, height / down.clamp_min(1e-9), torch.full_like(down, float("inf")))
-        keep = (ahead <= cfg.max_ahead_m).double()
-        cos_off = 1.0 / torch.sqrt(1.0 + d[..., 0] ** 2)  # horizontal angle off the axis
-        out.append(torch.stack([keep * cos_off**cfg.blend_power, keep]))
-    return torch.stack(out).float()
+    """(V, 2, H, W) float32 per view pixel: blend weight and kept-ground mask (``ground.view_weights``)."""
+    return torch.from_numpy(ground.view_weights(rig.cfg, cfg))
 
 
 def reproject_to_ground(
@@ -125,30 +102,11 @@ def _blend_cpu(src: torch.Tensor, M: torch.Tensor, S: int, out_px: int) -> tuple
     ``src``: (B, V, 3, H, W) channels (w I, w, keep); ``M``: (B, V, 3, 3) view -> work pixel.
     Returns top-down images and coverage (B, out_px, out_px).
     """
-    import cv2
-
     arr = src.detach().float().permute(0, 1, 3, 4, 2).contiguous().numpy()  # (B, V, H, W, 3)
     Mn = M.double().numpy()
-    tops, covs = [], []
-    for b in range(arr.shape[0]):
-        num = np.zeros((S, S), np.float32)
-        den = np.zeros((S, S), np.float32)
-        cov = np.zeros((S, S), np.float32)
-        for v in range(arr.shape[1]):
-            w = cv2.warpPerspective(
-                arr[b, v], Mn[b, v], (S, S), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
-            )
-            num += w[..., 0]
-            den += w[..., 1]
-            np.maximum(cov, w[..., 2], out=cov)
-        np.clip(cov, 0.0, 1.0, out=cov)
-        top = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0).astype(np.float32) * cov
-        if out_px != S:
-            interp = cv2.INTER_AREA if out_px < S else cv2.INTER_LINEAR
-            top = cv2.resize(top, (out_px, out_px), interpolation=interp)
-            cov = cv2.resize(cov, (out_px, out_px), interpolation=interp)
-        tops.append(top)
-        covs.append(cov)
+    tops, covs = zip(
+        *(ground.blend_views(arr[b], Mn[b], S, out_px) for b in range(arr.shape[0])), strict=True
+    )
     return torch.from_numpy(np.stack(tops)), torch.from_numpy(np.stack(covs))
 
 

@@ -123,7 +123,7 @@ def rank(
 def localise(
     model_dir: str | Path,
     map_path: str | Path,
-    query_path: str | Path,
+    query_path: str | Path | None,
     geo_path: str | Path | None = None,
     top: int = 5,
     step_m: float = 5.0,
@@ -132,10 +132,13 @@ def localise(
     threads: int = 0,
     batch_size: int = 64,
     nms_m: float = 0.0,
+    rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
     ``nms_m`` > 0 returns N distinct places: no two of the top N closer than ``nms_m`` metres.
+    ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
+    reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
@@ -148,7 +151,11 @@ def localise(
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
     image, geo = read_map(map_path, geo_path)
-    query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
+    if rover_query is None:
+        query_image, query_info = read_grey(query_path, "query"), {"query": str(query_path)}
+    else:
+        query_image, query_info = rover_query(window_m)
+    query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     cand = make_grid(geo, window_m, step_m)
     xy_m, (rows, cols) = cand.xy_m, cand.shape
     grid = {"window_m": window_m, "step_m": float(step_m), "rows": rows, "cols": cols, "geo": geo.to_json()}
@@ -159,7 +166,7 @@ def localise(
     result = {
         "model": str(model_dir),
         "map": str(map_path),
-        "query": str(query_path),
+        **query_info,
         "window_m": window_m,
         "step_m": float(step_m),
         "grid_shape": [rows, cols],
@@ -175,6 +182,8 @@ def localise(
 
 def read_views(paths: list[str], size_hw: tuple[int, int]) -> np.ndarray:
     """(1, 4, H, W) query from the 4 view images (front, right, rear, left), each of the model size."""
+    if len(paths) != 4:
+        raise InputError(f"--views gives {len(paths)} images; a v1 model takes 4 (front, right, rear, left)")
     views = []
     for path in paths:
         img = read_grey(path, "view")
@@ -262,7 +271,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--query", default=None, help="v0: square top-down reprojection of the rover's views")
     parser.add_argument(
-        "--views", nargs=4, default=None, metavar="VIEW", help="v1: front, right, rear, left views"
+        "--views",
+        nargs="+",
+        default=None,
+        metavar="VIEW",
+        help="the rover's camera images in the rig's order (front, right, rear, left): v0 with --rig "
+        "(reprojected here onto the ground), v1 with --candidates (as the model takes them)",
+    )
+    parser.add_argument(
+        "--rig",
+        default=None,
+        help="v0: rig YAML of the cameras that took --views (configs/rig/*.yaml format)",
+    )
+    parser.add_argument(
+        "--yaw-deg",
+        type=float,
+        default=None,
+        help="v0 with --rig: rover heading (first view's azimuth), deg clockwise from north (default 0)",
     )
     parser.add_argument(
         "--candidates",
@@ -292,7 +317,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
-    if args.views is not None:
+    rover_query = None
+    if args.rig is not None or args.yaw_deg is not None:  # v0 from the rover's camera images
+        from planet_nn.runtime.rover_views import check_rover_flags, make_rover_query
+
+        check_rover_flags(args)
+        rover_query = make_rover_query(args.views, args.rig, args.yaw_deg or 0.0, args.out)
+    if args.views is not None and rover_query is None:
         if args.candidates is None:
             raise InputError(
                 "--views (v1) needs --candidates CANDIDATES.npz of pre-rendered twin-world views"
@@ -302,9 +333,10 @@ def run(args: argparse.Namespace) -> int:
         )
         where = f"{result['candidates']} pre-rendered candidates"
     else:
-        if args.query is None or args.map is None:
+        if (args.query is None and rover_query is None) or args.map is None:
             raise InputError(
-                "give --map MAP.png and --query QUERY.png (v0), or --views and --candidates (v1)"
+                "give --map MAP.png and --query QUERY.png or --rig RIG.yaml --views ... (v0), "
+                "or --views and --candidates (v1)"
             )
         result = localise(
             args.model,
@@ -318,6 +350,7 @@ def run(args: argparse.Namespace) -> int:
             threads=args.threads,
             batch_size=args.batch_size,
             nms_m=args.nms_m,
+            rover_query=rover_query,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
     built = "built" if result["index_built"] else "cached"
