@@ -5,7 +5,8 @@ Parity, grey levels of 255 on the 224 px top-down image (``reproject_to_ground``
 ``runtime.rover_views.reproject_rover_views``, both rounded to uint8 as the dataset stores it):
 
 - pinhole rig, rendered views (3 headings) and ``data/luna_tiny`` views: bound max 0.5, i.e.
-  every pixel the same; measured max 0, mean 0 (the same numpy maths and OpenCV sampler);
+  every pixel the same; measured max 0, mean 0 (the same numpy maths and OpenCV sampler;
+  the float images before rounding are bit for bit the same, asserted too);
 - lens distortion (k1 = -0.15, k2 = 0.02): kornia's ``grid_sample`` undistorts on the
   training side, ``cv2.remap`` here; bound max 1, mean 0.05; measured max 0, mean 0 (before
   rounding: 0.0007 grey levels max, 0.0016 on the undistorted view itself);
@@ -37,6 +38,7 @@ from planet_nn.base.raster import Raster
 from planet_nn.base.rig_config import load_rig_config
 from planet_nn.base.sun import SunConfig
 from planet_nn.geometry.config import ReprojectConfig
+from planet_nn.geometry.ground import cached_projector
 from planet_nn.geometry.reproject import (
     _blend_torch,
     _cached_view_weights,
@@ -91,12 +93,20 @@ def grey_diff(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 @pytest.mark.parametrize("heading", [0.0, 0.7, -2.3])
 def test_rendered_views_reproject_the_same_both_ways(heading):
     views = rendered_views(RIG, 3.3, -2.1, heading)
-    runtime, _, _ = reproject_rover_views(views, RIG.cfg, heading, window_m=50.0)
+    runtime, _ = reproject_rover_views(views, RIG.cfg, heading, window_m=50.0)
     expected = training_side(views, RIG, heading)
     assert runtime.shape == expected.shape == (224, 224) and runtime.dtype == np.uint8
     assert runtime.std() > 10  # a textured image, not an empty one
     worst, mean = grey_diff(runtime, expected)
     assert worst <= 0.5 and mean <= 0.5, (worst, mean)
+    # before rounding too: the same floats, bit for bit
+    top, _ = cached_projector(RIG.cfg, ReprojectConfig())[0](views, heading)
+    np.testing.assert_array_equal(
+        top,
+        reproject_to_ground(torch.from_numpy(views)[None], RIG, ReprojectConfig(), heading_rad=heading)[
+            0
+        ].numpy(),
+    )
 
 
 @pytest.mark.skipif(not LUNA_TEST.is_file(), reason="data/luna_tiny is not generated here")
@@ -106,7 +116,7 @@ def test_dataset_views_reproject_the_same_both_ways():
         views, yaw, stored = z["views"][:3], z["yaw_rad"][:3], z["topdown"][:3]
     for k in range(len(views)):
         v = views[k].astype(np.float32) / 255.0
-        runtime, _, _ = reproject_rover_views(v, rig.cfg, float(yaw[k]), window_m=50.0)
+        runtime, _ = reproject_rover_views(v, rig.cfg, float(yaw[k]), window_m=50.0)
         worst, mean = grey_diff(runtime, training_side(v, rig, float(yaw[k])))
         assert worst <= 0.5 and mean <= 0.5, (worst, mean)
         # the dataset reprojected the float render, the rover its uint8 files: rounding only
@@ -122,8 +132,8 @@ def test_distorted_lens_reprojects_within_the_bound(tmp_path):
     path.write_text(yaml.safe_dump(data))
     rig = load_rig(path)
     views = rendered_views(rig, 1.0, 2.0, 0.4)
-    runtime, _, _ = reproject_rover_views(views, rig.cfg, 0.4, window_m=50.0)
-    pinhole_rig, _, _ = reproject_rover_views(views, RIG.cfg, 0.4, window_m=50.0)
+    runtime, _ = reproject_rover_views(views, rig.cfg, 0.4, window_m=50.0)
+    pinhole_rig, _ = reproject_rover_views(views, RIG.cfg, 0.4, window_m=50.0)
     worst, mean = grey_diff(runtime, training_side(views, rig, 0.4))
     assert worst <= 1 and mean <= 0.05, (worst, mean)
     assert grey_diff(runtime, pinhole_rig)[1] > 1.0  # the lens is undistorted, not ignored
@@ -137,7 +147,7 @@ def test_kornia_sampler_agrees_with_the_runtime():
     src = torch.stack([wk[None, :, 0] * x, wk[None, :, 0].expand_as(x), wk[None, :, 1].expand_as(x)], 2)
     M = torch.linalg.inv(ground_homographies(RIG, cfg, torch.tensor([0.3], dtype=torch.float64)))
     top, cov = _blend_torch(src, M, cfg.work_px, cfg.out_px)
-    runtime, _, _ = reproject_rover_views(views, RIG.cfg, 0.3, window_m=50.0)
+    runtime, _ = reproject_rover_views(views, RIG.cfg, 0.3, window_m=50.0)
     seen = cov[0].numpy() > 0.99
     worst, mean = grey_diff(runtime[seen], to_uint8(top[0].numpy())[seen])
     assert worst <= 0.02 * 255 and mean <= 0.5, (worst, mean)
@@ -146,8 +156,9 @@ def test_kornia_sampler_agrees_with_the_runtime():
 def test_maps_are_built_once_per_rig():
     views = np.zeros((4, 144, 256), np.float32)
     rig = load_rig_config(RIG_PATH, ["mast_height_m=1.9"])  # a rig no other test built
-    built = [reproject_rover_views(views, rig, h, window_m=50.0)[1] for h in (0.0, 1.0, 2.0)]
-    assert built == [True, False, False]
+    built = [reproject_rover_views(views, rig, h, window_m=50.0)[1] for h in (0.0, 1.0, 1.0)]
+    assert [b["rig_maps_built"] for b in built] == [True, False, False]
+    assert [b["heading_maps_built"] for b in built] == [True, True, False]
 
 
 def test_localise_from_rover_images_equals_localise_from_the_reprojection(tmp_path):

@@ -121,19 +121,32 @@ def blend_views(
     den = np.zeros((S, S), np.float32)
     cov = np.zeros((S, S), np.float32)
     for v in range(src.shape[0]):
-        w = cv2.warpPerspective(
-            src[v], ground_from_view[v], (S, S), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
-        )
+        w = _warp(src[v], ground_from_view[v], S)
         num += w[..., 0]
         den += w[..., 1]
         np.maximum(cov, w[..., 2], out=cov)
     np.clip(cov, 0.0, 1.0, out=cov)
+    return blended_top(num, den, cov, out_px), resized(cov, out_px)
+
+
+def blended_top(num: np.ndarray, den: np.ndarray, cov: np.ndarray, out_px: int) -> np.ndarray:
+    """(out_px, out_px) float32 top-down image from the work-grid sums (S, S) of w I and w and
+    the coverage in [0, 1]; 0 where no view saw the ground."""
     top = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0).astype(np.float32) * cov
-    if out_px != S:
-        interp = cv2.INTER_AREA if out_px < S else cv2.INTER_LINEAR
-        top = cv2.resize(top, (out_px, out_px), interpolation=interp)
-        cov = cv2.resize(cov, (out_px, out_px), interpolation=interp)
-    return top, cov
+    return resized(top, out_px)
+
+
+def resized(img: np.ndarray, out_px: int) -> np.ndarray:
+    """(S, S) -> (out_px, out_px): area averaging when shrinking, bilinear when growing."""
+    if out_px == img.shape[0]:
+        return img
+    interp = cv2.INTER_AREA if out_px < img.shape[0] else cv2.INTER_LINEAR
+    return cv2.resize(img, (out_px, out_px), interpolation=interp)
+
+
+def _warp(img: np.ndarray, M: np.ndarray, S: int) -> np.ndarray:
+    """A view (H, W[, C]) onto the S x S work grid; outside the view = 0."""
+    return cv2.warpPerspective(img, M, (S, S), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
 
 
 def undistortion_maps(view: ViewConfig) -> tuple[np.ndarray, np.ndarray] | None:
@@ -151,33 +164,54 @@ class GroundProjector:
     """The whole reprojection of one rig in numpy + OpenCV (the rover runtime's sampler).
 
     Built once per (rig, cfg): each view's blend weight and kept-ground mask and its
-    undistortion maps. Each call: undistort (``cv2.remap``), weight, the 4 homographies at
-    the heading, :func:`blend_views`. The same maths and OpenCV sampler as the CPU path of
-    ``geometry.reproject.reproject_to_ground``; only the undistortion differs (``cv2.remap``
-    here, kornia's ``grid_sample`` there).
+    undistortion maps. Per heading (the last few kept): the homographies and what does not
+    depend on the images, the blend weights and the coverage on the ground. Per query:
+    undistort (``cv2.remap``), weight, warp the weighted views, :func:`blended_top`. The
+    same maths and OpenCV sampler as the CPU path of ``geometry.reproject``, channel by
+    channel (a one-channel warp gives the same floats as that channel of a three-channel
+    one; a two-channel one does not); only the undistortion differs (``cv2.remap`` here,
+    kornia's ``grid_sample`` there).
     """
+
+    keep_headings = 4
 
     def __init__(self, rig: RigConfig, cfg: Any) -> None:
         self.rig, self.cfg = rig, cfg
         self.weights = view_weights(rig, cfg)  # (V, 2, H, W) float32
         self.undistort = [undistortion_maps(v) for v in rig.views]
+        self._ground: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def ground_side(self, heading_rad: float) -> tuple[tuple[np.ndarray, ...], bool]:
+        """((view -> work pixel (V, 3, 3), weight sum (S, S), coverage (S, S), coverage
+        (out_px, out_px)), built now) at a heading."""
+        key = float(heading_rad)
+        if key in self._ground:
+            return self._ground[key], False
+        S = self.cfg.work_px
+        M = np.linalg.inv(ground_homographies(self.rig, self.cfg, np.array([key]))[0])
+        den = np.zeros((S, S), np.float32)
+        cov = np.zeros((S, S), np.float32)
+        for v in range(len(self.rig.views)):
+            # one channel at a time: OpenCV's two-channel warp rounds differently
+            den += _warp(self.weights[v, 0], M[v], S)
+            np.maximum(cov, _warp(self.weights[v, 1], M[v], S), out=cov)
+        np.clip(cov, 0.0, 1.0, out=cov)
+        if len(self._ground) >= self.keep_headings:
+            self._ground.pop(next(iter(self._ground)))
+        self._ground[key] = (M, den, cov, resized(cov, self.cfg.out_px))
+        return self._ground[key], True
 
     def __call__(self, views: np.ndarray, heading_rad: float) -> tuple[np.ndarray, np.ndarray]:
         """``views`` (V, H, W) float32 in [0, 1], as the lenses recorded them, in the rig's order;
         ``heading_rad``: the front view's azimuth, clockwise from north. Returns the north-up
         top-down image and its coverage, (out_px, out_px) float32 each."""
-        pinhole = np.stack(
-            [
-                img
-                if maps is None
-                else cv2.remap(img, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-                for img, maps in zip(views.astype(np.float32), self.undistort, strict=True)
-            ]
-        )
-        w, keep = self.weights[:, 0], self.weights[:, 1]
-        src = np.stack([w * pinhole, w, keep], -1)  # (V, H, W, 3): w I, w, keep
-        ground_from_view = np.linalg.inv(ground_homographies(self.rig, self.cfg, np.array([heading_rad]))[0])
-        return blend_views(src, ground_from_view, self.cfg.work_px, self.cfg.out_px)
+        (M, den, cov, cov_out), _ = self.ground_side(heading_rad)
+        num = np.zeros_like(den)
+        for v, (img, maps) in enumerate(zip(views.astype(np.float32), self.undistort, strict=True)):
+            if maps is not None:
+                img = cv2.remap(img, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+            num += _warp(self.weights[v, 0] * img, M[v], self.cfg.work_px)
+        return blended_top(num, den, cov, self.cfg.out_px), cov_out
 
 
 _PROJECTORS: dict[str, GroundProjector] = {}

@@ -11,7 +11,9 @@ The rig YAML is the training side's format (``base/rig_config.py``, every field 
 ``mast_height_m`` and per view ``name``, ``yaw_deg``, ``tilt_deg``, ``hfov_deg``,
 ``vfov_deg``, ``width_px``, ``height_px``, ``offset_m``, ``distortion``. Each image must be
 ``width_px`` x ``height_px`` of its view. The weights, masks and undistortion maps of a rig
-are built on the first query and cached in the process (``ground.cached_projector``).
+are built on the first query and cached in the process (``ground.cached_projector``), and
+what does not depend on the images at a heading (homographies, blend weights and coverage
+on the ground) for the last 4 headings.
 
 Parity with the training side (``geometry.reproject.reproject_to_ground`` on CPU; tests in
 ``tests/test_runtime_rover_views.py``), in grey levels of 255 on the uint8 224 px image: the
@@ -86,12 +88,19 @@ def to_uint8(image: np.ndarray) -> np.ndarray:
 
 def reproject_rover_views(
     views: np.ndarray, rig: RigConfig, heading_rad: float, window_m: float, out_px: int = 224
-) -> tuple[np.ndarray, bool, float]:
-    """(top-down (out_px, out_px) uint8, maps built now, seconds) of the rig's views at a heading."""
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The rig's views (V, H, W) float32 in [0, 1] at a heading -> top-down (out_px, out_px)
+    uint8, and ``{"rig_maps_built", "heading_maps_built", "seconds"}``: what was built now."""
     t0 = time.perf_counter()
-    projector, built = cached_projector(rig, ReprojectConfig(square_m=float(window_m), out_px=out_px))
+    projector, rig_built = cached_projector(rig, ReprojectConfig(square_m=float(window_m), out_px=out_px))
+    _, heading_built = projector.ground_side(heading_rad)
     top, _ = projector(views, heading_rad)
-    return to_uint8(top), built, time.perf_counter() - t0
+    seconds = round(time.perf_counter() - t0, 4)
+    return to_uint8(top), {
+        "rig_maps_built": rig_built,
+        "heading_maps_built": heading_built,
+        "seconds": seconds,
+    }
 
 
 def make_rover_query(
@@ -108,7 +117,7 @@ def make_rover_query(
     views = read_rover_views(view_paths, rig, rig_path)
 
     def make(window_m: float) -> tuple[np.ndarray, dict[str, Any]]:
-        top, built, seconds = reproject_rover_views(views, rig, math.radians(yaw_deg), window_m)
+        top, timing = reproject_rover_views(views, rig, math.radians(yaw_deg), window_m)
         query_path = Path(out_dir) / QUERY_FILE
         save_image_atomic(query_path, top)
         info = {
@@ -116,8 +125,8 @@ def make_rover_query(
             "views": [str(p) for p in view_paths],
             "rig": str(rig_path),
             "yaw_deg": float(yaw_deg),
-            "reproject_maps_built": built,
-            "reproject_seconds": round(seconds, 4),
+            "reproject_maps_built": timing["rig_maps_built"],
+            "reproject_seconds": timing["seconds"],
         }
         return top.astype(np.float32) / 255.0, info
 
