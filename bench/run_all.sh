@@ -18,3 +18,4 @@ run generate bench/generate.py --locations 24
 run train bench/train.py --threads 2
 run search_v0 bench/search.py --preset v0 --repeat 3 --batch-size 4
 run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch-size 16 --no-baselines
+run rover_views bench/rover_views.py --repeats 20
