@@ -70,6 +70,7 @@ def test_runtime_and_every_module_it_imports_never_import_torch():
     assert res.returncode == 0, res.stderr
     modules = res.stdout.split()
     assert "planet_nn.runtime.localise" in modules and "planet_nn.search.index" in modules
+    assert "planet_nn.runtime.rover_views" in modules and "planet_nn.geometry.ground" in modules
     for module in modules:
         code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
         one = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
