@@ -317,6 +317,11 @@ CASES += [
         error=["--yaw-deg", "--rig"],
     ),
     Case(
+        "rover_views_without_rig_or_candidates",
+        [*LOCALISE, "--views", *VIEWS],
+        error=["--views needs --rig", "--candidates"],
+    ),
+    Case(
         "rover_rig_with_query",
         [*ROVER, *VIEWS, "--query", "{assets}/query.png"],
         error=["either --query", "not both"],

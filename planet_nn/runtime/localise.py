@@ -326,7 +326,8 @@ def run(args: argparse.Namespace) -> int:
     if args.views is not None and rover_query is None:
         if args.candidates is None:
             raise InputError(
-                "--views (v1) needs --candidates CANDIDATES.npz of pre-rendered twin-world views"
+                "--views needs --rig RIG.yaml (v0: reprojected here and searched on --map) or "
+                "--candidates CANDIDATES.npz of pre-rendered twin-world views (v1)"
             )
         result = localise_views(
             args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch_size
