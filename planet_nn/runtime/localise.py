@@ -158,7 +158,7 @@ def rank(
 def localise(
     model_dir: str | Path,
     map_path: str | Path,
-    query_path: str | Path,
+    query_path: str | Path | None,
     geo_path: str | Path | None = None,
     top: int = 5,
     step_m: float = 5.0,
@@ -170,6 +170,7 @@ def localise(
     dtm_path: str | Path | None = None,
     sun_align: str = "auto",
     map_sun_azimuth_deg: float | None = None,
+    rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -180,6 +181,8 @@ def localise(
     ``sun_align`` (``auto``, ``on``, ``off``): turn the query and the map windows so the map's
     sun (its sidecar's, or ``map_sun_azimuth_deg``) comes from the model's training sun
     (``planet_nn.search.sun_align``); ``auto`` does it when both suns are known.
+    ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
+    reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
@@ -191,7 +194,11 @@ def localise(
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
-    query = query_input(read_grey(query_path, "query"), scorer.input_hw, str(query_path))
+    if rover_query is None:
+        query_image, query_info = read_grey(query_path, "query"), {"query": str(query_path)}
+    else:
+        query_image, query_info = rover_query(window_m)
+    query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
@@ -208,7 +215,7 @@ def localise(
     result = {
         "model": str(model_dir),
         "map": str(map_path),
-        "query": str(query_path),
+        **query_info,
         "window_m": window_m,
         "step_m": float(step_m),
         "grid_shape": [rows, cols],
@@ -229,6 +236,8 @@ def localise(
 
 def read_views(paths: list[str], size_hw: tuple[int, int]) -> np.ndarray:
     """(1, 4, H, W) query from the 4 view images (front, right, rear, left), each of the model size."""
+    if len(paths) != 4:
+        raise InputError(f"--views gives {len(paths)} images; a v1 model takes 4 (front, right, rear, left)")
     views = []
     for path in paths:
         img = read_grey(path, "view")
@@ -321,7 +330,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--query", default=None, help="v0: square top-down reprojection of the rover's views")
     parser.add_argument(
-        "--views", nargs=4, default=None, metavar="VIEW", help="v1: front, right, rear, left views"
+        "--views",
+        nargs="+",
+        default=None,
+        metavar="VIEW",
+        help="the rover's camera images in the rig's order (front, right, rear, left): v0 with --rig "
+        "(reprojected here onto the ground), v1 with --candidates (as the model takes them)",
+    )
+    parser.add_argument(
+        "--rig",
+        default=None,
+        help="v0: rig YAML of the cameras that took --views (configs/rig/*.yaml format)",
+    )
+    parser.add_argument(
+        "--yaw-deg",
+        type=float,
+        default=None,
+        help="v0 with --rig: rover heading (first view's azimuth), deg clockwise from north (default 0)",
     )
     parser.add_argument(
         "--candidates",
@@ -364,19 +389,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
-    if args.views is not None:
+    rover_query = None
+    if args.rig is not None or args.yaw_deg is not None:  # v0 from the rover's camera images
+        from planet_nn.runtime.rover_views import check_rover_flags, make_rover_query
+
+        check_rover_flags(args)
+        rover_query = make_rover_query(args.views, args.rig, args.yaw_deg or 0.0, args.out)
+    if args.views is not None and rover_query is None:
         if args.candidates is None:
             raise InputError(
-                "--views (v1) needs --candidates CANDIDATES.npz of pre-rendered twin-world views"
+                "--views needs --rig RIG.yaml (v0: reprojected here and searched on --map) or "
+                "--candidates CANDIDATES.npz of pre-rendered twin-world views (v1)"
             )
         result = localise_views(
             args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch_size
         )
         where = f"{result['candidates']} pre-rendered candidates"
     else:
-        if args.query is None or args.map is None:
+        if (args.query is None and rover_query is None) or args.map is None:
             raise InputError(
-                "give --map MAP.png and --query QUERY.png (v0), or --views and --candidates (v1)"
+                "give --map MAP.png and --query QUERY.png or --rig RIG.yaml --views ... (v0), "
+                "or --views and --candidates (v1)"
             )
         result = localise(
             args.model,
@@ -393,6 +426,7 @@ def run(args: argparse.Namespace) -> int:
             dtm_path=args.dtm,
             sun_align=args.sun_align,
             map_sun_azimuth_deg=args.map_sun_azimuth_deg,
+            rover_query=rover_query,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
