@@ -2,7 +2,7 @@
 # python evaluate.py --config configs/search/eval_heldout_tiny.yaml --onnx models/v0_tiny
 # Datasets: planet-nn generate --config configs/data/<name>.yaml --out data/<name> (README).
 base: configs/search/eval_tiny.yaml   # grid (50 m windows every 5 m), search, methods, distances
-base_overrides: []
+base_overrides: ["sun_align=true"]   # turn each map toward the model's training sun (README, "Sun alignment")
 out: runs/eval_heldout_tiny
 num_queries: 200                      # per set: each held-out set holds 200 test locations
 sets:                                 # the first is the in-distribution reference of the targets

@@ -31,8 +31,18 @@ def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
         return OnnxScorer(path, threads=threads)
     from planet_nn.train.checkpoint import load_checkpoint_model
 
-    model, _ = load_checkpoint_model(path)
+    model, ckpt = load_checkpoint_model(path)
+    model.training_sun = _training_sun(ckpt)  # for sun alignment, as an exported card records it
     return model
+
+
+def _training_sun(ckpt: dict[str, Any]) -> dict[str, float] | None:
+    """The orbital sun of a checkpoint's training data (``data/roots.training_sun``), if on disk."""
+    from planet_nn.data.roots import training_sun
+
+    data = ckpt.get("config", {}).get("data")
+    root = data.get("root") if isinstance(data, dict) else None
+    return training_sun(root) if root else None
 
 
 class _NumpyScorerAdapter:
