@@ -36,10 +36,30 @@ def test_deterministic_and_seeded(world):
     assert 60 < a.mean() < 160 and a.std() > 10
 
 
-def test_tiles_agree_at_the_seams(world):
-    one = render(world, noise_sigma=0.0)
-    tiled = render(world, noise_sigma=0.0, tile_px=64)
-    assert np.abs(one.astype(int) - tiled.astype(int)).max() <= 1
+@pytest.mark.parametrize("azimuth_deg", [90.0, 135.0, 200.0])
+def test_tiles_agree_with_the_whole_map(world, azimuth_deg, tmp_path):
+    """A map rendered in 64 px tiles (6 tiles, each with its halo), or tile by tile as the
+    world build does (one call per tile, ``frame`` the whole map), equals the map rendered in
+    one piece to one grey level on at most 0.1% of the pixels, for suns on and off the grid
+    axes: every tile samples its cast shadows on the whole map's lattice. Written into a
+    memory-mapped ``out``, the bytes are those of the in-memory render."""
+    sun = SunConfig(25.0, azimuth_deg)
+    s = dataclasses.replace(world.cfg.orbital, res_m=GEO.res_m, noise_sigma=0.0)
+    one = render_orbital(world, GEO, sun, s, 0, world.cfg.photometry, progress=False)
+    small = dataclasses.replace(s, tile_px=64)
+    tiled = render_orbital(world, GEO, sun, small, 0, world.cfg.photometry, progress=False)
+    by_call = np.zeros_like(one)
+    for i in range(0, GEO.height_px, 64):
+        for j in range(0, GEO.width_px, 64):
+            sub = GEO.sub(i, j, min(64, GEO.height_px - i), min(64, GEO.width_px - j))
+            part = render_orbital(world, sub, sun, s, 0, world.cfg.photometry, progress=False, frame=GEO)
+            by_call[i : i + sub.height_px, j : j + sub.width_px] = part
+    for other in (tiled, by_call):
+        diff = np.abs(one.astype(int) - other.astype(int))
+        assert diff.max() <= 1 and (diff > 0).mean() <= 1e-3
+    mm = np.lib.format.open_memmap(tmp_path / "map.npy", mode="w+", dtype=np.uint8, shape=one.shape)
+    got = render_orbital(world, GEO, sun, small, 0, world.cfg.photometry, progress=False, out=mm)
+    assert got is mm and np.asarray(mm).tobytes() == tiled.tobytes()
 
 
 def test_twelve_bits(world):

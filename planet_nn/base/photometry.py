@@ -118,7 +118,45 @@ def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
     return n.reshape(*lead, 3, *height_m.shape[-2:])
 
 
-def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample: int = 2) -> torch.Tensor:
+def _light_axes(sun: SunConfig) -> tuple[float, float, float, float]:
+    """Horizontal light-travel direction u (away from the sun) and its normal v, in grid pixel
+    axes (column j east, row i south): (u_j, u_i, v_j, v_i)."""
+    az = math.radians(sun.azimuth_deg)
+    u_j, u_i = -math.sin(az), math.cos(az)
+    return u_j, u_i, -u_i, u_j
+
+
+def _canvas_size(height_px: int, width_px: int, sun: SunConfig) -> tuple[int, int]:
+    """(n_u, n_v): the shadow canvas of a grid, in grid pixels along u and v."""
+    u_j, u_i, v_j, v_i = _light_axes(sun)
+    n_u = int(math.ceil(width_px * abs(u_j) + height_px * abs(u_i) - 1e-6)) + 2
+    n_v = int(math.ceil(width_px * abs(v_j) + height_px * abs(v_i) - 1e-6)) + 2
+    return n_u, n_v
+
+
+def shadow_anchor(
+    height_px: int, width_px: int, sun: SunConfig, oversample: int = 2
+) -> tuple[float, float, float, float]:
+    """The canvas lattice :func:`cast_shadow` uses on a (height_px, width_px) grid by itself:
+    (row, column of its centre, phase along u, phase along v), for ``anchor``.
+
+    Shift the centre into a tile's own pixel frame (subtract the tile's first row and column)
+    and the tile samples the same rays at the same points as the whole grid: its shadows then
+    equal the whole grid's to float rounding, for any sun azimuth.
+    """
+    k = max(int(oversample), 1)
+    n_u, n_v = _canvas_size(height_px, width_px, sun)
+    phase_u, phase_v = (-(n_u - 1) / 2.0) % (1.0 / k), (-(n_v - 1) / 2.0) % 1.0
+    return (height_px - 1) / 2.0, (width_px - 1) / 2.0, phase_u, phase_v
+
+
+def cast_shadow(
+    height_m: torch.Tensor,
+    res_m: float,
+    sun: SunConfig,
+    oversample: int = 2,
+    anchor: tuple[float, float, float, float] | None = None,
+) -> torch.Tensor:
     """Cast-shadow factor of a height grid under a distant sun: 1 lit, 0 in shadow.
 
     ``height_m``: (H, W) or (B, H, W) metres. Returns the same shape, float in [0, 1].
@@ -132,6 +170,11 @@ def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample
     lit fraction with a one-pixel ramp, which anti-aliases the shadow edge. Exact for any
     azimuth up to the one-pixel resampling. Terrain outside the grid casts no shadow: give a
     halo of (relief / tan(el)) around a tile to include it.
+
+    ``anchor``: None centres the canvas on this grid. A tile of a larger map passes the map's
+    :func:`shadow_anchor` moved into its pixel frame, so that for a sun off the grid axes the
+    tile's rays and samples are the map's (otherwise the one-pixel resampling falls elsewhere
+    in each tile and tiles disagree along shadow edges).
     """
     import torch
     import torch.nn.functional as F
@@ -142,20 +185,27 @@ def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample
     dev, dt = h.device, torch.float32
     h = h.to(dt)
     tan_el = math.tan(math.radians(sun.elevation_deg))
-    az = math.radians(sun.azimuth_deg)
-    # Horizontal light-travel direction u (away from the sun) and its normal v, in grid pixel
-    # axes (column j east, row i south).
-    u_j, u_i = -math.sin(az), math.cos(az)
-    v_j, v_i = -u_i, u_j
+    u_j, u_i, v_j, v_i = _light_axes(sun)
     # Canvas: rows along v (one grid pixel apart), columns along u (1/k pixel apart). Sizes
     # keep the parity of the grid so an axis-aligned canvas samples the grid's own pixels.
     k = max(int(oversample), 1)
-    n_u = int(math.ceil(W * abs(u_j) + H * abs(u_i) - 1e-6)) + 2
-    n_v = int(math.ceil(W * abs(v_j) + H * abs(v_i) - 1e-6)) + 2
-    cj, ci = (W - 1) / 2.0, (H - 1) / 2.0
-    su = torch.arange(k * n_u, device=dev, dtype=dt) / k - (n_u - 1) / 2.0  # (k n_u,) px along u
-    sv = torch.arange(n_v, device=dev, dtype=dt) - (n_v - 1) / 2.0  # (n_v,) px along v
-    jj = cj + su[None, :] * u_j + sv[:, None] * v_j  # (n_v, k n_u) grid column of each sample
+    if anchor is None:
+        n_u, n_v = _canvas_size(H, W, sun)
+        cj, ci = (W - 1) / 2.0, (H - 1) / 2.0
+        u0, v0 = -(n_u - 1) / 2.0, -(n_v - 1) / 2.0  # first canvas column / row, px from the centre
+        n_cols, n_rows = k * n_u, n_v
+    else:  # the lattice of a larger map, covering this grid's corners plus one pixel
+        ci, cj, phase_u, phase_v = anchor
+        corners = [(i - ci, j - cj) for i in (-0.5, H - 0.5) for j in (-0.5, W - 0.5)]
+        us = [dj * u_j + di * u_i for di, dj in corners]
+        vs = [dj * v_j + di * v_i for di, dj in corners]
+        u0 = phase_u + math.floor((min(us) - 1.0 - phase_u) * k) / k
+        v0 = phase_v + math.floor(min(vs) - 1.0 - phase_v)
+        n_cols = int(math.ceil((max(us) + 1.0 - u0) * k)) + 1
+        n_rows = int(math.ceil(max(vs) + 1.0 - v0)) + 1
+    su = torch.arange(n_cols, device=dev, dtype=dt) / k + u0  # (n_cols,) px along u from the centre
+    sv = torch.arange(n_rows, device=dev, dtype=dt) + v0  # (n_rows,) px along v
+    jj = cj + su[None, :] * u_j + sv[:, None] * v_j  # (n_rows, n_cols) grid column of each sample
     ii = ci + su[None, :] * u_i + sv[:, None] * v_i
     grid = torch.stack([(2 * jj + 1) / W - 1, (2 * ii + 1) / H - 1], dim=-1)[None].expand(B, -1, -1, -1)
     rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)[:, 0]
@@ -170,9 +220,9 @@ def cast_shadow(height_m: torch.Tensor, res_m: float, sun: SunConfig, oversample
     gi = torch.arange(H, device=dev, dtype=dt)[:, None] - ci
     pu = gj * u_j + gi * u_i  # (H, W) pixels along u
     pv = gj * v_j + gi * v_i
-    cu = (pu + (n_u - 1) / 2.0) * k  # canvas column index
-    cv = pv + (n_v - 1) / 2.0
-    back = torch.stack([(2 * cu + 1) / (k * n_u) - 1, (2 * cv + 1) / n_v - 1], dim=-1)
+    cu = (pu - u0) * k  # canvas column index
+    cv = pv - v0
+    back = torch.stack([(2 * cu + 1) / n_cols - 1, (2 * cv + 1) / n_rows - 1], dim=-1)
     top = F.grid_sample(
         ray_top[:, None],
         back[None].expand(B, -1, -1, -1),

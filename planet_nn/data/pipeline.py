@@ -141,10 +141,10 @@ class LunaPipeline:
         w = self.world_cfg
         scale = self.cfg.orbital_res_scale
         if scale == 1.0:
-            image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+            image = render_orbital(self.world, geo, w.sun, w.orbital, w.seed, w.photometry, self.progress)
             return self._as_uint8(np.asarray(image))
         native = _sensor_geo(geo, scale)
-        image = render_orbital(self.world, native, w.sun, w.orbital, w.seed, w.photometry, progress=False)
+        image = render_orbital(self.world, native, w.sun, w.orbital, w.seed, w.photometry, self.progress)
         return _resample_onto(self._as_uint8(np.asarray(image)), native, geo)
 
     def shade_raster(self, raster: Any) -> np.ndarray:
@@ -156,10 +156,15 @@ class LunaPipeline:
         return self._as_uint8(np.asarray(image))
 
     def _as_uint8(self, image: np.ndarray) -> np.ndarray:
-        if image.dtype != np.uint8:  # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays)
-            bits = self.world_cfg.orbital.bits
-            image = np.round(image.astype(np.float32) * (255.0 / (2**bits - 1))).astype(np.uint8)
-        return image
+        if image.dtype == np.uint8:
+            return image
+        # 12-bit sensors: the dataset stores uint8 grey (ZoneArrays). In bands of rows, so a
+        # large map never needs a float32 copy of itself.
+        scale = 255.0 / (2**self.world_cfg.orbital.bits - 1)
+        grey = np.empty(image.shape, dtype=np.uint8)
+        for i in range(0, image.shape[0], 1024):
+            grey[i : i + 1024] = np.round(image[i : i + 1024].astype(np.float32) * scale)
+        return grey
 
     def ensure_zone_files(self, root: Path, zone: str, digest: str, manifest: dict | None = None) -> None:
         """Write DATA/zones/<zone>_* unless present, stamped with this config's hash and

@@ -183,6 +183,7 @@ def _zone_jobs(cfg: WorldConfig, out: Path, zone) -> list:
                 _tile_seed(cfg.seed, zone.name, n),
                 cfg.photometry,
                 progress=False,
+                frame=geo,  # shadows on the zone map's lattice: tiles agree at their seams
             )
             save_image_atomic(path, img)
 

@@ -17,21 +17,34 @@ import torch
 from tqdm import tqdm
 
 from planet_nn.base.mapgeo import MapGeo
-from planet_nn.base.photometry import PhotometryConfig, cast_shadow, reflectance, surface_normals
+from planet_nn.base.photometry import (
+    PhotometryConfig,
+    cast_shadow,
+    reflectance,
+    shadow_anchor,
+    surface_normals,
+)
 from planet_nn.base.raster import Raster
 from planet_nn.base.sun import SunConfig
 from planet_nn.fileio import save_image_atomic
 from planet_nn.world.config import SensorConfig
 
 
-def shade(raster: Raster, sun: SunConfig, photometry: PhotometryConfig) -> torch.Tensor:
-    """Radiance factor (albedo x reflectance x shadow) of a nadir view, (H, W) float32."""
+def shade(
+    raster: Raster,
+    sun: SunConfig,
+    photometry: PhotometryConfig,
+    anchor: tuple[float, float, float, float] | None = None,
+) -> torch.Tensor:
+    """Radiance factor (albedo x reflectance x shadow) of a nadir view, (H, W) float32.
+
+    ``anchor``: the shadow canvas of the map this raster is a tile of (:func:`cast_shadow`)."""
     s = torch.tensor(sun.direction(), dtype=torch.float32, device=raster.device)
     n = surface_normals(raster.height_m, raster.geo.res_m)  # (3, H, W)
     cos_i = (n * s[:, None, None]).sum(0)
     cos_e = n[2]  # the viewer is straight above
     phase = math.pi / 2 - math.radians(sun.elevation_deg)  # angle sun - target - nadir viewer
-    lit = cast_shadow(raster.height_m, raster.geo.res_m, sun)
+    lit = cast_shadow(raster.height_m, raster.geo.res_m, sun, anchor=anchor)
     return raster.albedo * reflectance(cos_i, cos_e, phase, photometry) * lit
 
 
@@ -88,6 +101,18 @@ def shadow_halo_m(world, sun: SunConfig, sensor_cfg: SensorConfig, res_m: float)
     return world.max_relief_m() / tan_el + (3 * sensor_cfg.psf_sigma_px + 2) * res_m
 
 
+def _halo(world, geo: MapGeo, i: int, j: int, h: int, w: int, halo_px: int) -> tuple[int, int, int, int]:
+    """(top, bottom, left, right) pixels of halo around rows i..i+h, columns j..j+w of
+    ``geo``, clamped to the world (nothing outside it casts shadows)."""
+    wx0, wy0, wx1, wy1 = world.bounds
+    res = geo.res_m
+    left = min(halo_px, int(math.floor((geo.x_min_m + j * res - wx0) / res + 1e-6)))
+    right = min(halo_px, int(math.floor((wx1 - (geo.x_min_m + (j + w) * res)) / res + 1e-6)))
+    top = min(halo_px, int(math.floor((wy1 - (geo.y_max_m - i * res)) / res + 1e-6)))
+    bottom = min(halo_px, int(math.floor((geo.y_max_m - (i + h) * res - wy0) / res + 1e-6)))
+    return top, bottom, left, right
+
+
 def render_orbital(
     world,
     geo: MapGeo,
@@ -96,35 +121,57 @@ def render_orbital(
     seed: int,
     photometry: PhotometryConfig,
     progress: bool = True,
+    out: np.ndarray | None = None,
+    frame: MapGeo | None = None,
 ) -> np.ndarray:
     """Orthographic nadir image of ``geo``'s window: (H, W) uint8, or uint16 for 12 bits.
 
     Tiles of ``sensor.tile_px`` are rendered with a halo (clamped to the world) so shadows
     cast from outside a tile fall inside it; the noise of each tile is seeded by (seed, tile).
+    Each tile is quantised into ``out`` (a preallocated (H, W) array of the sensor's dtype,
+    e.g. a ``np.lib.format.open_memmap``; allocated when None) and freed before the next, so
+    peak memory is one tile with its halo (``tile_px`` + 2 halo squared, float32 work arrays)
+    plus the output, whatever the map's size. ``progress``: a tqdm bar over the tiles.
+
+    The cast shadows of every tile are sampled on the lattice of the whole map (``frame``,
+    default ``geo``; pass the whole map when ``geo`` is one tile of it), so tiles agree with
+    the map rendered in one piece to float rounding for any sun azimuth. A map of one tile
+    renders exactly as before tiles were anchored.
     """
     world.check_inside(geo.bounds)
     H, W, tp = geo.height_px, geo.width_px, sensor.tile_px
     ref = flat_reference(world.cfg.albedo.base, sun, photometry)
     halo_px = int(math.ceil(shadow_halo_m(world, sun, sensor, geo.res_m) / geo.res_m))
-    # The lattice of the world at this resolution bounds how far a halo can reach.
-    wx0, wy0, wx1, wy1 = world.bounds
-    out = np.zeros((H, W), dtype=np.uint8 if sensor.bits == 8 else np.uint16)
+    dtype = np.uint8 if sensor.bits == 8 else np.uint16
+    if out is None:
+        out = np.zeros((H, W), dtype=dtype)
+    elif out.shape != (H, W) or out.dtype != dtype:
+        raise ValueError(f"out is {out.shape} {out.dtype}; this map needs {(H, W)} {np.dtype(dtype)}")
     tiles = [(i, j) for i in range(0, H, tp) for j in range(0, W, tp)]
+    frame = geo if frame is None else frame
+    lattice = None
+    if len(tiles) > 1 or frame != geo:
+        # The shadow canvas of the whole map with its halo, centred in the frame's pixels.
+        ftop, fbottom, fleft, fright = _halo(world, frame, 0, 0, frame.height_px, frame.width_px, halo_px)
+        ci, cj, phase_u, phase_v = shadow_anchor(
+            frame.height_px + ftop + fbottom, frame.width_px + fleft + fright, sun
+        )
+        oi = int(round((frame.y_max_m - geo.y_max_m) / geo.res_m))  # geo's first row in the frame
+        oj = int(round((geo.x_min_m - frame.x_min_m) / geo.res_m))
+        lattice = (ci - ftop - oi, cj - fleft - oj, phase_u, phase_v)
     for n, (i, j) in enumerate(
-        tqdm(tiles, desc="orbital tiles", disable=not progress or len(tiles) < 2, leave=False)
+        tqdm(tiles, desc="orbital tiles", unit="tile", disable=not progress or len(tiles) < 2, leave=False)
     ):
         h, w = min(tp, H - i), min(tp, W - j)
-        # Halo clamped to the world (nothing outside it casts shadows).
-        left = min(halo_px, int(math.floor((geo.x_min_m + j * geo.res_m - wx0) / geo.res_m + 1e-6)))
-        right = min(halo_px, int(math.floor((wx1 - (geo.x_min_m + (j + w) * geo.res_m)) / geo.res_m + 1e-6)))
-        top = min(halo_px, int(math.floor((wy1 - (geo.y_max_m - i * geo.res_m)) / geo.res_m + 1e-6)))
-        bottom = min(halo_px, int(math.floor((geo.y_max_m - (i + h) * geo.res_m - wy0) / geo.res_m + 1e-6)))
+        top, bottom, left, right = _halo(world, geo, i, j, h, w, halo_px)
         big = geo.sub(i - top, j - left, h + top + bottom, w + left + right)
         raster = world.raster(big)
-        rad = shade(raster, sun, photometry)
+        anchor = None if lattice is None else (lattice[0] - (i - top), lattice[1] - (j - left), *lattice[2:])
+        rad = shade(raster, sun, photometry, anchor)
         g = torch.Generator().manual_seed(int(seed) * 1_000_003 + n)
         img = apply_sensor(rad, ref, sensor, g)[top : top + h, left : left + w]
         out[i : i + h, j : j + w] = quantise(img, sensor.bits)
+        del raster, rad, img  # free this tile's work arrays before the next tile allocates its own
     return out
 
 
