@@ -1,5 +1,5 @@
-"""``planet-nn``: world | generate | train | curves | index | evaluate | export | validate | localise |
-demo.
+"""``planet-nn``: world | generate | merge-shards | train | curves | index | evaluate | export |
+validate | localise | demo.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -20,6 +20,10 @@ from planet_nn.fileio import USER_OS_ERRORS, check_out_dir, check_out_file, os_e
 COMMANDS: dict[str, tuple[str, str]] = {
     "world": ("planet_nn.world.build", "make a world: DEM, orbital map of each zone, preview"),
     "generate": ("planet_nn.data.generate", "render a LUNA-style dataset into shards"),
+    "merge-shards": (
+        "planet_nn.data.merge",
+        "check the manifests of 'generate --shard K/N' runs and merge them into one manifest.json",
+    ),
     "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
     "curves": ("planet_nn.train.curves", "redraw a run's training curves (curves.png) from metrics.jsonl"),
     "index": ("planet_nn.search.index_command", "build, merge and query map indexes"),

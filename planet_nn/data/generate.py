@@ -27,7 +27,9 @@ Determinism and resume:
   ``k`` of a zone always holds the same locations whatever the workers or machines;
 - ``--shard K/N`` renders the shards whose global number % N == K and records them in
   ``manifest.K-of-N.json``, so folders of several machines copied together form one dataset
-  (manifests merge on load);
+  (manifests merge on load); ``planet-nn merge-shards DATA`` (:mod:`planet_nn.data.merge`)
+  checks that the parts cover the plan and writes one ``manifest.json``; a SLURM job array
+  runs the parts with ``scripts/slurm/generate_array.sbatch``;
 - a shard is complete when its manifest lists it with a matching sha256; a rerun renders
   only the others (nothing duplicated, nothing lost). Shards and manifests are written
   atomically, so a killed run never leaves a half shard under its real name;

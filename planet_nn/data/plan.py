@@ -118,6 +118,10 @@ def prepare_root(root: Path, digest: str, save_configs: Callable[[Path], None]) 
                 f"config is {digest}); choose another --out or delete that folder"
             )
     stamp = root / "dataset.json"
+    # Listed before the stamp is looked at: runs of several machines may start together in one
+    # folder, and a run writes its stamp before anything else of its own (the temporary files
+    # of atomic writes aside), so another run's files are never taken for a foreign folder.
+    foreign = any(p.name not in CONFIG_FILES and not _temporary(p.name) for p in root.iterdir())
     if stamp.is_file():
         old = json.loads(stamp.read_text()).get("config_hash")
         if old != digest:
@@ -125,11 +129,15 @@ def prepare_root(root: Path, digest: str, save_configs: Callable[[Path], None]) 
                 f"{root} holds a dataset of another configuration (hash {old}, this config is "
                 f"{digest}); choose another --out or delete that folder"
             )
-    elif any(p.name not in CONFIG_FILES for p in root.iterdir()):
-        if not shards.manifest_files(root):
-            raise DataError(f"{root} is not empty and holds no planet_nn dataset; choose an empty --out")
+    elif foreign and not shards.manifest_files(root):
+        raise DataError(f"{root} is not empty and holds no planet_nn dataset; choose an empty --out")
     save_configs(root)
     write_json_atomic(stamp, {"config_hash": digest, "version": shards.DATASET_VERSION})
+
+
+def _temporary(name: str) -> bool:
+    """A file :func:`planet_nn.fileio.atomic_open` is writing (``.<name>.<random>.tmp``)."""
+    return name.startswith(".") and name.endswith(".tmp")
 
 
 def load_own_manifest(root: Path, name: str, digest: str, eval_only: bool) -> dict[str, Any]:

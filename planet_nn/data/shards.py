@@ -114,6 +114,12 @@ def manifest_name(part: tuple[int, int] | None) -> str:
     return MANIFEST_NAME if part is None else f"manifest.{part[0]}-of-{part[1]}.json"
 
 
+def manifest_part(name: str) -> tuple[int, int] | None:
+    """(K, N) of a ``manifest.K-of-N.json`` file name; None for any other name."""
+    m = _PART_RE.match(name)
+    return None if m is None else (int(m.group(1)), int(m.group(2)))
+
+
 def write_shard(path: str | Path, arrays: dict[str, np.ndarray]) -> str:
     """Write ``arrays`` as an uncompressed npz, atomically; returns the file's sha256.
 
