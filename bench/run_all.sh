@@ -13,6 +13,7 @@ run() {
   echo "   rc=$? in $((SECONDS - t0)) s -> $out/$name.json" >&2
 }
 run world bench/world.py --threads 2
+run orbital bench/orbital.py --zone-sizes 120,500,1050
 run render bench/render.py --batch-size 8 --repeats 3
 run generate bench/generate.py --locations 24
 run train bench/train.py --threads 2

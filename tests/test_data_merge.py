@@ -121,3 +121,25 @@ def test_merge_refuses_with_one_line(made, tmp_path, damage, words, one_line_err
         shutil.copy(part[0], copy / "manifest.0-of-2.json")
     one_line_error(cli("merge-shards", str(copy)), *words)
     assert not (copy / "manifest.json").exists()
+
+
+def test_a_part_starting_beside_another_is_not_refused(tmp_path):
+    """A task may list the shared folder while another is writing its configs: the temporary
+    files of atomic writes are not a foreign folder, anything else still is."""
+    from planet_nn.data.plan import prepare_root
+    from planet_nn.errors import DataError
+
+    def save(root):
+        (root / "config.yaml").write_text("seed: 0\n")
+
+    root = tmp_path / "d"
+    root.mkdir()
+    (root / ".config.yaml.k2x9.tmp").write_text("half")
+    (root / ".dataset.json.a1b2.tmp").write_text("")
+    prepare_root(root, "abc", save)
+    assert json.loads((root / "dataset.json").read_text())["config_hash"] == "abc"
+    other = tmp_path / "e"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(DataError, match="not empty"):
+        prepare_root(other, "abc", save)
