@@ -309,6 +309,12 @@ CASES += [
         error=["float image", "[0, 1]"],
     ),
 ]
+# merge-shards on something that is not the output of `generate --shard K/N` runs (the cases
+# that need real parts are in tests/test_data_merge.py)
+CASES += [
+    Case("merge_shards_no_folder", ["merge-shards", "{tmp}/nothing"], error=["is not a folder"]),
+    Case("merge_shards_no_parts", ["merge-shards", "{tmp}"], error=["no manifest.K-of-N.json", "--shard"]),
+]
 
 
 def run_case(case: Case, tmp: Path, assets: Path) -> subprocess.CompletedProcess | None:
