@@ -37,6 +37,7 @@ from planet_nn.errors import ConfigError, InputError
 from planet_nn.fileio import atomic_open
 
 T = TypeVar("T")
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 class _Loader(yaml.SafeLoader):
@@ -53,6 +54,16 @@ _Loader.add_implicit_resolver(
 def yaml_load(text: str) -> Any:
     """Parse YAML text safely, reading scientific notation as numbers."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+
+
+def resolve_path(path: str, what: str) -> Path:
+    """A config-referenced file: as given (cwd-relative or absolute), else from the repo root."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    if not p.is_absolute() and (REPO_ROOT / p).is_file():
+        return REPO_ROOT / p
+    raise ConfigError(f"{what} file {path!r} does not exist (looked in the cwd and in {REPO_ROOT})")
 
 
 def require(condition: bool, message: str) -> None:
@@ -146,8 +157,16 @@ def from_dict(cls: type[T], data: Mapping[str, Any], source: str = "<dict>", pre
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:
-    """A dataclass config as plain Python (lists for tuples), ready for YAML or JSON."""
-    return json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+    """A dataclass config as plain Python (lists for tuples), ready for YAML or JSON.
+
+    Top-level keys a class lists in ``LATER_DEFAULTS`` (added after configs were hashed)
+    are left out while at their default, so older configs keep their dict and hash.
+    """
+    d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+    for key, default in getattr(type(cfg), "LATER_DEFAULTS", {}).items():
+        if key in d and d[key] == default:
+            d.pop(key)
+    return d
 
 
 def save_config(cfg: Any, path: str | os.PathLike) -> Path:

@@ -261,9 +261,12 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     configs = _configs()
     heldout = {n: c for n, c in configs.items() if c.eval_only}
     assert {"heldout_sun_tiny", "heldout_world_tiny", "heldout_world_sun_tiny"} <= set(heldout)
-    assert all(n.startswith("heldout_") for n in heldout)  # nobody trains on one by accident
-    assert not any(n.startswith("heldout_") for n in configs if n not in heldout)
-    train = [w for n, c in configs.items() if n not in heldout for w in _worlds(c)]
+    # nobody trains on one by accident: evaluation-only sets are named heldout_* or real_*
+    assert all(n.startswith(("heldout_", "real_")) for n in heldout)
+    assert not any(n.startswith(("heldout_", "real_")) for n in configs if n not in heldout)
+    real = {n: heldout.pop(n) for n in list(heldout) if n.startswith("real_")}
+    assert real and all(_world(c).terrain is not None for c in real.values())  # real DTM worlds
+    train = [w for c in configs.values() if not c.eval_only for w in _worlds(c)]
     train_seeds = {s for s, _ in train}
     k_max = max(k for _, k in train)
     for name in ("heldout_world_tiny", "heldout_world_sun_tiny"):

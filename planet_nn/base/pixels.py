@@ -78,3 +78,19 @@ def read_map(map_path: str | Path, geo_path: str | Path | None = None) -> tuple[
             f"{geo.width_px} x {geo.height_px}; use the map's own sidecar"
         )
     return image, geo
+
+
+def resample_onto(image: np.ndarray, src: MapGeo, dst: MapGeo) -> np.ndarray:
+    """An integer ``image`` on grid ``src`` resampled bilinearly onto the pixel centres of
+    ``dst`` (same dtype; edges replicated)."""
+    i, j = np.meshgrid(np.arange(dst.height_px), np.arange(dst.width_px), indexing="ij")
+    x, y = dst.ij_to_xy(i.astype(np.float64), j.astype(np.float64))
+    si, sj = src.xy_to_ij(x, y)
+    out = cv2.remap(
+        image.astype(np.float32),
+        sj.astype(np.float32),
+        si.astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    return np.round(out).clip(0, np.iinfo(image.dtype).max).astype(image.dtype)

@@ -17,16 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from planet_nn.base.sun import SunConfig
-from planet_nn.config import require
-from planet_nn.errors import ConfigError
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from planet_nn.config import require, resolve_path  # noqa: F401 (resolve_path: read from here too)
 
 Range = tuple[float, float]  # (low, high), drawn uniformly
 
@@ -205,13 +201,3 @@ def identity(cfg: DataConfig) -> dict[str, Any]:
         if d.get(key) == default:
             d.pop(key)
     return d
-
-
-def resolve_path(path: str, what: str) -> Path:
-    """A config-referenced file: as given (cwd-relative or absolute), else from the repo root."""
-    p = Path(path)
-    if p.is_file():
-        return p
-    if not p.is_absolute() and (REPO_ROOT / p).is_file():
-        return REPO_ROOT / p
-    raise ConfigError(f"{what} file {path!r} does not exist (looked in the cwd and in {REPO_ROOT})")

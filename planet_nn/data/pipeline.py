@@ -52,6 +52,9 @@ def resolve_setup(cfg: DataConfig) -> GenerationSetup:
     )
 
 
+_REDRAWS = 64  # draws of a location before its zone is declared unusable (keep-out)
+
+
 class LunaPipeline:
     """Everything needed to render one location: world, rig, twin worlds and configs.
 
@@ -62,14 +65,14 @@ class LunaPipeline:
     def __init__(self, setup: GenerationSetup, progress: bool = True) -> None:
         import torch
 
-        from planet_nn.world.terrain import World
+        from planet_nn.world.terrain import make_world
 
         self.setup = setup
         self.cfg = setup.data
         self.device = torch.device(self.cfg.device)
         self.world_path = setup.world_path
         self.world_cfg = setup.world
-        self.world = World(self.world_cfg)
+        self.world = make_world(self.world_cfg)
         self.render_api = RenderAPI(setup.rig, setup.render)
         self._zone_cache: dict[str, Any] = {}
         self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
@@ -145,7 +148,9 @@ class LunaPipeline:
             return self._as_uint8(np.asarray(image))
         native = _sensor_geo(geo, scale)
         image = render_orbital(self.world, native, w.sun, w.orbital, w.seed, w.photometry, progress=False)
-        return _resample_onto(self._as_uint8(np.asarray(image)), native, geo)
+        from planet_nn.base.pixels import resample_onto
+
+        return resample_onto(self._as_uint8(np.asarray(image)), native, geo)
 
     def shade_raster(self, raster: Any) -> np.ndarray:
         """The orbital image of an already evaluated raster (no tiling, no halo)."""
@@ -187,7 +192,8 @@ class LunaPipeline:
             supersample=self.cfg.twin_supersample,
             far_margin_m=self.cfg.twin_far_margin_m,
             far_res_m=self.cfg.twin_far_res_m,
-            shade_raster=self.shade_raster,
+            # a world with its own orbital image (a real orthoimage) is never shaded here
+            shade_raster=None if self.world.has_orbital_image else self.shade_raster,
         )
         sun = self.world_cfg.sun
         extra = {
@@ -303,15 +309,25 @@ class LunaPipeline:
     def location_pose(self, zone: str, loc_id: int) -> tuple[float, float, float, int]:
         """(x, y, yaw_rad, artefact seed) of a location: uniform in the zone less the margin,
         or with ``rover_blocks`` uniform in its block of the stratified placement (see
-        :mod:`planet_nn.data.blocks`). A pure function of (config, zone, id) either way."""
+        :mod:`planet_nn.data.blocks`). A pure function of (config, zone, id) either way.
+        A place where no rover may stand (``world.keep_out``: a DTM world's pit) is redrawn
+        from the location's next stream; a block the keep-out fills hands over to the zone."""
         if self.cfg.rover_blocks is None:
-            return location_pose(self.cfg, self.zone_bounds(zone), zone, loc_id)
-        from planet_nn.data.blocks import placement_cell
-        from planet_nn.data.plan import zone_bases
+            cell, margin = self.zone_bounds(zone), None
+        else:
+            from planet_nn.data.blocks import placement_cell
+            from planet_nn.data.plan import zone_bases
 
-        k = loc_id - zone_bases(self.cfg)[zone]
-        area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
-        return location_pose(self.cfg, placement_cell(area, side, k, self.cfg.zones[zone]), zone, loc_id, 0.0)
+            k = loc_id - zone_bases(self.cfg)[zone]
+            area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
+            cell, margin = placement_cell(area, side, k, self.cfg.zones[zone]), 0.0
+        for attempt in range(_REDRAWS):
+            if attempt == _REDRAWS // 2:  # the block is (nearly) all keep-out: draw in the zone
+                cell, margin = self.zone_bounds(zone), None
+            pose = location_pose(self.cfg, cell, zone, loc_id, margin, attempt)
+            if not self.world.keep_out(pose[0], pose[1]):
+                return pose
+        raise InputError(f"no place a rover may stand found for location {loc_id} of zone {zone!r}")
 
     def location_area(self, zone: str) -> tuple[float, float, float, float]:
         """Where the zone's locations lie: the zone less ``location_margin_m`` (the block grid's area)."""
@@ -403,20 +419,3 @@ def _sensor_geo(geo: Any, scale: float):
         width_px=math.ceil(geo.width_px / scale),
         height_px=math.ceil(geo.height_px / scale),
     )
-
-
-def _resample_onto(image: np.ndarray, src: Any, dst: Any) -> np.ndarray:
-    """``image`` on grid ``src`` resampled bilinearly onto grid ``dst`` (same dtype)."""
-    import cv2
-
-    i, j = np.meshgrid(np.arange(dst.height_px), np.arange(dst.width_px), indexing="ij")
-    x, y = dst.ij_to_xy(i.astype(np.float64), j.astype(np.float64))
-    si, sj = src.xy_to_ij(x, y)
-    out = cv2.remap(
-        image.astype(np.float32),
-        sj.astype(np.float32),
-        si.astype(np.float32),
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-    return np.round(out).clip(0, np.iinfo(image.dtype).max).astype(image.dtype)

@@ -63,9 +63,11 @@ def all_jobs(cfg: DataConfig) -> list[ShardJob]:
     return jobs
 
 
-def location_rng(seed: int, zone: str, loc_id: int) -> np.random.Generator:
-    """The random stream of one location: a pure function of (seed, zone, id)."""
-    return np.random.default_rng([int(seed), zlib.crc32(zone.encode()), int(loc_id)])
+def location_rng(seed: int, zone: str, loc_id: int, attempt: int = 0) -> np.random.Generator:
+    """The random stream of one location: a pure function of (seed, zone, id); ``attempt`` > 0
+    gives the stream of a redraw (a place where no rover may stand was drawn before)."""
+    key = [int(seed), zlib.crc32(zone.encode()), int(loc_id)] + ([int(attempt)] if attempt else [])
+    return np.random.default_rng(key)
 
 
 def location_pose(
@@ -74,16 +76,17 @@ def location_pose(
     zone: str,
     loc_id: int,
     margin_m: float | None = None,
+    attempt: int = 0,
 ):
     """(x, y, yaw_rad, artefact seed) of a location, uniform in ``zone_bounds`` less the margin
-    (``margin_m``, default the config's ``location_margin_m``)."""
+    (``margin_m``, default the config's ``location_margin_m``); ``attempt``: which redraw."""
     x0, y0, x1, y1 = zone_bounds
     m = cfg.location_margin_m if margin_m is None else margin_m
     if x1 - x0 <= 2 * m or y1 - y0 <= 2 * m:
         raise ConfigError(
             f"location_margin_m={m} leaves no room in zone '{zone}' of {x1 - x0:g} x {y1 - y0:g} m"
         )
-    rng = location_rng(cfg.seed, zone, loc_id)
+    rng = location_rng(cfg.seed, zone, loc_id, attempt)
     x = rng.uniform(x0 + m, x1 - m)
     y = rng.uniform(y0 + m, y1 - m)
     yaw = rng.uniform(0.0, 2 * math.pi) if cfg.random_yaw else 0.0

@@ -74,10 +74,10 @@ def build_world(cfg: WorldConfig, out: Path, progress: bool = True) -> Path:
     """Make (or finish) the world of ``cfg`` in ``out``; returns ``out``."""
     from tqdm import tqdm
 
-    from planet_nn.world.terrain import World
+    from planet_nn.world.terrain import make_world
 
     _claim(cfg, out)
-    world = World(cfg)
+    world = make_world(cfg)
     tiles_dir = out / "tiles"
     jobs = _dem_jobs(cfg, out) + [j for z in world.zones.values() for j in _zone_jobs(cfg, out, z)]
     bar = tqdm(total=len(jobs) + 1, desc="world", disable=not progress)

@@ -7,7 +7,7 @@ in fields ending ``_deg``.
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import Any, ClassVar, Literal
 
 from planet_nn.base.photometry import PhotometryConfig
 from planet_nn.base.sun import SunConfig
@@ -154,6 +154,35 @@ class RoverTerrainConfig:
 
 
 @dataclasses.dataclass
+class TerrainSource:
+    """A world on a real DTM + orthoimage of one square footprint (``planet_nn/world/dtm.py``).
+
+    The DTM replaces the regional relief (``relief`` is unused); the world's ``micro``,
+    ``craters`` and ``rocks`` add the sub-DTM detail at every resolution finer than the DTM,
+    as on the procedural Moon (bound their sizes in the world config: what the orthoimage
+    resolves should come from the orthoimage). The orthoimage is the orbital map.
+    The footprint is the world: ``size_m`` must equal ``footprint_m``.
+    """
+
+    dem: str = ""  # DTM image (8/16-bit single-channel PNG), north up; relative: cwd, then repo root
+    ortho: str = ""  # co-registered orthoimage (8-bit grey PNG) of the same footprint, north up
+    dem_range_m: float = 119.0  # metres spanned by the DTM's integer range (0..max -> 0..dem_range_m)
+    footprint_m: float = 514.0  # side of the square both images cover, edge to edge, metres
+    nodata_value: int = 0  # DTM (and orthoimage) value meaning no data (the pit interior)
+    smooth_sigma_m: float = 2.0  # Gaussian removing the 8-bit terraces, metres (valid pixels only)
+    keep_out_m: float = 5.0  # rover locations keep this far from no-data pixels (the pit), metres
+    test_zone_m: float = 300.0  # side of the one zone ("test"), centred in the footprint, metres
+
+    def __post_init__(self) -> None:
+        require(bool(self.dem) and bool(self.ortho), "terrain needs both dem and ortho paths")
+        require(self.dem_range_m > 0, f"terrain.dem_range_m must be positive, got {self.dem_range_m}")
+        require(self.footprint_m > 0, f"terrain.footprint_m must be positive, got {self.footprint_m}")
+        require(self.smooth_sigma_m >= 0, "terrain.smooth_sigma_m must be >= 0")
+        require(self.keep_out_m >= 0, "terrain.keep_out_m must be >= 0")
+        require(self.test_zone_m > 0, "terrain.test_zone_m must be positive")
+
+
+@dataclasses.dataclass
 class WorldConfig:
     """A seeded procedural lunar world."""
 
@@ -173,6 +202,10 @@ class WorldConfig:
     preview_res_m: float = 1.0  # pixel size of the whole-world preview image, metres
     zone_map_margin_m: float = 50.0  # orbital zone maps extend this far beyond each zone, metres
     tile_px: int = 1024  # DEM tiles are generated in squares of this many pixels
+    terrain: TerrainSource | None = None  # a real DTM + orthoimage instead of the procedural relief
+
+    # added later: left out of to_dict (config.yaml, hashes) while unset
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"terrain": None}
 
     def __post_init__(self) -> None:
         require(self.size_m > 0, f"size_m must be positive, got {self.size_m}")
@@ -185,6 +218,19 @@ class WorldConfig:
             f"({self.zones.margin_m}), or zone maps would leave the world",
         )
         require(self.tile_px >= 64, "tile_px must be >= 64")
+        if self.terrain is not None:
+            t = self.terrain
+            require(
+                abs(self.size_m - t.footprint_m) < 1e-6,
+                f"a world on a DTM is its footprint: size_m ({self.size_m:g}) must equal "
+                f"terrain.footprint_m ({t.footprint_m:g})",
+            )
+            require(
+                t.test_zone_m + 2 * self.zone_map_margin_m <= self.size_m,
+                f"terrain.test_zone_m ({t.test_zone_m:g}) plus twice zone_map_margin_m must fit the "
+                f"footprint of {self.size_m:g} m",
+            )
+            return  # the zones config is unused: one test zone centred in the footprint
         z = self.zones
         need_x = 2 * z.margin_m + z.train_m + z.gap_m + max(z.val_m, z.test_m)
         need_y = 2 * z.margin_m + max(z.train_m, z.val_m + z.gap_m + z.test_m)

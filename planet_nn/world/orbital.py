@@ -101,7 +101,11 @@ def render_orbital(
 
     Tiles of ``sensor.tile_px`` are rendered with a halo (clamped to the world) so shadows
     cast from outside a tile fall inside it; the noise of each tile is seeded by (seed, tile).
+    A world with its own orbital image (a DTM world: its orthoimage) returns that image
+    resampled onto ``geo``; ``sun``, ``sensor``, ``seed`` and ``photometry`` do not apply.
     """
+    if getattr(world, "has_orbital_image", False):
+        return world.orbital_image(geo)
     world.check_inside(geo.bounds)
     H, W, tp = geo.height_px, geo.width_px, sensor.tile_px
     ref = flat_reference(world.cfg.albedo.base, sun, photometry)

@@ -38,6 +38,8 @@ _BIG_PATCH_PX = 64  # features with wider patches are stamped one by one on thei
 class World:
     """A seeded lunar world of ``cfg.size_m`` squared: x east in [0, size], y north in [0, size]."""
 
+    has_orbital_image = False  # True: orbital_image(geo) gives the map (a real orthoimage)
+
     def __init__(self, cfg: WorldConfig) -> None:
         self.cfg = cfg
         self.seed = int(cfg.seed)
@@ -79,7 +81,7 @@ class World:
         x = geo.x_min_m + (torch.arange(geo.width_px, dtype=torch.float64) + 0.5) * res  # (W,)
         y = geo.y_max_m - (torch.arange(geo.height_px, dtype=torch.float64) + 0.5) * res  # (H,)
         min_wl = 2.0 * res
-        height = fbm_grid(x, y, cfg.relief, self.seed, _SALT_RELIEF, min_wl)
+        height = self.relief_height(x, y, min_wl)
         height += fbm_grid(x, y, cfg.micro, self.seed, _SALT_MICRO, min_wl)
         alb_noise_cfg = type(cfg.relief)(
             amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
@@ -114,6 +116,15 @@ class World:
         )
         albedo = (cfg.albedo.base * alb_rel * (1.0 + bright)).clamp(0.005, 1.0)
         return height, albedo.to(torch.float32)
+
+    def relief_height(self, x: torch.Tensor, y: torch.Tensor, min_wl: float) -> torch.Tensor:
+        """The regional relief (H, W) float32 on the grid of ``x`` (W,) and ``y`` (H,) metres:
+        value-noise fBm with octaves of at least ``min_wl`` (a DTM world samples its DTM)."""
+        return fbm_grid(x, y, self.cfg.relief, self.seed, _SALT_RELIEF, min_wl)
+
+    def keep_out(self, x: float, y: float) -> bool:
+        """True where no rover may stand (a DTM world's pit); the procedural Moon has no such place."""
+        return False
 
     def crater_min_d(self, res_m: float) -> float:
         """Smallest crater drawn on a grid of ``res_m``: 2.5 px, and never below d_min_fine_m."""
@@ -304,3 +315,12 @@ def _stamp_boxes(
         dh, da = profile(xn, torch.tensor([int(k)]))
         height[i0:i1, j0:j1] += dh[0]
         bright[i0:i1, j0:j1] += da[0]
+
+
+def make_world(cfg: WorldConfig) -> World:
+    """The world of ``cfg``: procedural, or on a real DTM + orthoimage when ``cfg.terrain`` is set."""
+    if cfg.terrain is not None:
+        from planet_nn.world.dtm import DtmWorld
+
+        return DtmWorld(cfg)
+    return World(cfg)
