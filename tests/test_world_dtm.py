@@ -51,7 +51,7 @@ def crop_world_yaml(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def crop_world(crop_world_yaml):
-    from planet_nn.world.terrain import make_world
+    from planet_nn.world.source import make_world
 
     return make_world(load_config(WorldConfig, crop_world_yaml))
 
@@ -151,7 +151,7 @@ def test_generate_renders_finite_views_on_the_real_terrain_deterministically(cro
         assert a.std() > 2.0, f"{key} is (nearly) constant"
         assert all(a[i].std() > 1.0 for i in range(len(a))), key
     world = load_config(WorldConfig, crop_world_yaml)
-    from planet_nn.world.terrain import make_world
+    from planet_nn.world.source import make_world
 
     w = make_world(world)
     assert not any(w.keep_out(x, y) for x, y in z["xy_m"])  # no rover in or by the pit

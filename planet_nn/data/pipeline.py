@@ -65,7 +65,7 @@ class LunaPipeline:
     def __init__(self, setup: GenerationSetup, progress: bool = True) -> None:
         import torch
 
-        from planet_nn.world.terrain import make_world
+        from planet_nn.world.source import make_world
 
         self.setup = setup
         self.cfg = setup.data

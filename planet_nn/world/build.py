@@ -74,7 +74,7 @@ def build_world(cfg: WorldConfig, out: Path, progress: bool = True) -> Path:
     """Make (or finish) the world of ``cfg`` in ``out``; returns ``out``."""
     from tqdm import tqdm
 
-    from planet_nn.world.terrain import make_world
+    from planet_nn.world.source import make_world
 
     _claim(cfg, out)
     world = make_world(cfg)

@@ -315,12 +315,3 @@ def _stamp_boxes(
         dh, da = profile(xn, torch.tensor([int(k)]))
         height[i0:i1, j0:j1] += dh[0]
         bright[i0:i1, j0:j1] += da[0]
-
-
-def make_world(cfg: WorldConfig) -> World:
-    """The world of ``cfg``: procedural, or on a real DTM + orthoimage when ``cfg.terrain`` is set."""
-    if cfg.terrain is not None:
-        from planet_nn.world.dtm import DtmWorld
-
-        return DtmWorld(cfg)
-    return World(cfg)
