@@ -11,6 +11,7 @@ product); SAD, SSD, NCC and random through OpenCV loops. Writes::
     OUT/best_n.png           Best N against d, shaded spread, one panel per region (fig. 4.10)
     OUT/overlay_<region>.png query, truth and top N on the map for a few queries (fig. 4.9)
     OUT/heatmap_<region>.png the first query's score map
+    OUT/top1_<region>.png    the map with every query's truth and each method's top-1
     OUT/index/<region>_model.npz  the map index (reused while model, map and grid match)
 """
 
@@ -224,6 +225,7 @@ def _evaluate_region(
         per_query[method] = {
             "best_n": [[None if np.isnan(v) else float(v) for v in row] for row in best],
             "top1_error_m": [float(v) for v in err],
+            "top1_xy_m": cand_xy[np.argmax(s, axis=1)].tolist(),  # where the top-1 candidate lies
         }
     x0, y0, x1, y1 = grid.region
     res = {
@@ -231,6 +233,7 @@ def _evaluate_region(
         "grid_shape": list(grid.shape),
         "n_candidates": len(grid),
         "query_ids": [int(zone.index[q]) for q in queries],
+        "query_xy_m": zone.xy_m[queries].tolist(),  # the truth of each query, metres
         # the rover's sun of each query, degrees (None for datasets made before shards stored it)
         "query_sun_elevation_deg": [
             None if zone.sun_rad is None else float(np.degrees(zone.sun_rad[q, 0])) for q in queries
@@ -302,7 +305,7 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
 
 def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
     from planet_nn.search.ranking import rank, select_top
-    from planet_nn.viz import plot_heatmap, plot_topn_overlay
+    from planet_nn.viz import plot_heatmap, plot_top1_map, plot_topn_overlay
 
     shown = "model" if "model" in scores else next(iter(scores))
     cand_xy = grid.xy_m
@@ -333,6 +336,14 @@ def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
             out / f"overlay_{region.name}.png",
             title=f"{shown}: top {cfg.overlay_top_n} of {len(grid)} candidates, region {region.name}",
         )
+    plot_top1_map(
+        map_crop,
+        (x0, x1, y0, y1),
+        zone.xy_m[queries],
+        {method: cand_xy[np.argmax(s, axis=1)] for method, s in scores.items()},
+        out / f"top1_{region.name}.png",
+        title=f"truth (cyan) and top-1 of {len(grid)} candidates, region {region.name}",
+    )
     top = select_top(rank(scores[shown][0]), cand_xy, cfg.overlay_top_n, cfg.search.nms_radius_m)
     plot_heatmap(
         scores[shown][0].reshape(grid.shape),

@@ -4,7 +4,8 @@
   fig. 4.10), axes in metres and ranks plus % of region length and % of candidates;
 - :func:`plot_topn_overlay`: query, its true orbital crop and the map with the truth and
   the top-N squares (thesis fig. 4.9);
-- :func:`plot_heatmap`: a query's score map over the candidate grid.
+- :func:`plot_heatmap`: a query's score map over the candidate grid;
+- :func:`plot_top1_map`: the map with every query's truth and where each method's top-1 lies.
 
 Each writes a PNG atomically and returns its path.
 """
@@ -155,4 +156,40 @@ def plot_heatmap(
     ax.set_title(title)
     if truth_xy_m is not None or top_xy_m is not None:
         ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_top1_map(
+    map_image: np.ndarray,
+    extent_m: tuple[float, float, float, float],
+    truth_xy_m: np.ndarray,
+    top1_xy_m: dict[str, np.ndarray],
+    path: str | os.PathLike,
+    within_m: float = 5.0,
+    title: str = "true and found positions",
+) -> Path:
+    """One panel per method: the map (``extent_m`` = (x_min, x_max, y_min, y_max)), each
+    query's truth (dot) joined to its top-1 candidate; green where within ``within_m``.
+
+    ``truth_xy_m`` (Q, 2); ``top1_xy_m`` {method: (Q, 2)}, metres, x east, y north.
+    """
+    methods = list(top1_xy_m)
+    fig = Figure(figsize=(4.6 * len(methods), 4.8), layout="constrained")
+    truth = np.asarray(truth_xy_m, np.float64)
+    for k, method in enumerate(methods):
+        ax = fig.add_subplot(1, len(methods), k + 1)
+        ax.imshow(map_image, cmap="gray", extent=extent_m)
+        found = np.asarray(top1_xy_m[method], np.float64)
+        hit = np.hypot(*(found - truth).T) <= within_m
+        for (tx, ty), (fx, fy), ok in zip(truth, found, hit, strict=True):
+            ax.plot([tx, fx], [ty, fy], color="lime" if ok else "red", lw=0.6, alpha=0.7)
+        ax.scatter(truth[:, 0], truth[:, 1], s=6, c="cyan", label="truth", zorder=3)
+        ax.scatter(found[~hit, 0], found[~hit, 1], s=6, c="red", marker="x", label="top-1", zorder=3)
+        ax.set_xlim(extent_m[0], extent_m[1])
+        ax.set_ylim(extent_m[2], extent_m[3])
+        ax.set_xlabel("x east (m)")
+        ax.set_ylabel("y north (m)")
+        ax.set_title(f"{method}: {int(hit.sum())}/{len(hit)} top-1 within {within_m:g} m", fontsize=9)
+        ax.legend(loc="lower right", fontsize=7)
+    fig.suptitle(title)
     return _save(fig, path)

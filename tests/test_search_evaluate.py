@@ -68,7 +68,14 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys, texture):
     cfg = config(tmp_path)
     res = evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
     out = tmp_path / "eval"
-    for name in ("config.yaml", "results.json", "best_n.png", "overlay_sub.png", "heatmap_zone.png"):
+    for name in (
+        "config.yaml",
+        "results.json",
+        "best_n.png",
+        "overlay_sub.png",
+        "heatmap_zone.png",
+        "top1_zone.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     saved = json.loads((out / "results.json").read_text())
     assert saved["regions"]["sub"]["n_candidates"] == 36 and saved["regions"]["zone"]["n_candidates"] == 121
@@ -77,6 +84,11 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys, texture):
         assert sorted(methods) == ["model", "ncc", "random", "sad", "ssd"]
         for name in ("sad", "ssd", "ncc"):  # the queries are noisy true crops: classical methods nail them
             assert methods[name]["recall@1_10m"] == 1.0 and methods[name]["top1_error_median_m"] < 7.1
+        # the top-1 positions the figures draw agree with the top-1 errors
+        r = saved["regions"][region]
+        pq = r["per_query"]["ncc"]
+        err = np.hypot(*(np.array(pq["top1_xy_m"]) - np.array(r["query_xy_m"])).T)
+        np.testing.assert_allclose(err, pq["top1_error_m"], atol=1e-9)
         assert methods["model"]["seconds_per_query_mean"] > 0
     table = capsys.readouterr().out
     assert "BestN@5m" in table and "random" in table
