@@ -53,7 +53,7 @@ def remap(image: np.ndarray, reference: np.ndarray, how: str) -> np.ndarray:
         out = (src - src.mean()) / src.std() * ref.std() + ref.mean()
     else:
         ranks = np.argsort(np.argsort(src, kind="stable"), kind="stable") / max(len(src) - 1, 1)
-        out = np.quantile(ref, ranks)
+        out = np.sort(ref)[np.round(ranks * (len(ref) - 1)).astype(np.int64)]  # the same quantile
     result = image.copy()
     result[valid] = np.clip(np.round(out), 1, 255).astype(np.uint8)
     return result
