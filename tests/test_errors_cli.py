@@ -30,6 +30,7 @@ import planet_nn
 # can be pointed at another checkout to see which cases it fails
 REPO = Path(planet_nn.__file__).resolve().parents[1]
 WORLD = "configs/world/tiny.yaml"
+PIT_WORLD = "configs/world/real_tranquillitatis_pit.yaml"  # a world on the real DTM
 DATA = "configs/data/luna_tiny.yaml"
 RUN = "configs/model/v0_tiny.yaml"
 EVAL = "configs/search/eval_tiny.yaml"
@@ -133,6 +134,17 @@ CASES = [
         "nan_sun_azimuth_up_front",
         ["world", "--config", WORLD, "--out", "{tmp}/w", "sun.azimuth_deg=.nan"],
         error=["sun.azimuth_deg", "finite"],
+        check=_nothing_written,
+    ),
+    Case(
+        "dtm_world_missing_dem",
+        ["world", "--config", PIT_WORLD, "--out", "{tmp}/w", "terrain.dem={tmp}/no_such_dtm.png"],
+        error=["terrain.dem", "does not exist"],
+    ),
+    Case(
+        "dtm_world_size_is_not_the_footprint",
+        ["world", "--config", PIT_WORLD, "--out", "{tmp}/w", "size_m=600"],
+        error=["size_m", "footprint_m"],
         check=_nothing_written,
     ),
     Case(
