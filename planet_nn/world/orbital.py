@@ -137,7 +137,12 @@ def render_orbital(
     default ``geo``; pass the whole map when ``geo`` is one tile of it), so tiles agree with
     the map rendered in one piece to float rounding for any sun azimuth. A map of one tile
     renders exactly as before tiles were anchored.
+
+    A world with its own orbital image (a DTM world: its orthoimage) returns that image
+    resampled onto ``geo``; ``sun``, ``sensor``, ``seed`` and ``photometry`` do not apply.
     """
+    if getattr(world, "has_orbital_image", False):
+        return world.orbital_image(geo)
     world.check_inside(geo.bounds)
     H, W, tp = geo.height_px, geo.width_px, sensor.tile_px
     ref = flat_reference(world.cfg.albedo.base, sun, photometry)
