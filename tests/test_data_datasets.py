@@ -197,3 +197,23 @@ def test_paired_crop_cuts_the_same_square_from_both_sides():
             else m_raw,
         )
     assert len(sizes) > 1
+
+
+def test_world_batches_keep_every_global_batch_inside_one_world():
+    from planet_nn.data.datasets import WorldBatchSampler
+
+    offsets = np.array([0, 10, 25, 27])  # three worlds of 10, 15 and 2 rows
+    s = WorldBatchSampler(lambda: offsets, 4, seed=3)
+    order = s.shard()
+    assert len(order) == len(s) == (2 + 3 + 0) * 4  # partial batches (and the 2-row world) dropped
+    world = np.searchsorted(offsets, order, side="right") - 1
+    assert all(len(set(world[i : i + 4])) == 1 for i in range(0, len(order), 4))
+    assert len(set(order)) == len(order)
+    assert set(world) == {0, 1}
+    s.set_epoch(1)
+    assert s.shard() != order  # another epoch, other batches
+    s.set_epoch(0)
+    assert s.shard() == order  # a pure function of (seed, epoch): resume gives the same batches
+    ranks = [WorldBatchSampler(lambda: offsets, 4, rank=r, world_size=2, seed=3) for r in (0, 1)]
+    merged = [i for pair in zip(ranks[0].shard(), ranks[1].shard(), strict=True) for i in pair]
+    assert merged == order and len(ranks[0]) == len(order) // 2

@@ -254,6 +254,39 @@ class ShardSampler(Sampler[int]):
         return iter(self.shard()[self.start :])
 
 
+class WorldBatchSampler(ShardSampler):
+    """:class:`ShardSampler` whose every global batch comes from one part (world).
+
+    Each epoch shuffles every part's rows from ``(seed, epoch)``, cuts them into global
+    batches of ``chunk`` rows (a part's last incomplete batch is dropped), and shuffles the
+    batches. Why: with a batch mixing worlds under different suns, InfoNCE's negatives can be
+    told from the positive by their lighting alone, a shortcut that teaches nothing about
+    terrain (README, "What training variety did"); within one world they share its sun.
+    ``offsets()`` gives the parts' row offsets (K + 1,) for the current epoch.
+    """
+
+    def __init__(self, offsets, chunk: int, *, rank: int = 0, world_size: int = 1, seed: int = 0) -> None:
+        self.offsets, self.chunk = offsets, int(chunk)
+        super().__init__(int(offsets()[-1]), rank=rank, world_size=world_size, shuffle=True, seed=seed)
+
+    def _order(self) -> list[int]:
+        g = torch.Generator().manual_seed(self.seed * 1_000_003 + self.epoch)
+        bounds = self.offsets()
+        batches = []
+        for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+            rows = (int(lo) + torch.randperm(int(hi - lo), generator=g)).tolist()
+            batches += [rows[i : i + self.chunk] for i in range(0, len(rows) - self.chunk + 1, self.chunk)]
+        return [i for b in torch.randperm(len(batches), generator=g).tolist() for i in batches[b]]
+
+    def shard(self) -> list[int]:
+        return self._order()[self.rank :: self.world_size]
+
+    def __len__(self) -> int:
+        bounds = self.offsets()
+        full = sum(int(hi - lo) // self.chunk for lo, hi in zip(bounds[:-1], bounds[1:], strict=True))
+        return max(full * self.chunk // self.world_size - self.start, 0)
+
+
 def make_loader(
     dataset: PairDataset | ConcatPairDataset,
     batch_size: int,
@@ -264,15 +297,22 @@ def make_loader(
     world_size: int = 1,
     num_workers: int = 0,
     drop_last: bool = True,
+    world_batches: bool = False,
 ) -> DataLoader:
     """A DataLoader over this rank's shard; call :func:`set_loader_epoch` before each epoch.
 
     ``batch_size`` is per rank (global batch = batch_size x world_size). The loader has its
     own generator, so iterating it never draws from torch's global random state.
+    ``world_batches`` (a shuffled multi-world dataset): every global batch from one world.
     """
-    sampler = ShardSampler(
-        len(dataset), rank=rank, world_size=world_size, shuffle=shuffle, seed=seed, drop_last=drop_last
-    )
+    if world_batches and shuffle and isinstance(dataset, ConcatPairDataset):
+        sampler: ShardSampler = WorldBatchSampler(
+            lambda: dataset._offsets, batch_size * world_size, rank=rank, world_size=world_size, seed=seed
+        )
+    else:
+        sampler = ShardSampler(
+            len(dataset), rank=rank, world_size=world_size, shuffle=shuffle, seed=seed, drop_last=drop_last
+        )
     return DataLoader(
         dataset,
         batch_size=batch_size,

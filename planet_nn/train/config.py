@@ -82,6 +82,7 @@ class TrainDataConfig:
         None  # share of matches among val pairs (null = pairs.positive_fraction)
     )
     num_workers: int = 0  # DataLoader worker processes per rank
+    world_batches: bool = False  # every training batch from one world (in-batch negatives share its sun)
     pairs: PairConfig = dataclasses.field(default_factory=PairConfig)  # pair sampling
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
     synthetic: bool = False  # ignore root and train on synthetic zones (tests, benchmarks, smoke runs)

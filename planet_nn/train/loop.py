@@ -280,6 +280,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         rank=info.rank,
         world_size=info.world_size,
         num_workers=cfg.data.num_workers,
+        world_batches=cfg.data.world_batches,
     )
     val_loader = make_loader(
         val_ds,
@@ -289,7 +290,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         drop_last=False,
         num_workers=cfg.data.num_workers,
     )
-    steps_per_epoch = (len(train_ds) // info.world_size) // per_rank
+    steps_per_epoch = len(loader.sampler) // per_rank  # world batches drop each world's last partial one
     if steps_per_epoch == 0:
         raise ConfigError(
             f"zone {train_zones[0].zone!r} gives {len(train_ds)} training pairs, fewer than one global batch "
