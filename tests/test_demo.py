@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHIPPED = REPO / "models" / "v0_tiny"
+SHIPPED = [REPO / "models" / "v0_tiny", REPO / "models" / "v0_tiny_worlds"]  # the demo's default first
 
 
 def run_cli(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:
@@ -25,13 +25,18 @@ def run_cli(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:
     )
 
 
-def test_shipped_model_is_small_and_documented():
+@pytest.mark.parametrize("shipped", SHIPPED, ids=lambda p: p.name)
+def test_shipped_model_is_small_and_documented(shipped):
+    from planet_nn.demo import DEFAULT_MODEL
+
+    assert DEFAULT_MODEL == SHIPPED[0]
     for name in ("query_tower.onnx", "map_tower.onnx", "head.onnx", "model_card.md", "model_card.json"):
-        assert (SHIPPED / name).is_file(), name
-    total = sum(p.stat().st_size for p in SHIPPED.iterdir())
+        assert (shipped / name).is_file(), name
+    total = sum(p.stat().st_size for p in shipped.iterdir())
     assert total < 16 * 2**20, f"shipped model is {total / 2**20:.1f} MiB; keep models/ to a few MB"
-    card = (SHIPPED / "model_card.md").read_text()
+    card = (shipped / "model_card.md").read_text()
     assert "luna_tiny" in card and "lroc_nac_crops" in card  # what it was (and was not) trained on
+    assert json.loads((shipped / "model_card.json").read_text())["training_sun"]["azimuth_deg"] == 90.0
 
 
 def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):

@@ -1,58 +1,52 @@
-# v0 MatchNet, tiny, trained on many procedural worlds and suns (issue 10): the pair turned
-# as a whole, photometric noise on both sides, per-image input standardisation, InfoNCE over
-# all-positive batches. python train.py --config configs/model/v0_tiny_worlds.yaml --out runs/v0_tiny_worlds
-# Measured (README "Measured", ablation): it does NOT generalise (below random at 10 m on the
-# held-out sets), so it is not shipped; models/v0_tiny stays the default. Kept as the record.
+# v0 MatchNet, tiny, trained on many procedural worlds (issue 10): the shipped recipe of
+# v0_tiny.yaml on the 8 worlds of configs/data/luna_worlds_onesun_tiny.yaml, every batch
+# from one world (data.world_batches: InfoNCE's negatives then share the positive's sun and
+# terrain statistics, so lighting is no shortcut). Shipped as models/v0_tiny_worlds.
+# python train.py --config configs/model/v0_tiny_worlds.yaml --out runs/v0_tiny_worlds
+# Measured (README "What training variety did"): better than models/v0_tiny on every
+# held-out set, and on luna_tiny's test zone, a world it never saw; the issue-10 targets
+# are not met. The earlier multi-world recipe of this file: git show c147a5f:configs/model/v0_tiny_worlds.yaml
 seed: 0
-model:
+model:                       # recommended block: planet_nn.models.config.PRESETS["v0_tiny"]
   name: matchnet
   depth: 18
   width: 0.25
   in_channels: 1
-  input_hw: [64, 64]         # 50 m square at 0.78 m/px
+  input_hw: [64, 64]         # 50 m square at 0.78 m/px (the dataset's 224 px squares are resized)
   head_dim: 64
-  pool_grid: 2               # 2 x 2 layout of the final features
-  objective: contrastive     # InfoNCE over in-batch negatives
-  input_norm: image          # each image to zero mean, unit std: exposure and albedo level drop out
+  # Measured on data/luna_tiny (val AUC after 800 steps, README "Measured"): the thesis head
+  # (classifier on globally pooled features) 0.50-0.54; classifier on a 2 x 2 grid 0.59;
+  # InfoNCE on a 2 x 2 grid 0.76. The shipped model (models/v0_tiny) is the last one.
+  pool_grid: 2               # keep a 2 x 2 layout of the final features (global pooling: 1)
+  objective: contrastive     # InfoNCE over in-batch negatives; `classifier` is the thesis head
 train:
-  steps: 3000
+  steps: 4000
   batch_size: 32
   lr: 2.0e-3
   min_lr: 1.0e-5
   warmup_steps: 200
   weight_decay: 0.05
   grad_clip: 1.0
-  amp: none
+  amp: none                  # bf16 + channels_last is faster on this CPU; see the bench
   channels_last: false
   device: cpu
-  threads: 1                 # measured on the shared 2 cores: 0.18 s per step with 1 thread, 0.8-6 s with 2
+  threads: 1                 # measured with other jobs on the 2 cores: 5 steps/s with 1 thread
   val_every: 500
   val_batch_size: 64
   ckpt_every: 500
   log_every: 10
   best_metric: auc
 data:
-  # 10 worlds x 280 train locations (configs/data/luna_worlds_big_tiny.yaml); heldout_* sets
-  # are refused (eval_only). The 16 small worlds of luna_worlds_tiny are kept for selection
-  # (configs/search/eval_val_worlds_tiny.yaml).
-  root: data/luna_worlds_big_tiny
+  root: data/luna_worlds_onesun_tiny  # `planet-nn generate --config configs/data/luna_worlds_onesun_tiny.yaml --out ... --workers 2`
   train_zone: train
   val_zone: val
   max_val_pairs: null        # every val pair of every world
-  val_pairs_per_location: 2  # the family's val zones are small (24 locations per world)
-  val_positive_fraction: 0.5 # validation pairs: half matches, half non-overlapping random squares
+  val_pairs_per_location: 2  # the worlds' val zones hold 32 locations each
+  world_batches: true        # every training batch from one world
   pairs:
-    positive_fraction: 1.0     # every pair a match: InfoNCE's negatives are the batch's other maps
+    positive_fraction: 0.5   # thesis: 50% exact matches, 50% non-overlapping random squares
     near_fraction: 0.0
     lookalike_fraction: 0.0
     pairs_per_location: 4      # 4 draws of each location per epoch, each augmented anew
   augment:
     enabled: true
-    brightness: 0.2
-    contrast: 0.4
-    gamma: 0.4
-    blur_probability: 0.5
-    blur_sigma_px: 1.5
-    noise_std: 0.04
-    map_side: true
-    paired_dihedral: true    # query and map turned / mirrored together: light from every azimuth

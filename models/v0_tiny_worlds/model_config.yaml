@@ -1,0 +1,25 @@
+name: matchnet
+depth: 18
+width: 0.25
+in_channels: 1
+input_hw:
+- 64
+- 64
+grey_to_rgb: false
+input_mean: 0.5
+input_std: 0.25
+input_norm: fixed
+shared_towers: false
+pool_grid: 2
+head_dim: 64
+dropout: 0.3
+objective: contrastive
+temperature: 0.07
+embed_dim: 128
+offset_loss_weight: 1.0
+match_radius_m: 5.0
+stem_channels: 32
+stem_stride: 1
+stem_out_channels: 3
+freeze_backbone: false
+pretrained: null
