@@ -169,14 +169,14 @@ def evaluate(
         from planet_nn.search.sun_align import align, map_sun_azimuth
 
         sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
-        scorer, results["sun_align"] = align(
+        scorer, turn = align(
             scorer, map_sun_azimuth(sidecar), cfg.model_sun_azimuth_deg, f"zone {zone.zone} ({sidecar})"
         )
+        results["sun_align"] = turn
         print(
-            f"sun alignment: map sun from {results['sun_align']['map_sun_azimuth_deg']:g} deg, "
-            f"{results['sun_align']['quarter_turns']} quarter turn(s) -> "
-            f"{results['sun_align']['seen_sun_azimuth_deg']:g} deg (model: "
-            f"{results['sun_align']['model_sun_azimuth_deg']:g} deg)"
+            f"sun alignment: map sun from {turn['map_sun_azimuth_deg']:g} deg, {turn['quarter_turns']} "
+            f"quarter turn(s) -> {turn['seen_sun_azimuth_deg']:g} deg "
+            f"(model: {turn['model_sun_azimuth_deg']:g} deg)"
         )
     panels = []
     for region in cfg.regions:

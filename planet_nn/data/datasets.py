@@ -174,6 +174,11 @@ class ConcatPairDataset(Dataset):
     def __len__(self) -> int:
         return int(self._offsets[-1])
 
+    @property
+    def offsets(self) -> np.ndarray:
+        """(K + 1,) int64 first row of each part, then the total, for the current epoch."""
+        return self._offsets
+
     def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
         part = int(np.searchsorted(self._offsets, k, side="right")) - 1
         item = self.parts[part][k - int(self._offsets[part])]
@@ -307,7 +312,7 @@ def make_loader(
     """
     if world_batches and shuffle and isinstance(dataset, ConcatPairDataset):
         sampler: ShardSampler = WorldBatchSampler(
-            lambda: dataset._offsets, batch_size * world_size, rank=rank, world_size=world_size, seed=seed
+            lambda: dataset.offsets, batch_size * world_size, rank=rank, world_size=world_size, seed=seed
         )
     else:
         sampler = ShardSampler(

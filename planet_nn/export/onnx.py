@@ -309,13 +309,6 @@ def _training_data(root: Any) -> list[dict[str, Any]] | None:
         return None
 
 
-def _training_sun(root: Any) -> dict[str, float] | None:
-    """The orbital sun of the checkpoint's training data (for sun alignment), when on disk."""
-    from planet_nn.data.roots import training_sun
-
-    return training_sun(root) if root else None
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
     parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
@@ -343,7 +336,7 @@ def run(args: argparse.Namespace) -> int:
     held = [name for name in (*FILES, "model_card.json") if (out / name).exists()]
     if held and not args.force:
         raise InputError(f"{out} already holds an exported model ({held[0]}); pass --force to overwrite it")
-    from planet_nn.train.checkpoint import load_checkpoint_model
+    from planet_nn.train.checkpoint import checkpoint_training_sun, load_checkpoint_model
 
     model, ckpt = load_checkpoint_model(args.checkpoint)
     check_finite_outputs(model, f"checkpoint {args.checkpoint}")
@@ -352,7 +345,7 @@ def run(args: argparse.Namespace) -> int:
         "window_m": float(args.window_m),
         "trained_on": data.get("root", "not recorded"),
         "training_data": _training_data(data.get("root")),
-        "training_sun": _training_sun(data.get("root")),
+        "training_sun": checkpoint_training_sun(ckpt),
         "checkpoint": {
             "path": str(args.checkpoint),
             "step": ckpt.get("step"),

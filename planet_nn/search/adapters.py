@@ -29,20 +29,11 @@ def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
         from planet_nn.search.onnx_scorer import OnnxScorer
 
         return OnnxScorer(path, threads=threads)
-    from planet_nn.train.checkpoint import load_checkpoint_model
+    from planet_nn.train.checkpoint import checkpoint_training_sun, load_checkpoint_model
 
     model, ckpt = load_checkpoint_model(path)
-    model.training_sun = _training_sun(ckpt)  # for sun alignment, as an exported card records it
+    model.training_sun = checkpoint_training_sun(ckpt)  # for sun alignment, as an exported card records it
     return model
-
-
-def _training_sun(ckpt: dict[str, Any]) -> dict[str, float] | None:
-    """The orbital sun of a checkpoint's training data (``data/roots.training_sun``), if on disk."""
-    from planet_nn.data.roots import training_sun
-
-    data = ckpt.get("config", {}).get("data")
-    root = data.get("root") if isinstance(data, dict) else None
-    return training_sun(root) if root else None
 
 
 class _NumpyScorerAdapter:

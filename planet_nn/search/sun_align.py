@@ -97,13 +97,15 @@ def map_sun_azimuth(sidecar: str | Path) -> float | None:
 
 def model_sun_azimuth(scorer: Any) -> float | None:
     """The sun azimuth a model was trained under: its model card's ``training_sun`` (exported
-    models) or the ``training_sun`` a checkpoint was loaded with (``search/adapters.py``)."""
-    inner = getattr(scorer, "inner", None)
-    for obj in (scorer, inner, getattr(inner, "inner", None)):
+    models) or the ``training_sun`` a checkpoint was loaded with (``search/adapters.py``),
+    looked up through every wrapper (``.inner``) down to the model."""
+    obj = scorer
+    while obj is not None:
         card = getattr(obj, "card", None)
         sun = card.get("training_sun") if isinstance(card, dict) else getattr(obj, "training_sun", None)
         if isinstance(sun, dict) and isinstance(sun.get("azimuth_deg"), (int, float)):
             return float(sun["azimuth_deg"])
+        obj = getattr(obj, "inner", None)
     return None
 
 
