@@ -242,3 +242,69 @@ def test_grid_pooling_is_the_flattened_g_by_g_average_of_the_feature_map():
     north_west = fmap[:, :, :2, :2].mean(dim=(2, 3))  # the first grid cell: rows 0-1, cols 0-1
     assert f.shape == (2, 4 * C)
     assert torch.allclose(f.view(2, C, 2, 2)[:, :, 0, 0], north_west, atol=1e-6)
+
+
+def test_strip_layout_keeps_the_views_in_azimuth_order():
+    """Turning the rover a quarter (views rolled by one) rolls the feature panorama by one view."""
+    cfg = tiny_config(
+        "matchoffsetnet", "contrastive", view_layout="strip", strip_rows=2, strip_cols=3, input_hw=[64, 96]
+    )
+    model = build_model(cfg).eval()
+    x = torch.rand(2, 4, *cfg.input_hw, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        f = model.encode_query(x)
+        f_rolled = model.encode_query(torch.roll(x, 1, dims=1))
+    chs = model.query_tower.backbone.num_features
+    assert f.shape == (2, chs * 2 * 4 * 3) == (2, model.query_dim)
+    panorama = f.reshape(2, chs, 2, 4 * 3)  # (B, D', rows, views x cols)
+    rolled = f_rolled.reshape(2, chs, 2, 4 * 3)
+    assert torch.allclose(torch.roll(panorama, 3, dims=3), rolled, atol=1e-5)
+    assert not torch.allclose(panorama, rolled, atol=1e-3)
+
+
+def test_strip_layout_and_offset_mlp_train_and_factorise():
+    cfg = tiny_config("matchoffsetnet", "classifier", view_layout="strip", strip_cols=2, offset_hidden=8)
+    model = build_model(cfg)
+    batch = tiny_batch(cfg)
+    out = model(batch["query"], batch["map"])
+    loss, metrics = model.loss(out, batch)
+    loss.backward()
+    assert model.query_tower.stem is None and model.query_tower.backbone.stem.conv.in_channels == 1
+    assert metrics["offset_zero_err_m"] > 0
+    model.eval()
+    with torch.no_grad():
+        f_q, f_m = model.encode_query(batch["query"][:1]), model.encode_map(batch["map"])
+        p = model.project_map(f_m)
+        full = model(batch["query"][:1].expand_as(batch["map"]), batch["map"])
+        assert torch.allclose(model.offset_projected(f_q, p), full["offset"], atol=1e-4)
+        assert torch.allclose(model.score_projected(f_q, p), model.match_score(full), atol=1e-4)
+
+
+def test_strip_layout_is_refused_for_v0():
+    with pytest.raises(ConfigError, match="view_layout"):
+        tiny_config("matchnet", view_layout="strip")
+
+
+@pytest.mark.parametrize("objective", ["classifier", "contrastive"])
+def test_correlation_offset_head_factorises_over_stored_features(objective):
+    cfg = tiny_config(
+        "matchoffsetnet", objective, view_layout="strip", strip_cols=2, offset_head="correlation", corr_cols=1
+    )
+    model = build_model(cfg)
+    batch = tiny_batch(cfg)
+    loss, _ = model.loss(model(batch["query"], batch["map"]), batch)
+    loss.backward()
+    assert model.offset_corr.mlp[0].weight.grad.abs().sum() > 0
+    model.eval()
+    with torch.no_grad():
+        f_q, f_m = model.encode_query(batch["query"][:1]), model.encode_map(batch["map"])
+        p = model.project_map(f_m)
+        assert p.shape[1] == model.projected_dim and torch.equal(p[:, model.projected_parts["features"]], f_m)
+        full = model(batch["query"][:1].expand_as(batch["map"]), batch["map"])
+        assert torch.allclose(model.offset_projected(f_q, p), full["offset"], atol=1e-5)
+        assert torch.allclose(model.score_projected(f_q, p), model.match_score(full), atol=1e-4)
+
+
+def test_strip_must_divide_the_feature_map():
+    with pytest.raises(ConfigError, match="must divide"):
+        build_model(tiny_config("matchoffsetnet", view_layout="strip", strip_rows=3))

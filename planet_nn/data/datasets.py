@@ -110,6 +110,8 @@ class PairDataset(Dataset):
             else:
                 x, y = t.cand_xy_m[k]
                 cand = orbital_square(z, float(x), float(y), z.topdown.shape[-1])
+        elif t.cand_k is not None and t.cand_k[k] >= 0:  # a twin render at an offset, at model size
+            query, cand = z.views[q], z.twin_offsets.views[int(t.cand_row[k]), int(t.cand_k[k])]
         else:
             query, cand = z.views[q], z.twin_views[int(t.cand_row[k])]
         if self.augment is not None and self.augment.paired_crop < 1.0 and self.mode == "v0":

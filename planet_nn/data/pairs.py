@@ -40,6 +40,7 @@ KIND_NEAR = 2  # v0 negative: near but not overlapping
 KIND_LOOKALIKE = 3  # v0 negative: most NCC-similar of K random squares
 KIND_GAUSSIAN = 4  # v1: nearest location to rover + Gaussian offset
 KIND_FAR = 5  # v1: nearest location to a uniform far-away point
+KIND_RENDERED = 6  # v1: one of the query's own twin renders at an offset (data.twin_offsets)
 
 _NCC_PX = 32  # side of the downsampled squares the look-alike search compares
 
@@ -87,13 +88,19 @@ class PairTable:
     cand_xy_m: np.ndarray  # (N, 2) float64 centre of the candidate square / location, metres
     offset_m: np.ndarray  # (N, 2) float32 rover - candidate (x east, y north), metres
     kind: np.ndarray  # (N,) int8 one of the KIND_* codes
+    cand_k: np.ndarray | None = None  # (N,) int64 v1: which twin render of cand_row (-1: its own place)
 
     def __len__(self) -> int:
         return len(self.query)
 
     def take(self, rows: np.ndarray) -> PairTable:
         """The sub-table of the given rows."""
-        return PairTable(*(getattr(self, f.name)[rows] for f in dataclasses.fields(self)))
+        return PairTable(
+            *(
+                None if getattr(self, f.name) is None else getattr(self, f.name)[rows]
+                for f in dataclasses.fields(self)
+            )
+        )
 
 
 def sample_pairs(zone: ZoneArrays, mode: str, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
@@ -269,10 +276,64 @@ def _warn_if_headings_differ(zone: ZoneArrays, tolerance_rad: float = np.radians
         )
 
 
+def _far_locations(zone: ZoneArrays, xy: np.ndarray, min_m: float, rng: np.random.Generator) -> np.ndarray:
+    """(n,) int64 a random location at least ``min_m`` from each of ``xy`` (n, 2)."""
+    out = np.empty(len(xy), dtype=np.int64)
+    todo = np.arange(len(xy))
+    for _ in range(1000):
+        if len(todo) == 0:
+            return out
+        r = rng.integers(0, len(zone), len(todo))
+        ok = np.linalg.norm(zone.xy_m[r] - xy[todo], axis=1) >= min_m
+        out[todo[ok]] = r[ok]
+        todo = todo[~ok]
+    raise DataError(
+        f"zone {zone.zone!r} has no location {min_m:g} m from some queries; lower data.pairs.v1_far_min_m"
+    )
+
+
+def sample_pairs_v1_rendered(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
+    """v1 pairs from the zone's twin renders at offsets (``zone.twin_offsets``, thesis fig. 4.15).
+
+    Each query gets one of its own K renders, drawn uniformly (Gaussian matches and 10-30 m
+    near misses, in the proportions of ``data.twin_offsets``), or with probability
+    ``v1_far_fraction`` the twin view of another location at least ``v1_far_min_m`` away.
+    """
+    rng = _rng(seed, epoch, 2)
+    offs = zone.twin_offsets
+    query = _queries(zone, cfg)
+    n = len(query)
+    xy = zone.xy_m[query].astype(np.float64)
+    far = rng.random(n) < cfg.v1_far_fraction
+    cand_row = query.copy()
+    cand_k = rng.integers(0, offs.offset_m.shape[1], n).astype(np.int64)
+    cand_xy = xy + offs.offset_m[query, cand_k].astype(np.float64)
+    if far.any():
+        cand_row[far] = _far_locations(zone, xy[far], cfg.v1_far_min_m, rng)
+        cand_k[far] = -1
+        cand_xy[far] = zone.xy_m[cand_row[far]]
+    offset = xy - cand_xy
+    label = (np.linalg.norm(offset, axis=1) < cfg.match_radius_m).astype(np.int64)
+    return PairTable(
+        query=query,
+        label=label,
+        cand_row=cand_row,
+        cand_xy_m=cand_xy,
+        offset_m=offset.astype(np.float32),
+        kind=np.where(far, KIND_FAR, KIND_RENDERED).astype(np.int8),
+        cand_k=cand_k,
+    )
+
+
 def sample_pairs_v1(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
-    """v1 pairs: the candidate is the location nearest to rover + a Gaussian or far offset."""
-    rng = _rng(seed, epoch, 1)
+    """v1 pairs: the candidate is the location nearest to rover + a Gaussian or far offset.
+
+    A zone with twin renders at offsets (``zone.twin_offsets``) draws from those instead.
+    """
     _warn_if_headings_differ(zone)
+    if zone.twin_offsets is not None:
+        return sample_pairs_v1_rendered(zone, cfg, seed, epoch)
+    rng = _rng(seed, epoch, 1)
     query = _queries(zone, cfg)
     n = len(query)
     xy = zone.xy_m[query].astype(np.float64)

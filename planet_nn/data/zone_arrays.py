@@ -9,6 +9,7 @@ rover, north up, at ``square_m / S`` metres per pixel.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +33,7 @@ class ZoneArrays:
     orbital_geo: MapGeo  # georeference of orbital_map
     square_m: float  # side of the topdown / orbital squares, metres
     sun_rad: np.ndarray | None = None  # (L, 2) float64 the rover's sun (elevation, azimuth), radians
+    twin_offsets: Any = None  # data.twin_offsets.TwinOffsets: twin renders at offsets (v1 pairs)
 
     def __post_init__(self) -> None:
         n = len(self.index)

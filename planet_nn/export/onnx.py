@@ -73,23 +73,20 @@ class HeadGraph(nn.Module):
         self.model = model
 
     def forward(self, f_query: torch.Tensor, p_map: torch.Tensor):
-        m, cfg = self.model, self.model.cfg
+        m = self.model
+        parts = m.projected_parts
         outputs = []
         if m.contrastive:
             e_q = F.normalize(m.embed_query(f_query), dim=1)  # (1, E)
-            outputs.append((p_map[:, : cfg.embed_dim] * e_q).sum(dim=1))
-        q_hidden = None
-        if hasattr(m, "fc1"):
+            outputs.append((p_map[:, parts["embed"]] * e_q).sum(dim=1))
+        else:
             q_hidden = F.linear(f_query, m.fc1.weight[:, : m.query_dim], m.fc1.bias)  # (1, head_dim)
-        if not m.contrastive:
-            hidden = F.relu(p_map + q_hidden)
+            hidden = F.relu(p_map[:, parts["hidden"]] + q_hidden)
             w = m.fc2.weight[1] - m.fc2.weight[0]
             b = m.fc2.bias[1] - m.fc2.bias[0]
             outputs.append(hidden @ w + b)
         if m.has_offset:
-            w_part = p_map[:, cfg.embed_dim :] if m.contrastive else p_map
-            hidden = F.relu(w_part + q_hidden)
-            outputs.append(m.fc_offset(hidden) * cfg.match_radius_m)
+            outputs.append(m.offset_rows(f_query, p_map))
         return tuple(outputs) if len(outputs) > 1 else outputs[0]
 
 

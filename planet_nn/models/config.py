@@ -40,6 +40,19 @@ class ModelConfig:
     stem_channels: int = 32  # v1: channels of the learned stem's hidden conv layers
     stem_stride: int = 1  # v1: stride of the stem's first conv (2 halves large views' resolution)
     stem_out_channels: int = 3  # v1: channels the stem hands the backbone (3 = RGB, for weights)
+    # v1: how the 4 views meet the backbone. "stacked": as 4 channels of one image through a
+    # learned stem (global features); "strip": each view through the backbone on its own (a
+    # batch of 4), the feature maps pooled to strip_rows x strip_cols per view and laid side
+    # by side in azimuth order, so what lies where around the rover survives to the head
+    view_layout: Literal["stacked", "strip"] = "stacked"
+    strip_rows: int = 1  # v1 strip: feature rows kept per view (1 = pooled over elevation)
+    strip_cols: int = 4  # v1 strip: feature columns kept per view (azimuth sectors)
+    offset_hidden: int = 0  # v1: a second hidden layer of this size before the offset output (0 = none)
+    # v1 offset head: "mlp" on the head's hidden layer (W_q f_q + W_m f_m), or "correlation" of
+    # the two feature panoramas over shifts of up to corr_rows x corr_cols (strip layout only)
+    offset_head: Literal["mlp", "correlation"] = "mlp"
+    corr_rows: int = 1
+    corr_cols: int = 2
     freeze_backbone: bool = False  # keep the backbone fixed (eval mode, no gradient), as the thesis
     pretrained: str | None = None  # local weight file for the backbone(s) (.safetensors/.pt) or null
 
@@ -61,6 +74,20 @@ class ModelConfig:
         require(self.stem_stride in (1, 2, 4), f"model.stem_stride must be 1, 2 or 4, got {self.stem_stride}")
         require(self.stem_out_channels >= 1, "model.stem_out_channels must be >= 1")
         require(
+            1 <= self.strip_rows <= 8 and 1 <= self.strip_cols <= 16,
+            "model.strip_rows / strip_cols out of range",
+        )
+        require(self.offset_hidden >= 0, "model.offset_hidden must be >= 0")
+        require(self.corr_rows >= 0 and self.corr_cols >= 0, "model.corr_rows / corr_cols must be >= 0")
+        require(
+            self.offset_head == "mlp" or self.view_layout == "strip",
+            "model.offset_head 'correlation' compares feature panoramas: set model.view_layout: strip",
+        )
+        require(
+            self.view_layout == "stacked" or self.name == "matchoffsetnet",
+            "model.view_layout 'strip' lays out v1's 4 views; v0 (matchnet) takes one image",
+        )
+        require(
             not (self.grey_to_rgb and self.in_channels != 1),
             f"model.grey_to_rgb needs in_channels 1, got {self.in_channels}",
         )
@@ -75,7 +102,7 @@ class ModelConfig:
     def backbone_in_channels(self) -> int:
         """Channels the backbone's first conv sees."""
         if self.name == "matchoffsetnet":
-            return self.stem_out_channels
+            return 1 if self.view_layout == "strip" else self.stem_out_channels
         return 3 if self.grey_to_rgb else self.in_channels
 
 

@@ -40,12 +40,17 @@ def offset_loss(
     """Smooth-L1 between (B, 2) predicted and true offsets (metres) over matching pairs only.
 
     Offsets are divided by ``scale_m`` (the match radius) so the loss is unit-free and its
-    quadratic zone covers about one radius. Also reports the mean error in metres.
+    quadratic zone covers about one radius. Also reports the mean error in metres and that of
+    the zero predictor (``offset_zero_err_m``, the mean true offset: what "no offset head" scores).
     """
     mask = label == 1
     if not bool(mask.any()):
-        return offset_m.sum() * 0.0, {"offset_loss": 0.0, "offset_err_m": 0.0}
+        return offset_m.sum() * 0.0, {"offset_loss": 0.0, "offset_err_m": 0.0, "offset_zero_err_m": 0.0}
     pred, true = offset_m[mask].float(), target_m[mask].float()
     loss = F.smooth_l1_loss(pred / scale_m, true / scale_m)
     err = (pred - true).norm(dim=1).mean()
-    return loss, {"offset_loss": float(loss.detach()), "offset_err_m": float(err.detach())}
+    return loss, {
+        "offset_loss": float(loss.detach()),
+        "offset_err_m": float(err.detach()),
+        "offset_zero_err_m": float(true.norm(dim=1).mean()),
+    }

@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from planet_nn.errors import InputError
+from planet_nn.errors import ConfigError, InputError
 from planet_nn.models.config import ModelConfig
 from planet_nn.models.losses import classifier_loss, info_nce_loss, offset_loss
 from planet_nn.models.resnet_v2 import ResNetV2
@@ -67,12 +67,21 @@ def standardise_per_image(x: torch.Tensor, eps: float = 1e-3) -> torch.Tensor:
 
 
 class Tower(nn.Module):
-    """Standardise -> (grey to RGB | learned stem) -> ResNetV2 -> (B, D) pooled features."""
+    """Standardise -> (grey to RGB | learned stem) -> ResNetV2 -> (B, D) pooled features.
+
+    With ``view_layout: strip`` (v1) the C views of (B, C, H, W) go through the backbone as a
+    batch of B * C grey images; each final feature map is pooled to ``strip_rows x
+    strip_cols`` and the views are laid side by side in their azimuth order, D = channels x
+    strip_rows x C x strip_cols: a panorama of features, so an offset of the rover (which
+    moves things left or right in some views, nearer or farther in others) stays visible.
+    """
 
     def __init__(self, cfg: ModelConfig, use_stem: bool) -> None:
         super().__init__()
         self.mean, self.std = cfg.input_mean, cfg.input_std
         self.per_image = cfg.input_norm == "image"
+        self.strip = cfg.view_layout == "strip"
+        use_stem = use_stem and not self.strip
         self.grey_to_rgb = cfg.grey_to_rgb and not use_stem
         self.stem = (
             ViewStem(cfg.in_channels, cfg.stem_channels, cfg.stem_out_channels, cfg.stem_stride)
@@ -81,14 +90,40 @@ class Tower(nn.Module):
         )
         self.backbone = ResNetV2(cfg.depth, cfg.width, cfg.backbone_in_channels, cfg.pool_grid)
         self.num_features = self.backbone.num_features
+        if self.strip:
+            self.views, self.strip_hw = cfg.in_channels, (cfg.strip_rows, cfg.strip_cols)
+            self.input_hw = (int(cfg.input_hw[0]), int(cfg.input_hw[1]))
+            with torch.no_grad():  # the final feature map's size, for a pooling an ONNX export keeps
+                fh, fw = self.backbone.forward_map(torch.zeros(1, 1, *self.input_hw)).shape[2:]
+            if fh % cfg.strip_rows or fw % cfg.strip_cols:
+                raise ConfigError(
+                    f"model.strip_rows x strip_cols ({cfg.strip_rows} x {cfg.strip_cols}) must divide the "
+                    f"{fh} x {fw} feature map of a {self.input_hw[0]} x {self.input_hw[1]} px view"
+                )
+            self.strip_pool = (fh // cfg.strip_rows, fw // cfg.strip_cols)
+            chs = self.backbone.num_features // cfg.pool_grid**2
+            self.num_features = chs * cfg.strip_rows * cfg.strip_cols * cfg.in_channels
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
+        if self.strip:
+            return self._forward_strip(x)
         x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
         if self.grey_to_rgb:
             x = x.expand(-1, 3, -1, -1)
         if self.stem is not None:
             x = self.stem(x)
         return self.backbone.forward_features(x)
+
+    def _forward_strip(self, x: torch.Tensor) -> torch.Tensor:
+        # sizes as Python ints from the config (x is checked against them), so that an ONNX
+        # export keeps only the batch axis dynamic (adaptive pooling needs a static size)
+        v, (h, w), (r, c) = self.views, self.input_hw, self.strip_hw
+        d = self.num_features // (r * v * c)
+        x = x.reshape(-1, 1, h, w)  # each view on its own: its statistics, its features
+        x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
+        fmap = F.avg_pool2d(self.backbone.forward_map(x), self.strip_pool)  # (B V, D', r, c)
+        # (B, V, D', r, c) -> (B, D', r, V, c): views side by side in azimuth order
+        return fmap.reshape(-1, v, d, r, c).permute(0, 2, 3, 1, 4).reshape(-1, d * r * v * c)
 
 
 class SiameseMatcher(nn.Module):
@@ -105,7 +140,8 @@ class SiameseMatcher(nn.Module):
         self.query_dim = self.query_tower.num_features  # Dq
         self.map_dim = self.query_tower.num_features  # Dm (same backbone config on both sides)
         self.contrastive = cfg.objective == "contrastive"
-        need_hidden = (not self.contrastive) or self.has_offset
+        self.corr_offset = self.has_offset and cfg.offset_head == "correlation"
+        need_hidden = (not self.contrastive) or (self.has_offset and not self.corr_offset)
         if need_hidden:
             self.fc1 = nn.Linear(self.query_dim + self.map_dim, cfg.head_dim)
             self.drop = nn.Dropout(cfg.dropout)
@@ -114,8 +150,16 @@ class SiameseMatcher(nn.Module):
         else:
             self.embed_query = nn.Linear(self.query_dim, cfg.embed_dim)
             self.embed_map = nn.Linear(self.map_dim, cfg.embed_dim)
-        if self.has_offset:
-            self.fc_offset = nn.Linear(cfg.head_dim, 2)
+        if self.corr_offset:
+            self.offset_corr = CorrelationOffset(self.query_tower, cfg)
+        elif self.has_offset:
+            self.fc_offset = (
+                nn.Sequential(
+                    nn.Linear(cfg.head_dim, cfg.offset_hidden), nn.ReLU(), nn.Linear(cfg.offset_hidden, 2)
+                )
+                if cfg.offset_hidden
+                else nn.Linear(cfg.head_dim, 2)
+            )
         self.backbone_frozen = False
         if cfg.freeze_backbone:
             freeze_backbone(self)
@@ -132,11 +176,26 @@ class SiameseMatcher(nn.Module):
         return self.query_tower if self.map_tower is None else self.map_tower
 
     @property
+    def projected_parts(self) -> dict[str, slice]:
+        """Where each part lies in a map-index vector: ``embed`` (contrastive, E), ``hidden``
+        (W_m f_m, head_dim, when there is a hidden layer) and ``features`` (f_m itself, Dm,
+        for the correlation offset head), in this order."""
+        sizes = {
+            "embed": self.cfg.embed_dim if self.contrastive else 0,
+            "hidden": self.cfg.head_dim if hasattr(self, "fc1") else 0,
+            "features": self.map_dim if self.corr_offset else 0,
+        }
+        parts, start = {}, 0
+        for name, size in sizes.items():
+            if size:
+                parts[name] = slice(start, start + size)
+                start += size
+        return parts
+
+    @property
     def projected_dim(self) -> int:
         """P, the length of one map-index vector from ``project_map``."""
-        if not self.contrastive:
-            return self.cfg.head_dim
-        return self.cfg.embed_dim + (self.cfg.head_dim if self.has_offset else 0)
+        return max(sl.stop for sl in self.projected_parts.values())
 
     def train(self, mode: bool = True) -> SiameseMatcher:
         super().train(mode)
@@ -193,7 +252,9 @@ class SiameseMatcher(nn.Module):
             out["score"] = (e_q * e_m).sum(dim=1)
         else:
             out["logits"] = self.fc2(hidden)
-        if self.has_offset:
+        if self.corr_offset:
+            out["offset"] = self.offset_corr(f_q, f_m) * self.cfg.match_radius_m
+        elif self.has_offset:
             out["offset"] = self.fc_offset(hidden) * self.cfg.match_radius_m
         return out
 
@@ -233,6 +294,8 @@ class SiameseMatcher(nn.Module):
             parts.append(F.normalize(self.embed_map(f_map).float(), dim=1).to(f_map.dtype))
         if hasattr(self, "fc1"):
             parts.append(f_map @ self.fc1.weight[:, self.query_dim :].T)  # W_m f_m, no bias
+        if self.corr_offset:
+            parts.append(f_map)  # the correlation head compares feature maps, not projections
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
     def _query_parts(self, f_query: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
@@ -255,9 +318,10 @@ class SiameseMatcher(nn.Module):
             return p_map[:, : self.cfg.embed_dim] @ e_q
         w = self.fc2.weight[1] - self.fc2.weight[0]  # logit difference = w . h + b
         b = self.fc2.bias[1] - self.fc2.bias[0]
+        h_part = p_map[:, self.projected_parts["hidden"]]
         out = torch.empty(p_map.shape[0], dtype=p_map.dtype, device=p_map.device)
         for i in range(0, p_map.shape[0], SCORE_CHUNK_ROWS):
-            hidden = F.relu(p_map[i : i + SCORE_CHUNK_ROWS] + q_hidden)
+            hidden = F.relu(h_part[i : i + SCORE_CHUNK_ROWS] + q_hidden)
             out[i : i + SCORE_CHUNK_ROWS] = hidden @ w + b
         return out
 
@@ -265,13 +329,66 @@ class SiameseMatcher(nn.Module):
         """(1, Dq), (N, P) -> (N, 2) offsets (dx east, dy north) in metres, candidate -> rover."""
         if not self.has_offset:
             raise InputError(f"{type(self).__name__} predicts no offset; use a matchoffsetnet model")
-        _, q_hidden = self._query_parts(f_query)
-        w_part = p_map[:, self.cfg.embed_dim :] if self.contrastive else p_map
         out = torch.empty(p_map.shape[0], 2, dtype=p_map.dtype, device=p_map.device)
         for i in range(0, p_map.shape[0], SCORE_CHUNK_ROWS):
-            hidden = F.relu(w_part[i : i + SCORE_CHUNK_ROWS] + q_hidden)
-            out[i : i + SCORE_CHUNK_ROWS] = self.fc_offset(hidden) * self.cfg.match_radius_m
+            out[i : i + SCORE_CHUNK_ROWS] = self.offset_rows(f_query, p_map[i : i + SCORE_CHUNK_ROWS])
         return out
+
+    def offset_rows(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
+        """(1, Dq), (n, P) -> (n, 2) offsets in metres, in one piece (the exported head's arithmetic)."""
+        f_query = f_query.reshape(1, -1)
+        if self.corr_offset:
+            f_map = p_map[:, self.projected_parts["features"]]
+            return self.offset_corr(f_query, f_map) * self.cfg.match_radius_m
+        q_hidden = F.linear(f_query, self.fc1.weight[:, : self.query_dim], self.fc1.bias)  # (1, head_dim)
+        hidden = F.relu(p_map[:, self.projected_parts["hidden"]] + q_hidden)
+        return self.fc_offset(hidden) * self.cfg.match_radius_m
+
+
+class CorrelationOffset(nn.Module):
+    """v1 offset from a local correlation of two feature panoramas (strip layout).
+
+    Both sides' (D', rows, 4 cols) panoramas are normalised per position; for every shift
+    of up to ``corr_rows`` rows (zero beyond the top and bottom) and ``corr_cols`` columns
+    (cyclic: the panorama closes on itself) the channel dot product at each position is
+    taken, and an MLP turns that (shifts, rows, columns) volume into (dx, dy) in units of
+    the match radius. Why: an offset of the rover moves what lies beside it left or right in
+    the panorama and what lies ahead or behind up or down, a pattern of local shifts that a
+    correlation shows directly and a layer on concatenated vectors must learn to multiply.
+    Query (1, D) against map (N, D) broadcasts, so the search runs it on stored features.
+    """
+
+    def __init__(self, tower: Tower, cfg: ModelConfig) -> None:
+        super().__init__()
+        if not tower.strip:
+            raise ValueError("the correlation offset head needs model.view_layout: strip")
+        self.rows, self.cols = cfg.strip_rows, cfg.strip_cols * cfg.in_channels
+        self.chs = tower.num_features // (self.rows * self.cols)
+        self.dr, self.dc = min(cfg.corr_rows, self.rows - 1), cfg.corr_cols
+        n_shifts = (2 * self.dr + 1) * (2 * self.dc + 1)
+        hidden = cfg.offset_hidden or 128
+        self.mlp = nn.Sequential(
+            nn.Linear(n_shifts * self.rows * self.cols, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, 2),
+        )
+
+    def forward(self, f_q: torch.Tensor, f_m: torch.Tensor) -> torch.Tensor:
+        """(B or 1, D), (B, D) strip features -> (B, 2) offset / match radius."""
+        r, c, dr, dc = self.rows, self.cols, self.dr, self.dc
+        q = F.normalize(f_q.reshape(-1, self.chs, r, c), dim=1)
+        m = F.normalize(f_m.reshape(-1, self.chs, r, c), dim=1)
+        m = F.pad(m, (0, 0, dr, dr))
+        if dc:
+            m = torch.cat([m[..., c - dc :], m, m[..., :dc]], dim=3)
+        corr = [
+            (q * m[:, :, i : i + r, j : j + c]).sum(dim=1)
+            for i in range(2 * dr + 1)
+            for j in range(2 * dc + 1)
+        ]
+        return self.mlp(torch.stack(corr, dim=1).flatten(1))
 
 
 class MatchNet(SiameseMatcher):

@@ -16,6 +16,7 @@ from typing import Literal
 from planet_nn.config import require
 from planet_nn.data.augment import AugmentConfig
 from planet_nn.data.pairs import PairConfig
+from planet_nn.data.twin_offsets import TwinOffsetConfig
 from planet_nn.models.config import ModelConfig
 
 
@@ -87,6 +88,9 @@ class TrainDataConfig:
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)  # photometric augmentation
     synthetic: bool = False  # ignore root and train on synthetic zones (tests, benchmarks, smoke runs)
     synthetic_locations: int = 256  # locations per synthetic zone
+    # v1: twin renders at offsets from every location (matches and 10-30 m near misses),
+    # rendered once into DATA/cache/twin_offsets/; null = pair with other locations' stored views
+    twin_offsets: TwinOffsetConfig | None = None
 
     def __post_init__(self) -> None:
         require(bool(self.root), "data.root must name the dataset folder (or a list of folders)")
@@ -119,6 +123,10 @@ class RunConfig:
         require(
             not (self.data.augment.paired_dihedral and self.mode == "v1"),
             "data.augment.paired_dihedral turns top-down squares (v0); v1 pairs are perspective views",
+        )
+        require(
+            self.data.twin_offsets is None or self.mode == "v1",
+            "data.twin_offsets renders twin views for v1 pairs; a v0 (matchnet) run does not use them",
         )
         want = 1 if self.mode == "v0" else 4
         require(

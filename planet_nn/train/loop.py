@@ -138,6 +138,12 @@ def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
     folders = training_roots(d.root)
     train_zones = [load_zone(f, d.train_zone, verify=d.verify) for f in folders]
     val_zones = [load_zone(f, d.val_zone, verify=d.verify) for f in folders]
+    if d.twin_offsets is not None:
+        from planet_nn.data.twin_offsets import ensure_twin_offsets
+
+        hw = tuple(cfg.model.input_hw)
+        for folder, zone in [*zip(folders, train_zones, strict=True), *zip(folders, val_zones, strict=True)]:
+            zone.twin_offsets = ensure_twin_offsets(folder, zone, d.twin_offsets, hw, cfg.train.progress)
     return train_zones, val_zones
 
 
