@@ -1,5 +1,5 @@
-"""``planet-nn``: world | generate | merge-shards | train | curves | index | evaluate | export |
-validate | localise | demo | coregister | realism.
+"""``planet-nn``: world | generate | merge-shards | train | curves | index | candidates |
+evaluate | export | validate | localise | demo | coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -27,6 +27,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
     "curves": ("planet_nn.train.curves", "redraw a run's training curves (curves.png) from metrics.jsonl"),
     "index": ("planet_nn.search.index_command", "build, merge and query map indexes"),
+    "candidates": (
+        "planet_nn.search.candidates_command",
+        "pre-render a zone's twin-world candidates for v1 (views on a grid, optional map index)",
+    ),
     "evaluate": (
         "planet_nn.evaluation_sets",
         "Best-N evaluation against baselines (one zone, or sets side by side)",

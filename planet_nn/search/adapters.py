@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from planet_nn.errors import InputError
 from planet_nn.search.scorer import SiameseScorer
 
 
@@ -78,3 +79,42 @@ def torch_api(scorer: Any) -> SiameseScorer:
     """``scorer`` (an :class:`OnnxScorer` or any numpy scorer with ``fingerprint()``) taking
     and returning torch tensors; the fingerprint is the inner scorer's."""
     return _NumpyScorerAdapter(scorer, scorer.fingerprint())
+
+
+def model_version(scorer: Any) -> str:
+    """``"v1"`` for a model of 4 stacked views that predicts offsets (MatchOffsetNet, torch or
+    ONNX, wrapped or not), else ``"v0"`` (one grey top-down image against orbital windows)."""
+    cfg = getattr(scorer, "cfg", None)
+    channels = getattr(cfg, "in_channels", getattr(scorer, "in_channels", 1))
+    return "v1" if bool(getattr(scorer, "has_offset", False)) or int(channels) == 4 else "v0"
+
+
+def model_input_hw(scorer: Any) -> tuple[int, int]:
+    """(H, W) of the model's input images (torch config or model card)."""
+    cfg = getattr(scorer, "cfg", None)
+    hw = tuple(getattr(cfg, "input_hw", ()) or getattr(scorer, "input_hw", ()) or ())
+    if len(hw) != 2:
+        raise InputError(f"cannot tell the input size of the model {type(scorer).__name__}")
+    return int(hw[0]), int(hw[1])
+
+
+def load_model_as(path: str | os.PathLike, version: str, flag: str) -> SiameseScorer:
+    """The model at ``path`` behind the torch API; an InputError naming ``flag`` when it is not
+    a ``version`` (``"v0"`` or ``"v1"``) model or does not exist."""
+    from planet_nn.search.onnx_scorer import OnnxScorer
+
+    if not Path(path).exists():
+        raise InputError(f"{flag} {path} does not exist; give a checkpoint (.pt) or an exported model folder")
+    scorer = load_model(path)
+    scorer = torch_api(scorer) if isinstance(scorer, OnnxScorer) else scorer
+    got = model_version(scorer)
+    if got != version:
+        use = (
+            "a v1 model (4 views, match + offset) is evaluated with a v1 config, e.g. "
+            "configs/search/eval_v1_tiny.yaml, and pre-rendered with 'planet-nn candidates'"
+            if got == "v1"
+            else "a v0 model (top-down against orbital windows) belongs in the v0 row: --v0-model, "
+            "or configs/search/eval_tiny.yaml"
+        )
+        raise InputError(f"{flag} {path} is a {got} model, but this needs a {version} model; {use}")
+    return scorer
