@@ -36,6 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", required=True, help="evaluation YAML, e.g. configs/search/eval_tiny.yaml")
     parser.add_argument("--checkpoint", help="training checkpoint (.pt) of the model to evaluate")
     parser.add_argument("--onnx", help="folder of an exported ONNX model (instead of --checkpoint)")
+    parser.add_argument(
+        "--v0-model",
+        help="v1 configs: a v0 checkpoint (.pt) or exported folder for the v0 row (overrides v0_model)",
+    )
     parser.add_argument("--out", help="output folder (overrides the config's out)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     parser.add_argument(
@@ -49,6 +53,17 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(f"out={args.out}")
     cfg = load_config(EvalConfig, args.config, overrides)
     check_out_dir(cfg.out, "out")  # the config's out when --out is not given
+    if cfg.v1 is not None:
+        from planet_nn.evaluation_v1 import evaluate_v1, load_v1_models
+
+        scorer, v0_scorer = load_v1_models(args, cfg)
+        evaluate_v1(cfg, scorer, v0_scorer, progress=not args.quiet)
+        return 0
+    if args.v0_model or cfg.v0_model:
+        raise InputError(
+            "--v0-model / v0_model name the v0 row of a v1 evaluation (a config with a v1 section, "
+            "e.g. configs/search/eval_v1_tiny.yaml); here the model is --checkpoint or --onnx"
+        )
     scorer = load_scorer(args, cfg.methods)
     evaluate(cfg, scorer=scorer, progress=not args.quiet)
     return 0
@@ -60,7 +75,7 @@ def load_scorer(args: argparse.Namespace, methods: list[str]) -> SiameseScorer |
         raise InputError("give either --checkpoint or --onnx, not both")
     scorer = None
     if "model" in methods:
-        from planet_nn.search.adapters import load_model, torch_api
+        from planet_nn.search.adapters import load_model, model_version, torch_api
 
         if args.checkpoint:
             if Path(args.checkpoint).is_dir():
@@ -76,6 +91,11 @@ def load_scorer(args: argparse.Namespace, methods: list[str]) -> SiameseScorer |
             raise InputError(
                 "methods include 'model': pass --checkpoint CKPT or --onnx DIR, "
                 "or evaluate the baselines only with methods=[sad,ssd,ncc,random]"
+            )
+        if model_version(scorer) == "v1":
+            raise InputError(
+                f"{args.checkpoint or args.onnx} is a v1 model (4 views vs twin-world views); this config "
+                "evaluates v0: use a config with a v1 section, e.g. configs/search/eval_v1_tiny.yaml"
             )
     return scorer
 
@@ -134,11 +154,41 @@ def select_queries(xy_m: np.ndarray, bounds, window_m: float, count: int, seed: 
 def _dataset_margin(cfg: EvalConfig) -> float:
     if cfg.zone_margin_m is not None:
         return cfg.zone_margin_m
-    import yaml
+    from planet_nn.search.candidates import dataset_margins
 
-    path = Path(cfg.dataset) / "config.yaml"
-    data = yaml.safe_load(path.read_text()) if path.is_file() else {}
-    return float((data or {}).get("orbital_margin_m", 0.0))
+    return dataset_margins(cfg.dataset)[0]
+
+
+def check_window(cfg: EvalConfig, zone: Any) -> None:
+    """InputError unless the dataset's query squares are the grid's windows."""
+    if abs(zone.square_m - cfg.grid.window_m) > 1e-6:
+        raise InputError(
+            f"the dataset's queries cover {zone.square_m:g} m but grid.window_m is "
+            f"{cfg.grid.window_m:g}; make them equal"
+        )
+
+
+def zone_bounds_of(cfg: EvalConfig, zone: Any) -> tuple[float, float, float, float]:
+    """The zone proper of the config's dataset (its orbital map less the margin)."""
+    return zone_region(zone.orbital_geo, _dataset_margin(cfg))
+
+
+def region_queries(cfg: EvalConfig, region: RegionConfig, zone: Any, zone_bounds):
+    """(region bounds, its candidate grid, the query rows of ``zone``): what every method of a
+    region is evaluated on (v0, v1 and the baselines share the queries)."""
+    from planet_nn.search.grid import make_grid
+
+    bounds = region_bounds(zone_bounds, region.size_m)
+    grid = make_grid(zone.orbital_geo, cfg.grid.window_m, region.step_m or cfg.grid.step_m, bounds)
+    queries = select_queries(zone.xy_m, grid.region, cfg.grid.window_m, region.num_queries, cfg.seed)
+    if len(queries) < region.num_queries:  # said, not silent: the figures are over fewer queries
+        print(
+            f"warning: region {region.name}: num_queries={region.num_queries} but only {len(queries)} of "
+            f"the {len(zone)} {zone.zone} locations have their {cfg.grid.window_m:g} m window inside the "
+            f"region; evaluating {len(queries)}",
+            file=sys.stderr,
+        )
+    return bounds, grid, queries
 
 
 def evaluate(
@@ -154,16 +204,12 @@ def evaluate(
         zone = load_zone(cfg.dataset, cfg.zone)
     if "model" in cfg.methods and scorer is None:
         raise InputError("methods include 'model' but no model was given")
-    if abs(zone.square_m - cfg.grid.window_m) > 1e-6:
-        raise InputError(
-            f"the dataset's queries cover {zone.square_m:g} m but grid.window_m is "
-            f"{cfg.grid.window_m:g}; make them equal"
-        )
+    check_window(cfg, zone)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, out / "config.yaml")
     input_px = _model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
-    zone_bounds = zone_region(zone.orbital_geo, _dataset_margin(cfg))
+    zone_bounds = zone_bounds_of(cfg, zone)
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
     if cfg.sun_align and scorer is not None:
         from planet_nn.search.sun_align import align, map_sun_azimuth
@@ -180,7 +226,8 @@ def evaluate(
         )
     panels = []
     for region in cfg.regions:
-        res, panel = _evaluate_region(cfg, region, zone, zone_bounds, scorer, input_px, out, progress)
+        picked = region_queries(cfg, region, zone, zone_bounds)
+        res, panel = evaluate_region(cfg, region, zone, picked, scorer, input_px, out, progress)
         results["regions"][region.name] = res
         panels.append(panel)
     from planet_nn.viz import plot_best_n
@@ -192,27 +239,21 @@ def evaluate(
     return results
 
 
-def _evaluate_region(
-    cfg, region: RegionConfig, zone, zone_bounds, scorer, input_px: int, out: Path, progress: bool
-):
+def evaluate_region(
+    cfg, region: RegionConfig, zone, picked, scorer, input_px: int, out: Path, progress: bool
+) -> tuple[dict, dict]:
+    """The v0 protocol on one region: (results of each method, Best-N panel); figures written.
+
+    ``picked`` is :func:`region_queries`'s (bounds, grid, queries).
+    """
     from tqdm import tqdm
 
     from planet_nn.metrics import best_n_batch, summarise, top1_error
     from planet_nn.search.baselines import opencv_scores
-    from planet_nn.search.grid import make_grid
     from planet_nn.search.ranking import rank, select_top
 
-    bounds = region_bounds(zone_bounds, region.size_m)
-    grid = make_grid(zone.orbital_geo, cfg.grid.window_m, region.step_m or cfg.grid.step_m, bounds)
+    bounds, grid, queries = picked
     cand_xy = grid.xy_m
-    queries = select_queries(zone.xy_m, grid.region, cfg.grid.window_m, region.num_queries, cfg.seed)
-    if len(queries) < region.num_queries:  # said, not silent: the figures are over fewer queries
-        print(
-            f"warning: region {region.name}: num_queries={region.num_queries} but only {len(queries)} of "
-            f"the {len(zone)} {zone.zone} locations have their {cfg.grid.window_m:g} m window inside the "
-            f"region; evaluating {len(queries)}",
-            file=sys.stderr,
-        )
     truth = zone.xy_m[queries]
     scores: dict[str, np.ndarray] = {}
     seconds: dict[str, list[float]] = {}
@@ -316,6 +357,15 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
     return np.stack(rows), times
 
 
+def map_crop(zone: Any, grid: Any) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """(the zone's orbital map under the grid's region, its extent (x0, x1, y0, y1) in metres)."""
+    x0, y0, x1, y1 = grid.region
+    geo = zone.orbital_geo
+    i0, j0 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x0, y1)) + 0.5))
+    i1, j1 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x1, y0)) + 0.5))
+    return zone.orbital_map[max(i0, 0) : i1, max(j0, 0) : j1], (x0, x1, y0, y1)
+
+
 def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
     from planet_nn.search.ranking import rank, select_top
     from planet_nn.viz import plot_heatmap, plot_top1_map, plot_topn_overlay
@@ -323,10 +373,7 @@ def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
     shown = "model" if "model" in scores else next(iter(scores))
     cand_xy = grid.xy_m
     x0, y0, x1, y1 = grid.region
-    geo = zone.orbital_geo
-    i0, j0 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x0, y1)) + 0.5))
-    i1, j1 = (int(round(v)) for v in (np.array(geo.xy_to_ij(x1, y0)) + 0.5))
-    map_crop = zone.orbital_map[max(i0, 0) : i1, max(j0, 0) : j1]
+    crop, _ = map_crop(zone, grid)
     items = []
     for k in range(min(cfg.overlay_queries, len(queries))):
         q = queries[k]
@@ -343,14 +390,14 @@ def _figures(cfg, region, zone, grid, queries, scores, out: Path) -> None:
     if items:
         plot_topn_overlay(
             items,
-            map_crop,
+            crop,
             (x0, x1, y0, y1),
             cfg.grid.window_m,
             out / f"overlay_{region.name}.png",
             title=f"{shown}: top {cfg.overlay_top_n} of {len(grid)} candidates, region {region.name}",
         )
     plot_top1_map(
-        map_crop,
+        crop,
         (x0, x1, y0, y1),
         zone.xy_m[queries],
         {method: cand_xy[np.argmax(s, axis=1)] for method, s in scores.items()},

@@ -113,3 +113,37 @@ def _clean(v):
     if a.ndim == 0:
         return None if not np.isfinite(a) else float(a)
     return [None if not np.isfinite(x) else float(x) for x in a]
+
+
+def localisation_row(
+    errors_m: Sequence[float],
+    best_n_5m: Sequence[float],
+    list_length: Sequence[float] | float,
+    scored: Sequence[float] | float,
+    rendered: Sequence[float] | float,
+    seconds: Sequence[float] | float,
+    radii_m: Sequence[float] = (2.0, 5.0, 10.0),
+) -> dict:
+    """One method's row of the v1 results table, as plain JSON types.
+
+    ``errors_m`` (Q,) distance of each query's estimate from the truth; ``best_n_5m`` (Q,)
+    rank of the first candidate within 5 m in the method's ranked list (NaN: none is);
+    ``list_length`` the length of that list (per query or one number); ``scored``,
+    ``rendered`` and ``seconds`` per query (or one number for all).
+    """
+    err = np.asarray(errors_m, np.float64)
+    best = np.asarray(best_n_5m, np.float64)
+    found = np.isfinite(best)
+    frac = best / np.broadcast_to(np.asarray(list_length, np.float64), best.shape)
+    row: dict = {"n_queries": int(len(err))}
+    for r in radii_m:
+        row[f"within_{r:g}m"] = float(np.mean(err <= r)) if len(err) else None
+    row["error_median_m"] = float(np.median(err)) if len(err) else None
+    row["error_p90_m"] = float(np.percentile(err, 90)) if len(err) else None
+    row["best_n_5m"] = float(best[found].mean()) if found.any() else None
+    row["best_n_5m_pct"] = float(100 * frac[found].mean()) if found.any() else None
+    row["best_n_5m_found"] = int(found.sum())
+    for name, v in (("scored", scored), ("rendered", rendered), ("seconds", seconds)):
+        a = np.asarray(v, np.float64)
+        row[f"{name}_per_query"] = float(a.mean()) if a.size else None
+    return row

@@ -5,7 +5,9 @@
 - :func:`plot_topn_overlay`: query, its true orbital crop and the map with the truth and
   the top-N squares (thesis fig. 4.9);
 - :func:`plot_heatmap`: a query's score map over the candidate grid;
-- :func:`plot_top1_map`: the map with every query's truth and where each method's top-1 lies.
+- :func:`plot_top1_map`: the map with every query's truth and where each method's top-1 lies;
+- :func:`plot_error_cdf`: the distribution of each method's localisation error (v1 table);
+- :func:`plot_tracks`: the hybrid search's refinement of each candidate on the map (v1).
 
 Each writes a PNG atomically and returns its path.
 """
@@ -30,6 +32,10 @@ COLOURS = {
     "ssd": "tab:green",
     "ncc": "tab:purple",
     "random": "tab:gray",
+    "v0": "tab:cyan",
+    "v1_first": "tab:olive",
+    "v1_offset": "tab:pink",
+    "v1_hybrid": "tab:red",
 }
 
 
@@ -193,6 +199,90 @@ def plot_top1_map(
         ax.set_xlabel("x east (m)")
         ax.set_ylabel("y north (m)")
         ax.set_title(f"{method}: {int(hit.sum())}/{len(hit)} top-1 within {within_m:g} m", fontsize=9)
+        ax.legend(loc="lower right", fontsize=7)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_error_cdf(
+    errors_m: dict[str, Sequence[float]],
+    path: str | os.PathLike,
+    radii_m: Sequence[float] = (2.0, 5.0, 10.0),
+    title: str = "localisation error",
+) -> Path:
+    """Fraction of queries with an error of at most x metres, one curve per method.
+
+    ``errors_m`` {method: (Q,) errors in metres}; dashed lines mark ``radii_m``.
+    """
+    fig = Figure(figsize=(7.0, 4.4), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    top = 1.0
+    for name, err in errors_m.items():
+        e = np.sort(np.asarray(err, np.float64))
+        if not len(e):
+            continue
+        top = max(top, float(e[-1]))
+        frac = np.arange(1, len(e) + 1) / len(e)
+        ax.step(
+            np.concatenate([[0.0], e]),
+            np.concatenate([[0.0], frac]),
+            where="post",
+            color=COLOURS.get(name),
+            label=name,
+        )
+    for r in radii_m:
+        ax.axvline(r, color="0.6", ls="--", lw=0.8)
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_xlim(0, top * 1.1)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("error of the estimate (m, log above 1 m)")
+    ax.set_ylabel("fraction of queries with at most this error")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(title)
+    return _save(fig, path)
+
+
+def plot_tracks(
+    map_image: np.ndarray,
+    extent_m: tuple[float, float, float, float],
+    items: Sequence[dict],
+    path: str | os.PathLike,
+    title: str = "hybrid search: refinement of each candidate",
+) -> Path:
+    """One panel per query: the map (``extent_m`` = (x_min, x_max, y_min, y_max)), the truth,
+    and each refined candidate's track: its start (first pass), its steps, its estimate
+    (last position + predicted offset); the chosen estimate is ringed.
+
+    Each item holds ``truth_xy_m`` (2,), ``estimate_xy_m`` (2,), ``label`` and ``tracks``:
+    a list of dicts with ``path_xy_m`` (T, 2) and ``estimate_xy_m`` (2,), best first.
+    """
+    n = max(1, len(items))
+    fig = Figure(figsize=(5.2 * n, 5.4), layout="constrained")
+    colours = ["tab:red", "tab:orange", "tab:olive", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
+    for k, it in enumerate(items):
+        ax = fig.add_subplot(1, n, k + 1)
+        ax.imshow(map_image, cmap="gray", extent=extent_m)
+        for t, track in enumerate(it["tracks"]):
+            c = colours[t % len(colours)]
+            p = np.asarray(track["path_xy_m"], np.float64)
+            e = np.asarray(track["estimate_xy_m"], np.float64)
+            ax.plot(p[:, 0], p[:, 1], "-", color=c, lw=1.2, marker=".", ms=5)
+            ax.plot([p[-1, 0], e[0]], [p[-1, 1], e[1]], ":", color=c, lw=1.2)
+            ax.plot(
+                p[0, 0], p[0, 1], "s", mfc="none", mec=c, ms=7, label="start (first pass)" if t == 0 else None
+            )
+            ax.plot(e[0], e[1], "x", color=c, ms=7, mew=2, label="estimate (+ offset)" if t == 0 else None)
+        tx, ty = it["truth_xy_m"]
+        ax.plot(tx, ty, "*", color="cyan", ms=13, mec="k", label="truth")
+        ex, ey = it["estimate_xy_m"]
+        ax.plot(ex, ey, "o", mfc="none", mec="yellow", ms=14, mew=1.5, label="chosen")
+        ax.set_xlim(extent_m[0], extent_m[1])
+        ax.set_ylim(extent_m[2], extent_m[3])
+        ax.set_xlabel("x east (m)")
+        ax.set_ylabel("y north (m)")
+        err = float(np.hypot(ex - tx, ey - ty))
+        ax.set_title(f"{it.get('label', k)}: error {err:.1f} m", fontsize=9)
         ax.legend(loc="lower right", fontsize=7)
     fig.suptitle(title)
     return _save(fig, path)

@@ -69,7 +69,9 @@ def twin_fingerprint(root: str | Path, zone: str) -> str:
         files = zone_file_hashes(root, zone)
         files.update({name: sha256_file(root / name) for name in ("config.yaml", "rig.yaml")})
     except FileNotFoundError as exc:
-        raise DataError(f"{root} lacks {exc.filename}; is it a dataset made by 'planet-nn generate'?") from None
+        raise DataError(
+            f"{root} lacks {exc.filename}; is it a dataset made by 'planet-nn generate'?"
+        ) from None
     return hashlib.sha256(json.dumps(files, sort_keys=True).encode()).hexdigest()
 
 
@@ -101,7 +103,8 @@ def fixed_heading_deg(headings_deg: np.ndarray, where: str) -> float:
     if spread > 1e-6:
         raise InputError(
             f"{where}: the rover headings vary (by up to {spread:.1f} deg), but one candidate file is "
-            "rendered at one heading; use a dataset with a fixed heading (random_yaw: false) or give --yaw-deg"
+            "rendered at one heading; use a dataset with a fixed heading (random_yaw: false) "
+            "or give --yaw-deg"
         )
     return float(h[0]) if len(h) else 0.0
 
@@ -139,7 +142,9 @@ def candidate_spec(
     region = area if region is None else tuple(float(v) for v in region)
     x0, y0, x1, y1 = region
     if not all(math.isfinite(v) for v in region) or x1 - x0 < step_m or y1 - y0 < step_m:
-        raise InputError(f"--region {list(region)} holds no {step_m:g} m cell; give x0 y0 x1 y1 with x0 < x1, y0 < y1")
+        raise InputError(
+            f"--region {list(region)} holds no {step_m:g} m cell; give x0 y0 x1 y1 with x0 < x1, y0 < y1"
+        )
     if yaw_deg is None:
         yaw_deg = fixed_heading_deg(zone_headings_deg(root, zone), f"{root} zone {zone}")
     elif not math.isfinite(yaw_deg):
@@ -159,9 +164,11 @@ def candidate_spec(
     }
 
 
-def spec_differences(meta: dict[str, Any], spec: dict[str, Any]) -> list[str]:
-    """The SPEC_KEYS in which a file's meta differs from ``spec`` ("twin_sha256", ...)."""
-    return [k for k in SPEC_KEYS if meta.get(k) != spec.get(k)]
+def spec_differences(
+    meta: dict[str, Any], spec: dict[str, Any], keys: tuple[str, ...] = SPEC_KEYS
+) -> list[str]:
+    """The ``keys`` in which a file's meta differs from ``spec`` ("twin_sha256", ...)."""
+    return [k for k in keys if meta.get(k) != spec.get(k)]
 
 
 def _refuse(path: Path, what: str, diff: list[str], meta: dict, spec: dict) -> None:
@@ -181,14 +188,19 @@ def parts_dir(path: Path) -> Path:
 
 
 def ensure_candidates(
-    path: str | Path, spec: dict[str, Any], part_size: int = 64, progress: bool = True
+    path: str | Path,
+    spec: dict[str, Any],
+    part_size: int = 64,
+    progress: bool = True,
+    keys: tuple[str, ...] = SPEC_KEYS,
 ) -> tuple[CandidateViews, bool]:
-    """(the candidate file at ``path``, rendered now?): read when it matches ``spec``, refused
-    when it holds other candidates, else rendered part by part (resuming parts on disk)."""
+    """(the candidate file at ``path``, rendered now?): read when it matches ``spec`` in
+    ``keys``, refused when it holds other candidates, else rendered part by part (resuming
+    the parts on disk)."""
     path = Path(path)
     if path.exists():
         cands = load_candidates(path)
-        diff = spec_differences(cands.meta, spec)
+        diff = spec_differences(cands.meta, spec, keys)
         if diff:
             _refuse(path, "the views", diff, cands.meta, spec)
         return cands, False
@@ -236,7 +248,8 @@ def _check_inside(xy: np.ndarray, bounds: Region, spec: dict[str, Any]) -> None:
     x0, y0, x1, y1 = bounds
     if xy[:, 0].min() < x0 or xy[:, 1].min() < y0 or xy[:, 0].max() > x1 or xy[:, 1].max() > y1:
         raise InputError(
-            f"--region {spec['region_m']} reaches beyond the zone's twin world {list(bounds)}; give a region inside it"
+            f"--region {spec['region_m']} reaches beyond the zone's twin world {list(bounds)}; "
+            "give a region inside it"
         )
 
 

@@ -41,12 +41,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         help="heading of the front view, degrees clockwise from north (default: the dataset's fixed heading)",
     )
-    parser.add_argument("--model", help="v1 checkpoint (.pt) or exported folder: its input size and map index")
+    parser.add_argument(
+        "--model", help="v1 checkpoint (.pt) or exported folder: its input size and map index"
+    )
     parser.add_argument(
         "--input-hw", type=int, nargs=2, metavar=("H", "W"), help="view size in px (default: the model's)"
     )
-    parser.add_argument("--part-size", type=int, default=64, help="candidates per resumable part (default 64)")
-    parser.add_argument("--batch-size", type=int, default=32, help="candidates per map-tower forward (default 32)")
+    parser.add_argument(
+        "--part-size", type=int, default=64, help="candidates per resumable part (default 64)"
+    )
+    parser.add_argument(
+        "--batch-size", type=int, default=32, help="candidates per map-tower forward (default 32)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -63,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if scorer is not None:
         model_hw = model_input_hw(scorer)
         if hw is not None and hw != model_hw:
-            raise InputError(f"--input-hw {list(hw)} differs from the model's input {list(model_hw)}; drop one")
+            raise InputError(
+                f"--input-hw {list(hw)} differs from the model's input {list(model_hw)}; drop one"
+            )
         hw = model_hw
     if hw is None:
         raise InputError("give --model (a v1 checkpoint or export) or --input-hw H W for the view size")
@@ -78,7 +86,9 @@ def run(args: argparse.Namespace) -> int:
         "seconds": round(time.perf_counter() - t0, 2),
     }
     if scorer is not None:
-        index, path, built = candidate_index(scorer, cands, args.out, args.batch_size, progress=not args.quiet)
+        index, path, built = candidate_index(
+            scorer, cands, args.out, args.batch_size, progress=not args.quiet
+        )
         summary.update(index=str(path), index_built=built)
     print(json.dumps(summary))
     return 0

@@ -66,15 +66,20 @@ def load_candidates(path: str | os.PathLike) -> CandidateViews:
             missing = [k for k in KEYS if k not in z.files]
             if missing:
                 raise DataError(
-                    f"{path} is not a candidate file (missing {missing}); write it with 'planet-nn candidates'"
+                    f"{path} is not a candidate file (missing {missing}); "
+                    "write it with 'planet-nn candidates'"
                 )
             views, xy, meta = z["views"], z["xy_m"], json.loads(str(z["meta"]))
     except DataError:
         raise
     except FileNotFoundError:
-        raise DataError(f"candidate file {path} does not exist; write it with 'planet-nn candidates'") from None
+        raise DataError(
+            f"candidate file {path} does not exist; write it with 'planet-nn candidates'"
+        ) from None
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise DataError(f"candidate file {path} is corrupt ({type(exc).__name__}); delete it and rerun") from None
+        raise DataError(
+            f"candidate file {path} is corrupt ({type(exc).__name__}); delete it and rerun"
+        ) from None
     if (
         views.dtype != np.uint8
         or views.ndim != 4

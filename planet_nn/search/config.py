@@ -6,6 +6,7 @@ Every field has a default and a comment; ranges are checked in ``__post_init__``
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, ClassVar
 
 from planet_nn.config import require
 
@@ -83,6 +84,27 @@ class RegionConfig:
 
 
 @dataclasses.dataclass
+class V1EvalConfig:
+    """The v1 part of ``planet-nn evaluate``: pre-rendered first pass and hybrid search."""
+
+    candidates: str | None = None  # candidate file (planet-nn candidates); null = <out>/candidates_<zone>.npz
+    step_m: float = 5.0  # density d of the first-pass candidates when the file is rendered here, metres
+    part_size: int = 64  # candidates per resumable part when the file is rendered here
+    hybrid: HybridConfig = dataclasses.field(default_factory=HybridConfig)  # proximity search (4.4.1.4)
+    hybrid_queries: int | None = None  # queries that also get the hybrid search (first ones); null = all
+    tracks_queries: int = 3  # queries whose refinement tracks are drawn (tracks_<region>.png)
+
+    def __post_init__(self) -> None:
+        require(self.step_m > 0, f"v1.step_m must be positive (e.g. 5), got {self.step_m}")
+        require(self.part_size >= 1, f"v1.part_size must be >= 1, got {self.part_size}")
+        require(
+            self.hybrid_queries is None or self.hybrid_queries >= 0,
+            f"v1.hybrid_queries must be >= 0 or null, got {self.hybrid_queries}",
+        )
+        require(self.tracks_queries >= 0, f"v1.tracks_queries must be >= 0, got {self.tracks_queries}")
+
+
+@dataclasses.dataclass
 class EvalConfig:
     """``planet-nn evaluate``: Best-N evaluation of a model against classical baselines."""
 
@@ -108,6 +130,11 @@ class EvalConfig:
     zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
     sun_align: bool = False  # turn query + map windows toward the model's sun (search/sun_align.py)
     model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
+    v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
+    v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
+
+    # added after results were published: left out of the saved config while at their default
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"v1": None, "v0_model": None}
 
     def __post_init__(self) -> None:
         for m in self.methods:
