@@ -105,8 +105,8 @@ def evaluate_v1(
         rows, per_query = _grid_rows(grid_res), {m: v for m, v in _grid_errors(grid_res).items()}
         rows.update(res.pop("rows"))
         per_query.update(res["per_query"])
-        res["table"] = {m: rows[m] for m in _order(rows)}
-        res["per_query"] = {m: per_query[m] for m in _order(per_query)}
+        res["table"] = [{"method": m, "label": LABELS.get(m, m), **rows[m]} for m in _order(rows)]
+        res["per_query"] = per_query
         if grid_res:
             res["grid_protocol"] = grid_res  # the v0 protocol's results of v0 and the baselines
         _figures(cfg, region, zone, picked, res, out)
@@ -347,7 +347,7 @@ def _figures(cfg, region, zone, picked, res: dict, out: Path) -> None:
     if items:
         title = f"hybrid search, region {region.name}: start, steps and estimate of each refined candidate"
         plot_tracks(crop, extent, items, out / f"tracks_{region.name}.png", title=title)
-    errors = {m: v["error_m"] for m, v in res["per_query"].items()}
+    errors = {m["method"]: res["per_query"][m["method"]]["error_m"] for m in res["table"]}
     plot_error_cdf(
         errors, out / f"error_cdf_{region.name}.png", title=f"localisation error, region {region.name}"
     )
@@ -374,12 +374,12 @@ def format_table(results: dict) -> str:
             "| % cand. | scored / query | rendered / query | s / query |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for method, m in r["table"].items():
+        for m in r["table"]:
             best = _num(m["best_n_5m"], ".1f")
             if m["best_n_5m_found"] < m["n_queries"]:
                 best += f" ({m['best_n_5m_found']}/{m['n_queries']} found)"
             lines.append(
-                f"| {LABELS.get(method, method)} | {m['n_queries']} | {_num(m['within_2m'], '.0%')} | "
+                f"| {m['label']} | {m['n_queries']} | {_num(m['within_2m'], '.0%')} | "
                 f"{_num(m['within_5m'], '.0%')} | {_num(m['within_10m'], '.0%')} | "
                 f"{_num(m['error_median_m'], '.1f')} m | {_num(m['error_p90_m'], '.1f')} m | {best} | "
                 f"{_num(m['best_n_5m_pct'], '.1f')} | {_num(m['scored_per_query'], '.0f')} | "

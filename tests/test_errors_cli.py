@@ -438,6 +438,82 @@ CASES += [
 ]
 
 
+# --- v1 and v0 models where the other kind belongs; `candidates` on what it cannot render
+EVAL_V1 = "configs/search/eval_v1_tiny.yaml"
+CANDIDATES = ["candidates", "--data", "{assets}/data", "--zone", "test", "--out", "{tmp}/c.npz"]
+
+
+def _nothing_evaluated(tmp: Path, proc) -> None:
+    assert not (tmp / "e").exists(), "the model is checked before any work"
+
+
+def _no_candidates(tmp: Path, proc) -> None:
+    assert not (tmp / "c.npz").exists(), "a refused run writes no candidate file"
+
+
+CASES += [
+    Case(
+        "evaluate_v1_config_with_a_v0_model",
+        ["evaluate", "--config", EVAL_V1, "--out", "{tmp}/e", "--onnx", "models/v0_tiny"],
+        error=["--onnx models/v0_tiny is a v0 model", "needs a v1 model"],
+        check=_nothing_evaluated,
+    ),
+    Case(
+        "evaluate_v0_config_with_a_v1_model",
+        ["evaluate", "--config", EVAL, "--out", "{tmp}/e", "--checkpoint", "{assets}/v1.pt"],
+        error=["is a v1 model", "eval_v1_tiny.yaml"],
+    ),
+    Case(
+        "evaluate_v1_with_a_v1_model_as_v0_row",
+        [
+            "evaluate",
+            "--config",
+            EVAL_V1,
+            "--out",
+            "{tmp}/e",
+            "--checkpoint",
+            "{assets}/v1.pt",
+            "--v0-model",
+            "{assets}/v1.pt",
+        ],
+        error=["--v0-model", "is a v1 model", "needs a v0 model"],
+    ),
+    Case(
+        "evaluate_v0_config_with_a_v0_row",
+        ["evaluate", "--config", EVAL, "--out", "{tmp}/e", "--onnx", "models/v0_tiny", "--v0-model", "x"],
+        error=["--v0-model", "v1 evaluation"],
+    ),
+    Case(
+        "candidates_with_a_v0_model",
+        [*CANDIDATES, "--model", "models/v0_tiny"],
+        error=["--model models/v0_tiny is a v0 model", "needs a v1 model"],
+        check=_no_candidates,
+    ),
+    Case(
+        "candidates_without_a_size",
+        CANDIDATES,
+        error=["--model", "--input-hw"],
+        check=_no_candidates,
+    ),
+    Case(
+        "candidates_dataset_without_twin_files",
+        [*CANDIDATES, "--input-hw", "72", "128"],
+        error=["test_twin_dem", "planet-nn generate"],
+        check=_no_candidates,
+    ),
+    Case(
+        "candidates_step_zero",
+        [*CANDIDATES, "--input-hw", "72", "128", "--step-m", "0"],
+        error=["--step-m", "positive"],
+        check=_no_candidates,
+    ),
+    Case(
+        "candidates_out_is_a_folder",
+        [*CANDIDATES[:-1], "{tmp}", "--input-hw", "72", "128"],
+        error=["is a folder"],
+    ),
+]
+
 # --- real maps (GeoTIFF, written by rasterio in the assets): one line each, exit 2
 GEO_LOCALISE = [*LOCALISE[:4], "{assets}/geo/moon.tif", *LOCALISE[5:], "--query", "{assets}/query.png"]
 CASES += [
@@ -620,6 +696,7 @@ def assets(tmp_path_factory) -> Path:
     _geotiffs(a / "geo", np.random.default_rng(13))
     _fake_dataset(a / "data", rng)
     _nan_checkpoint(a / "nan.pt")
+    _v1_checkpoint(a / "v1.pt")
     _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")
     return a
 
@@ -703,6 +780,18 @@ def _nan_checkpoint(path: Path) -> None:
         next(model.parameters()).fill_(float("nan"))
     best = {"metric": "auc", "value": 0.5, "step": 1}
     save_checkpoint(path, {"config": to_dict(cfg), "model": model.state_dict(), "step": 1, "best": best})
+
+
+def _v1_checkpoint(path: Path) -> None:
+    """An untrained v1_tiny checkpoint (MatchOffsetNet, 4 views)."""
+    import torch
+    from conftest import save_tiny_checkpoint
+
+    from planet_nn.models.config import preset
+    from planet_nn.models.registry import build_model
+
+    torch.manual_seed(0)
+    save_tiny_checkpoint(path, build_model(preset("v1_tiny")))
 
 
 def _nan_onnx_model(src: Path, dst: Path) -> None:

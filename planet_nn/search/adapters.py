@@ -98,9 +98,10 @@ def model_input_hw(scorer: Any) -> tuple[int, int]:
     return int(hw[0]), int(hw[1])
 
 
-def load_model_as(path: str | os.PathLike, version: str, flag: str) -> SiameseScorer:
+def load_model_as(path: str | os.PathLike, version: str, flag: str, hint: str | None = None) -> SiameseScorer:
     """The model at ``path`` behind the torch API; an InputError naming ``flag`` when it is not
-    a ``version`` (``"v0"`` or ``"v1"``) model or does not exist."""
+    a ``version`` (``"v0"`` or ``"v1"``) model (ending in ``hint``, else where the other kind
+    belongs) or does not exist."""
     from planet_nn.search.onnx_scorer import OnnxScorer
 
     if not Path(path).exists():
@@ -116,5 +117,5 @@ def load_model_as(path: str | os.PathLike, version: str, flag: str) -> SiameseSc
             else "a v0 model (top-down against orbital windows) belongs in the v0 row: --v0-model, "
             "or configs/search/eval_tiny.yaml"
         )
-        raise InputError(f"{flag} {path} is a {got} model, but this needs a {version} model; {use}")
+        raise InputError(f"{flag} {path} is a {got} model, but this needs a {version} model; {hint or use}")
     return scorer

@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     if args.part_size < 1:
         raise InputError(f"--part-size must be >= 1, got {args.part_size}")
-    scorer = load_model_as(args.model, "v1", "--model") if args.model else None
+    hint = "the map side of a v0 model is orbital windows, indexed with 'planet-nn index build'"
+    scorer = load_model_as(args.model, "v1", "--model", hint) if args.model else None
     hw = tuple(args.input_hw) if args.input_hw else None
     if scorer is not None:
         model_hw = model_input_hw(scorer)
