@@ -47,18 +47,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> int:
+def load_eval_config(args: argparse.Namespace) -> EvalConfig:
+    """The EvalConfig of ``--config`` with the overrides and ``--out``, its out checked."""
     overrides = list(args.overrides)
     if args.out:
         overrides.append(f"out={args.out}")
     cfg = load_config(EvalConfig, args.config, overrides)
     check_out_dir(cfg.out, "out")  # the config's out when --out is not given
-    if cfg.v1 is not None:
-        from planet_nn.evaluation_v1 import evaluate_v1, load_v1_models
+    return cfg
 
-        scorer, v0_scorer = load_v1_models(args, cfg)
-        evaluate_v1(cfg, scorer, v0_scorer, progress=not args.quiet)
-        return 0
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_eval_config(args)
+    if cfg.v1 is not None:
+        raise InputError("this config has a v1 section; planet_nn.evaluation_v1.run evaluates it")
     if args.v0_model or cfg.v0_model:
         raise InputError(
             "--v0-model / v0_model name the v0 row of a v1 evaluation (a config with a v1 section, "

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.config import load_config, read_yaml, require, save_config, to_dict
+from planet_nn.errors import InputError
 from planet_nn.fileio import write_bytes_atomic, write_json_atomic
 
 
@@ -82,7 +83,13 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.search.config import EvalConfig
 
     if not is_sets_config(args.config):
+        if evaluation.load_eval_config(args).v1 is not None:
+            from planet_nn.evaluation_v1 import run as run_v1
+
+            return run_v1(args)
         return evaluation.run(args)
+    if args.v0_model:
+        raise InputError("--v0-model names the v0 row of a v1 evaluation; a config with sets: takes none")
     overrides = list(args.overrides) + ([f"out={args.out}"] if args.out else [])
     cfg = load_config(EvalSetsConfig, args.config, overrides)
     methods = load_config(EvalConfig, cfg.base, cfg.base_overrides).methods

@@ -153,6 +153,16 @@ def _grid_errors(grid_res: dict) -> dict[str, dict]:
     }
 
 
+def run(args) -> int:
+    """``planet-nn evaluate`` with a config that has a ``v1:`` section."""
+    from planet_nn.evaluation import load_eval_config
+
+    cfg = load_eval_config(args)
+    scorer, v0_scorer = load_v1_models(args, cfg)
+    evaluate_v1(cfg, scorer, v0_scorer, progress=not args.quiet)
+    return 0
+
+
 def load_v1_models(args, cfg: EvalConfig) -> tuple[Any, Any]:
     """(the v1 model of --checkpoint / --onnx, the v0 model of --v0-model or v0_model or None),
     each refused with one line when it is the other kind."""

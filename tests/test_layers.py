@@ -37,6 +37,7 @@ RANKS: dict[str, int] = {
     "search": 7,  # numpy core (grid, ranking, index file) + torch searches and scorers
     "evaluation": 8,  # Best N evaluation of models and baselines
     "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
+    "evaluation_v1": 8,  # v1: first pass over pre-rendered candidates, + offset, hybrid search
     "export": 8,  # ONNX export
     "analysis": 8,  # co-registration of two rasters, realism report (synthetic vs real maps)
     "runtime": 9,  # the rover's onnxruntime localiser
