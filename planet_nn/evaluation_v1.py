@@ -356,7 +356,9 @@ def _figures(cfg, region, zone, picked, res: dict, out: Path) -> None:
     ]
     if items:
         title = f"hybrid search, region {region.name}: start, steps and estimate of each refined candidate"
-        plot_tracks(crop, extent, items, out / f"tracks_{region.name}.png", title=title)
+        x0, y0, x1, y1 = res["search_area_m"]  # where the queries and every candidate lie, + 5 m
+        view = (x0 - 5.0, x1 + 5.0, y0 - 5.0, y1 + 5.0)
+        plot_tracks(crop, extent, items, out / f"tracks_{region.name}.png", title=title, view_m=view)
     errors = {m["method"]: res["per_query"][m["method"]]["error_m"] for m in res["table"]}
     plot_error_cdf(
         errors, out / f"error_cdf_{region.name}.png", title=f"localisation error, region {region.name}"

@@ -249,6 +249,7 @@ def plot_tracks(
     items: Sequence[dict],
     path: str | os.PathLike,
     title: str = "hybrid search: refinement of each candidate",
+    view_m: tuple[float, float, float, float] | None = None,
 ) -> Path:
     """One panel per query: the map (``extent_m`` = (x_min, x_max, y_min, y_max)), the truth,
     and each refined candidate's track: its start (first pass), its steps, its estimate
@@ -256,7 +257,9 @@ def plot_tracks(
 
     Each item holds ``truth_xy_m`` (2,), ``estimate_xy_m`` (2,), ``label`` and ``tracks``:
     a list of dicts with ``path_xy_m`` (T, 2) and ``estimate_xy_m`` (2,), best first.
+    ``view_m`` (x_min, x_max, y_min, y_max): the part of the map shown (default: all of it).
     """
+    x_lo, x_hi, y_lo, y_hi = view_m or extent_m
     n = max(1, len(items))
     fig = Figure(figsize=(5.2 * n, 5.4), layout="constrained")
     colours = ["tab:red", "tab:orange", "tab:olive", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
@@ -277,8 +280,8 @@ def plot_tracks(
         ax.plot(tx, ty, "*", color="cyan", ms=13, mec="k", label="truth")
         ex, ey = it["estimate_xy_m"]
         ax.plot(ex, ey, "o", mfc="none", mec="yellow", ms=14, mew=1.5, label="chosen")
-        ax.set_xlim(extent_m[0], extent_m[1])
-        ax.set_ylim(extent_m[2], extent_m[3])
+        ax.set_xlim(x_lo, x_hi)
+        ax.set_ylim(y_lo, y_hi)
         ax.set_xlabel("x east (m)")
         ax.set_ylabel("y north (m)")
         err = float(np.hypot(ex - tx, ey - ty))
