@@ -38,6 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--onnx", help="folder of an exported ONNX model (instead of --checkpoint)")
     parser.add_argument(
         "--v0-model",
+        "--v0-onnx",
+        dest="v0_model",
         help="v1 configs: a v0 checkpoint (.pt) or exported folder for the v0 row (overrides v0_model)",
     )
     parser.add_argument("--out", help="output folder (overrides the config's out)")

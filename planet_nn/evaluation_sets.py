@@ -133,6 +133,8 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
     from planet_nn.search.config import EvalConfig
 
     base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
+    if base.v1 is not None:
+        raise InputError(f"base {cfg.base} is a v1 config; the table over sets evaluates v0 models only")
     distances = [float(d) for d in base.distances_m]
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)

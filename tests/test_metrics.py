@@ -5,7 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from planet_nn.metrics import best_n, best_n_batch, ranks_of, recall_at, summarise, top1_error
+from planet_nn.metrics import (
+    best_n,
+    best_n_batch,
+    localisation_row,
+    ranks_of,
+    recall_at,
+    summarise,
+    top1_error,
+)
 
 # Five candidates on a line, 5 m apart; the truth stands on candidate 2 (x = 10).
 XY = np.array([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0], [15.0, 0.0], [20.0, 0.0]])
@@ -56,3 +64,19 @@ def test_summary_is_json_clean_with_undefined_columns():
     s = summarise(best, [0.0, 5.0, 10.0], 5, np.array([3.0]))
     assert s["best_n_mean"][0] is None and s["n_valid"] == [0, 1, 1]
     json.dumps(s, allow_nan=False)
+
+
+def test_localisation_row_by_hand():
+    err = [0.5, 1.9, 4.0, 9.0, 30.0]
+    best5 = [1.0, 3.0, np.nan, 2.0, np.nan]  # two queries have no candidate within 5 m
+    row = localisation_row(
+        err, best5, list_length=[10, 10, 10, 20, 10], scored=50, rendered=[0, 2, 4, 6, 8], seconds=0.5
+    )
+    assert row["n_queries"] == 5
+    assert (row["within_2m"], row["within_5m"], row["within_10m"]) == (0.4, 0.6, 0.8)
+    assert row["error_median_m"] == 4.0 and row["error_p90_m"] == pytest.approx(9.0 + 0.6 * 21.0)
+    assert row["best_n_5m"] == 2.0 and row["best_n_5m_found"] == 3
+    assert row["best_n_5m_pct"] == pytest.approx(100 * (0.1 + 0.3 + 0.1) / 3)
+    assert (row["scored_per_query"], row["rendered_per_query"], row["seconds_per_query"]) == (50.0, 4.0, 0.5)
+    none = localisation_row([7.0], [np.nan], 5, 5, 0, 0.1)
+    assert none["best_n_5m"] is None and none["best_n_5m_pct"] is None and none["best_n_5m_found"] == 0
