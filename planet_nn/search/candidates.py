@@ -115,12 +115,10 @@ def fixed_heading_deg(headings_deg: np.ndarray, where: str) -> float:
 def candidate_grid(region: Region, step_m: float) -> tuple[np.ndarray, int, int]:
     """((N, 2) centres of the ``step_m`` cells tiling ``region``, row-major from the
     north-west, rows, cols): the hybrid search's first-pass grid."""
-    from planet_nn.search.hybrid import uniform_candidates
+    from planet_nn.search.grid import centre_axes, row_major
 
-    x0, y0, x1, y1 = region
-    xy = uniform_candidates(region, step_m)
-    cols = max(1, math.floor((x1 - x0) / step_m + 1e-9))
-    return xy, len(xy) // cols, cols
+    x_m, y_m = centre_axes(region, step_m, step_m)  # as hybrid.uniform_candidates
+    return row_major(x_m, y_m), len(y_m), len(x_m)
 
 
 def candidate_spec(
