@@ -88,3 +88,18 @@ def test_hybrid_bad_input(world):
         hybrid_search(scorer, query, render)
     with pytest.raises(InputError, match="empty"):
         hybrid_search(scorer, query, render, region=(50.0, 50.0, 50.0, 90.0))
+
+
+def test_refined_starts_are_distinct_places_with_start_nms(world):
+    render, scorer, query = world
+    xy = uniform_candidates((25.0, 25.0, 175.0, 175.0), 5.0)  # dense: the best few are neighbours
+    index = build_index(scorer, lambda idx: render(xy[idx]), xy, "fp", progress=False)
+    cfg = HybridConfig(top_n=3, max_iterations=1)
+    plain = hybrid_search(scorer, query, render, cfg, index=index)
+    apart = hybrid_search(
+        scorer, query, render, HybridConfig(top_n=3, max_iterations=1, start_nms_m=20.0), index=index
+    )
+    starts = [np.array([t.path_xy_m[0] for t in r.tracks]) for r in (plain, apart)]
+    gaps = [min(np.hypot(*(a - b)) for i, a in enumerate(s) for b in s[i + 1 :]) for s in starts]
+    assert gaps[0] < 20.0 <= gaps[1]  # neighbours without NMS, distinct places with it
+    assert np.hypot(*(apart.xy_m - TRUTH)) < RADIUS_M  # the best start still finds the truth

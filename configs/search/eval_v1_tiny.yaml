@@ -37,5 +37,6 @@ v1:
     max_iterations: 5
     min_improvement: 1.0e-4
     max_offset_m: 30.0
+    start_nms_m: 6.0                      # refine 5 distinct places, not 5 neighbours of one
   hybrid_queries: null                    # all queries
   tracks_queries: 3

@@ -52,6 +52,7 @@ class HybridConfig:
     max_iterations: int = 8  # proximity steps per refined candidate at most
     min_improvement: float = 1e-4  # stop when the best score grows by less than this
     max_offset_m: float = 30.0  # predicted offsets are clipped to this length, metres
+    start_nms_m: float = 0.0  # refined first-pass candidates are at least this far apart; 0 = plain top n
 
     def __post_init__(self) -> None:
         require(self.density_step_m > 0, f"hybrid.density_step_m must be positive, got {self.density_step_m}")
@@ -63,6 +64,7 @@ class HybridConfig:
         require(self.max_iterations >= 1, f"hybrid.max_iterations must be >= 1, got {self.max_iterations}")
         require(self.min_improvement >= 0, f"hybrid.min_improvement must be >= 0, got {self.min_improvement}")
         require(self.max_offset_m > 0, f"hybrid.max_offset_m must be positive, got {self.max_offset_m}")
+        require(self.start_nms_m >= 0, f"hybrid.start_nms_m must be >= 0, got {self.start_nms_m}")
 
 
 @dataclasses.dataclass

@@ -2,9 +2,9 @@
 
 1. Score uniform candidates at density d over the region (rendered now, or read from a
    pre-rendered map index).
-2. Keep the top n. For each, render new twin-world candidates at the position its
-   predicted offset points to, plus a ring around it; move to the best of them; repeat
-   until the score stops improving.
+2. Keep the top n (at least ``start_nms_m`` apart, if set). For each, render new twin-world
+   candidates at the position its predicted offset points to, plus a ring around it; move
+   to the best of them; repeat until the score stops improving.
 3. The estimate is the best final candidate plus its predicted offset; its spread is the
    score-weighted standard deviation of the final candidates' predicted positions.
 
@@ -26,6 +26,7 @@ from planet_nn.errors import InputError
 from planet_nn.search.config import HybridConfig
 from planet_nn.search.grid import Region, centre_axes, row_major
 from planet_nn.search.index import MapIndex
+from planet_nn.search.ranking import top_places
 from planet_nn.search.scorer import OffsetScorer
 from planet_nn.search.sliding import check_query
 
@@ -196,7 +197,7 @@ def hybrid_search(
     else:
         xy = uniform_candidates(region, cfg.density_step_m)
         scores, offsets = ev.at(xy)
-    order = np.argsort(-scores, kind="stable")[: cfg.top_n]
+    order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)  # n distinct places with NMS
     tracks = [refine(ev, xy[k], scores[k], offsets[k], cfg) for k in order]
     tracks.sort(key=lambda t: -t.score)
     best = tracks[0]
