@@ -132,9 +132,14 @@ def test_candidates_command_resumes_after_sigkill(dataset, tmp_path):
     part = dict(np.load(first))
     part["views"] = np.zeros_like(part["views"])
     np.savez(first, **part)
-    done = subprocess.run(cmd, cwd=REPO, env=ENV, capture_output=True, text=True, timeout=300)
+    ckpt = tmp_path / "v1.pt"  # the resumed run also stores this model's map index
+    save_tiny_checkpoint(ckpt, _v1_model(0))
+    done = subprocess.run(
+        [*cmd, "--model", str(ckpt)], cwd=REPO, env=ENV, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
+    assert summary["index_built"] and Path(summary["index"]).parent == tmp_path
     cands = load_candidates(out)
     assert summary["count"] == len(cands) == 81 and not parts_dir(out).exists()  # 9 x 9 cells of 3 m
     assert not cands.views[:5].any() and cands.views[5:].reshape(76, -1).std(1).min() > 1
