@@ -73,7 +73,7 @@ def evaluate_v1(
     out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, out / "config.yaml")
     hw = model_input_hw(scorer)
-    cands, cand_path, index, index_path = _candidates(cfg, zone, scorer, hw, out, progress)
+    cands, cand_path, index, index_path, cost = _candidates(cfg, zone, scorer, hw, out, progress)
     zone_bounds = zone_bounds_of(cfg, zone)
     grid_methods = [m for m in cfg.methods if m != "model"] + (["model"] if v0_scorer is not None else [])
     v0_px = _model_input_px(v0_scorer, cfg.input_px) if v0_scorer is not None else cfg.input_px
@@ -88,6 +88,7 @@ def evaluate_v1(
             "step_m": cands.meta["step_m"],
             "region_m": cands.meta["region_m"],
             "yaw_deg": cands.meta["yaw_deg"],
+            **cost,  # rendered in this run, and how long it took (once, not per query)
         },
         "regions": {},
     }
@@ -184,18 +185,22 @@ def load_v1_models(args, cfg: EvalConfig) -> tuple[Any, Any]:
 
 
 def _candidates(cfg: EvalConfig, zone, scorer, hw: tuple[int, int], out: Path, progress: bool):
-    """(candidate views, their file, the model's map index of them, its file)."""
+    """(candidate views, their file, the model's map index of them, its file, the render cost)."""
     from planet_nn.search.candidates import candidate_index, candidate_spec, ensure_candidates
 
     path = Path(cfg.v1.candidates) if cfg.v1.candidates else out / f"candidates_{zone.zone}.npz"
     spec = candidate_spec(cfg.dataset, zone.zone, cfg.v1.step_m, hw)
     t0 = time.perf_counter()
     cands, rendered = ensure_candidates(path, spec, cfg.v1.part_size, progress, keys=VALIDITY)
+    cost = {
+        "rendered_now": rendered,
+        "render_seconds": round(time.perf_counter() - t0, 2) if rendered else None,
+    }
     if rendered:
-        print(f"rendered {len(cands)} candidates into {path} in {time.perf_counter() - t0:.1f} s")
+        print(f"rendered {len(cands)} candidates into {path} in {cost['render_seconds']:.1f} s")
     index, index_path, built = candidate_index(scorer, cands, path, cfg.search.batch_size, progress)
     print(f"candidate index {index_path}: {len(index)} candidates ({'built' if built else 'reused'})")
-    return cands, path, index, index_path
+    return cands, path, index, index_path, cost
 
 
 # a candidate file made by hand (another step or region) is welcome; these must match

@@ -179,6 +179,7 @@ def test_evaluate_v1_writes_one_table_with_v0_and_baselines(dataset, tmp_path):
         np.testing.assert_allclose(err, pq["error_m"], atol=1e-9)
         assert table[method]["within_10m"] == np.mean(err <= 10.0) and table[method]["n_queries"] == len(xy)
         assert table[method]["error_median_m"] == pytest.approx(np.median(err))
+    assert res["candidates"]["rendered_now"] and res["candidates"]["render_seconds"] > 0
     cands = load_candidates(out / "candidates_test.npz")
     first = np.array(region["per_query"]["v1_first"]["xy_m"])
     assert all(np.isclose(cands.xy_m, p).all(1).any() for p in first), "the first pass picks a candidate"
