@@ -20,6 +20,7 @@ from test_data_generate import REPO, SMALL, TINY
 
 from planet_nn.data.twin_views import TwinViewRenderer
 from planet_nn.errors import DataError, InputError
+from planet_nn.evaluation_v1 import VALIDITY
 from planet_nn.search.candidates import (
     candidate_grid,
     candidate_index,
@@ -98,8 +99,13 @@ def test_candidates_refuse_other_twin_files_and_specs(dataset, tmp_path):
     path = tmp_path / "c.npz"
     spec = candidate_spec(data, "test", 10.0, HW)
     ensure_candidates(path, spec, progress=False)
+    other_step = candidate_spec(data, "test", 15.0, HW)
     with pytest.raises(DataError, match=r"step_m 10.0 != 15.0"):
-        ensure_candidates(path, candidate_spec(data, "test", 15.0, HW), progress=False)
+        ensure_candidates(path, other_step, progress=False)
+    # the evaluation takes a file of another step or region, but not of another model size
+    assert ensure_candidates(path, other_step, progress=False, keys=VALIDITY)[0].meta["step_m"] == 10.0
+    with pytest.raises(DataError, match=r"input_hw \[72, 128\] != \[64, 96\]"):
+        ensure_candidates(path, candidate_spec(data, "test", 10.0, (64, 96)), progress=False, keys=VALIDITY)
     with (data / "rig.yaml").open("a") as f:  # the cameras the twin views were rendered with changed
         f.write("# edited\n")
     with pytest.raises(DataError, match="twin files"):
