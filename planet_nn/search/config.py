@@ -6,6 +6,7 @@ Every field has a default and a comment; ranges are checked in ``__post_init__``
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, ClassVar
 
 from planet_nn.config import require
 
@@ -51,6 +52,7 @@ class HybridConfig:
     max_iterations: int = 8  # proximity steps per refined candidate at most
     min_improvement: float = 1e-4  # stop when the best score grows by less than this
     max_offset_m: float = 30.0  # predicted offsets are clipped to this length, metres
+    start_nms_m: float = 0.0  # refined first-pass candidates are at least this far apart; 0 = plain top n
 
     def __post_init__(self) -> None:
         require(self.density_step_m > 0, f"hybrid.density_step_m must be positive, got {self.density_step_m}")
@@ -62,6 +64,7 @@ class HybridConfig:
         require(self.max_iterations >= 1, f"hybrid.max_iterations must be >= 1, got {self.max_iterations}")
         require(self.min_improvement >= 0, f"hybrid.min_improvement must be >= 0, got {self.min_improvement}")
         require(self.max_offset_m > 0, f"hybrid.max_offset_m must be positive, got {self.max_offset_m}")
+        require(self.start_nms_m >= 0, f"hybrid.start_nms_m must be >= 0, got {self.start_nms_m}")
 
 
 @dataclasses.dataclass
@@ -80,6 +83,27 @@ class RegionConfig:
         require(self.size_m is None or self.size_m > 0, f"region {self.name}: size_m must be positive")
         require(self.step_m is None or self.step_m > 0, f"region {self.name}: step_m must be positive")
         require(self.num_queries >= 1, f"region {self.name}: num_queries must be at least 1")
+
+
+@dataclasses.dataclass
+class V1EvalConfig:
+    """The v1 part of ``planet-nn evaluate``: pre-rendered first pass and hybrid search."""
+
+    candidates: str | None = None  # candidate file (planet-nn candidates); null = <out>/candidates_<zone>.npz
+    step_m: float = 5.0  # density d of the first-pass candidates when the file is rendered here, metres
+    part_size: int = 64  # candidates per resumable part when the file is rendered here
+    hybrid: HybridConfig = dataclasses.field(default_factory=HybridConfig)  # proximity search (4.4.1.4)
+    hybrid_queries: int | None = None  # queries that also get the hybrid search (first ones); null = all
+    tracks_queries: int = 3  # queries whose refinement tracks are drawn (tracks_<region>.png)
+
+    def __post_init__(self) -> None:
+        require(self.step_m > 0, f"v1.step_m must be positive (e.g. 5), got {self.step_m}")
+        require(self.part_size >= 1, f"v1.part_size must be >= 1, got {self.part_size}")
+        require(
+            self.hybrid_queries is None or self.hybrid_queries >= 0,
+            f"v1.hybrid_queries must be >= 0 or null, got {self.hybrid_queries}",
+        )
+        require(self.tracks_queries >= 0, f"v1.tracks_queries must be >= 0, got {self.tracks_queries}")
 
 
 @dataclasses.dataclass
@@ -108,6 +132,11 @@ class EvalConfig:
     zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
     sun_align: bool = False  # turn query + map windows toward the model's sun (search/sun_align.py)
     model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
+    v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
+    v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
+
+    # added after results were published: left out of the saved config while at their default
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"v1": None, "v0_model": None}
 
     def __post_init__(self) -> None:
         for m in self.methods:
