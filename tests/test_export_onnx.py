@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -9,11 +10,13 @@ import sys
 import numpy as np
 import pytest
 import torch
+from torch import nn
 
 from planet_nn.config import to_dict
 from planet_nn.export.onnx import export_onnx, validate_onnx
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
+from planet_nn.models.siamese import MatchOffsetNet, Tower
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.train.checkpoint import save_checkpoint
 
@@ -21,7 +24,7 @@ CASES = [(p, o) for p in ("v0_tiny", "v1_tiny") for o in ("classifier", "contras
 
 
 def tiny(preset_name: str, objective: str = "classifier", **kw):
-    kw.setdefault("input_hw", [64, 64] if preset_name == "v0_tiny" else [48, 80])
+    """The preset's own model through the registry, so the tests follow the architecture."""
     torch.manual_seed(0)
     return build_model(preset(preset_name, objective=objective, **kw)).eval()
 
@@ -91,3 +94,64 @@ def test_export_refuses_a_checkpoint_of_another_architecture(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"\x00" * 100)
     res = cli("export", "--checkpoint", tmp_path / "junk.pt", "--out", tmp_path / "onnx")
     assert res.returncode == 2 and res.stderr.startswith("error: ") and "Traceback" not in res.stderr
+
+
+class ViewBatchTower(nn.Module):
+    """(B, 4, H, W) -> the 4 views as a batch of B * 4 one-channel images through one tower,
+    features kept in azimuth order: (B, 4 * D). The reshape the v1 towers may make."""
+
+    def __init__(self, cfg) -> None:
+        super().__init__()
+        self.inner = Tower(dataclasses.replace(cfg, in_channels=1), use_stem=True)
+        self.num_features = 4 * self.inner.num_features
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, v, h, w = x.shape
+        return self.inner(x.reshape(b * v, 1, h, w)).reshape(b, v * self.inner.num_features)
+
+
+def view_batch_model() -> MatchOffsetNet:
+    """A MatchOffsetNet whose towers reshape their views into a batch (dims follow the towers)."""
+    cfg = preset("v1_tiny")
+    torch.manual_seed(0)
+    model = MatchOffsetNet(cfg)
+    model.query_tower, model.map_tower = ViewBatchTower(cfg), ViewBatchTower(cfg)
+    model.query_dim = model.map_dim = model.query_tower.num_features
+    model.fc1 = nn.Linear(2 * model.query_dim, cfg.head_dim)
+    return model.eval()
+
+
+def test_towers_that_batch_their_views_export_with_a_dynamic_batch(tmp_path):
+    model = view_batch_model()
+    export_onnx(model, tmp_path)
+    diffs = validate_onnx(model, tmp_path, n_map=3)  # 3 queries and 3 candidates, exported with 2
+    print("view-batch towers", diffs)
+    assert max(diffs.values()) < 1e-4
+    scorer = OnnxScorer(tmp_path)
+    rng = np.random.default_rng(2)
+    views = rng.random((5, 4, *model.cfg.input_hw), dtype=np.float32)
+    with torch.no_grad():
+        ref = model(torch.from_numpy(views[:1]).expand(5, -1, -1, -1), torch.from_numpy(views))
+    f_q = scorer.encode_query(views[:1])
+    p = scorer.encode_map(views)
+    np.testing.assert_allclose(scorer.score_projected(f_q, p), model.match_score(ref).numpy(), atol=1e-4)
+    np.testing.assert_allclose(scorer.offset_projected(f_q, p), ref["offset"].numpy(), atol=1e-4)
+
+
+def test_v1_export_command_writes_a_card_for_the_rover(tmp_path, write_checkpoint):
+    model = tiny("v1_tiny")
+    write_checkpoint(tmp_path / "best.pt", model)
+    res = cli("export", "--checkpoint", tmp_path / "best.pt", "--out", tmp_path / "onnx")
+    assert res.returncode == 0, res.stderr
+    parity = json.loads(res.stdout.strip().splitlines()[-1])["max_abs_diff"]
+    assert set(parity) == {"query_tower", "map_tower", "score", "offset", "batched_vs_single"}
+    assert max(parity.values()) < 1e-4
+    card = json.loads((tmp_path / "onnx" / "model_card.json").read_text())
+    assert card["has_offset"] and card["views"]["order"] == ["front", "right", "rear", "left"]
+    assert card["input"]["channels"] == 4 and [card["input"]["height"], card["input"]["width"]] == [
+        *model.cfg.input_hw
+    ]
+    md = (tmp_path / "onnx" / "model_card.md").read_text()
+    assert "--views FRONT RIGHT REAR LEFT --candidates" in md and "--map MAP.png" not in md
+    assert "stays on the ground side" in md and "match ROC AUC 0.750" in md
+    assert "Trained on: data/luna_tiny" in md

@@ -167,13 +167,19 @@ def test_v1_model_is_refused_by_the_runtime(tmp_path):
 
 
 def test_v1_views_against_prerendered_candidates(tmp_path):
+    from planet_nn.runtime.candidates import write_candidates
+
     torch.manual_seed(0)
-    model = build_model(preset("v1_tiny", input_hw=[48, 80])).eval()
+    model = build_model(preset("v1_tiny")).eval()
+    h, w = model.cfg.input_hw
     export_onnx(model, tmp_path / "model")
     rng = np.random.default_rng(3)
-    views = (rng.random((12, 4, 48, 80)) * 255).astype(np.uint8)
+    views = (rng.random((12, 4, h, w)) * 255).astype(np.uint8)
     xy = np.stack([np.arange(12) * 5.0, np.arange(12) * -2.0], axis=1)
-    np.savez(tmp_path / "cands.npz", views=views, xy_m=xy)
+    # 12 candidates at heading 0 and 3 more at 90 deg, which a rover heading 0 never searches
+    more = (rng.random((3, 4, h, w)) * 255).astype(np.uint8)
+    yaw = np.r_[np.zeros(12), np.full(3, 90.0)]
+    write_candidates(tmp_path / "cands.npz", np.concatenate([views, more]), np.r_[xy, xy[:3]], yaw, zone="t")
     for k in range(4):
         cv2.imwrite(str(tmp_path / f"view{k}.png"), views[7, k])
     view_args = [str(tmp_path / f"view{k}.png") for k in range(4)]
@@ -192,13 +198,25 @@ def test_v1_views_against_prerendered_candidates(tmp_path):
         str(tmp_path / "out"),
     ]
     res = subprocess.run(
-        [*base, "--views", *view_args, "--candidates", str(tmp_path / "cands.npz"), "--top", "4"],
+        [
+            *base,
+            "--views",
+            *view_args,
+            "--candidates",
+            str(tmp_path / "cands.npz"),
+            "--top",
+            "4",
+            "--yaw-deg",
+            "0",
+        ],
         capture_output=True,
         text=True,
     )
     assert res.returncode == 0, res.stderr
     assert "T False" in res.stdout
     out = json.loads((tmp_path / "out" / "localise.json").read_text())
+    assert out["candidates"] == 12 and out["candidates_in_file"] == 15 and out["heading_deg"] == 0.0
+    assert "est = candidate + predicted offset" in res.stdout
     with torch.no_grad():
         q = torch.from_numpy(views[7:8].astype(np.float32) / 255).expand(12, -1, -1, -1)
         plain = model(q, torch.from_numpy(views.astype(np.float32) / 255))
@@ -214,7 +232,7 @@ def test_v1_views_against_prerendered_candidates(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert res.returncode == 2 and "the model expects 80 x 48 px views" in res.stderr
+    assert res.returncode == 2 and f"the model expects {w} x {h} px views" in res.stderr
     res = subprocess.run([*base, "--views", *view_args], capture_output=True, text=True)
     assert res.returncode == 2 and "--candidates" in res.stderr and len(res.stderr.strip().splitlines()) == 1
 

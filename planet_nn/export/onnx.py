@@ -170,6 +170,7 @@ def export_onnx(
         "query_dim": model.query_dim,
         "projected_dim": model.projected_dim,
         "window_m": 50.0,
+        **(v1_card_fields(model) if has_offset else {}),
         "opset": opset,
         "model": to_dict(cfg),
         "files": {
@@ -202,32 +203,94 @@ def describe(model: nn.Module) -> str:
     )
 
 
+# what a v1 export can and cannot do on the rover (model_card.json "limits", model_card.md)
+V1_LIMITS = (
+    "The map side is 4 views rendered at the candidate place in the twin world (orbital DTM and "
+    "orthoimage only), looking the same way as the rover: the rover's heading must be known and the "
+    "candidates rendered at it.",
+    "On the rover (onnxruntime, no torch): first pass over a pre-rendered candidate file plus one "
+    "offset correction (estimate = candidate + predicted offset).",
+    "The hybrid refinement (thesis 4.4.1.4: render new candidates where the offsets point and score "
+    "them again) needs the twin renderer (torch) and stays on the ground side.",
+    "Offsets are trained on matching pairs only (within match_radius_m of the rover); far from the "
+    "rover the offset means nothing, the score decides.",
+    "Trained and evaluated on synthetic worlds only; real rover images were never seen.",
+)
+
+
+def v1_card_fields(model: nn.Module) -> dict[str, Any]:
+    """The v1 part of model_card.json: the views each side takes, the search, the limits."""
+    from planet_nn.runtime.candidates import CANDIDATE_FORMAT, VIEW_ORDER
+
+    cfg = model.cfg
+    return {
+        "views": {"order": list(VIEW_ORDER), "height": cfg.input_hw[0], "width": cfg.input_hw[1]},
+        "map_side": "4 twin-world views rendered at each candidate, at the rover's heading",
+        "candidate_file_format": CANDIDATE_FORMAT,
+        "match_radius_m": cfg.match_radius_m,
+        "rover_search": "first pass + offset correction over a pre-rendered candidate file",
+        "refinement": "ground side only: the hybrid search needs the twin renderer",
+        "limits": list(V1_LIMITS),
+    }
+
+
 def card_markdown(card: dict[str, Any]) -> str:
     """The model card for people."""
     inp = card["input"]
-    offset = " and offset (dx east, dy north), metres" if card["has_offset"] else ""
+    v1 = bool(card["has_offset"])
+    offset = " and offset (dx east, dy north), metres" if v1 else ""
     parity = json.dumps(card["parity"]) if card.get("parity") else "not checked"
+    side = (
+        f"- Each side: 4 views ({', '.join(card['views']['order'])}) of {inp['width']} x {inp['height']} "
+        "px stacked as channels; query = the rover's camera views, map side = "
+        f"{card['map_side']}; offsets trained within {card['match_radius_m']:g} m"
+        if v1 and "views" in card
+        else f"- Map window: {card['window_m']:g} m"
+    )
+    run = (
+        "Run it with `planet-nn localise --model DIR --views FRONT RIGHT REAR LEFT --candidates "
+        "CANDIDATES.npz [--yaw-deg DEG]` (onnxruntime only): the top N candidates, each with its "
+        "predicted offset and the estimate candidate + offset."
+        if v1
+        else "Run it with `planet-nn localise --model DIR --map MAP.png --query QUERY.png` "
+        "(onnxruntime only)."
+    )
     lines = [
         f"# Model card: {card['name']}",
         "",
         f"- Architecture: {card['architecture']}",
         f"- Input: {inp['channels']} x {inp['height']} x {inp['width']} px per side, float32 in [0, 1], NCHW",
-        f"- Map window: {card['window_m']:g} m",
+        side,
         f"- Query features: {card['query_dim']}; map-index vector: {card['projected_dim']}",
         f"- Outputs of head.onnx: score (higher = match){offset}",
         f"- Trained on: {card.get('trained_on', 'not recorded')}",
         f"- Training sun (orbital; sun alignment turns maps to it): {_sun_line(card.get('training_sun'))}",
         *_training_lines(card.get("training_data")),
-        f"- Metrics: {json.dumps(card.get('metrics')) if card.get('metrics') else 'not recorded'}",
+        *_metric_lines(card.get("metrics"), v1),
         f"- ONNX vs eager max abs diff: {parity}",
         f"- Files: {', '.join(card['files'])} (opset {card['opset']}); config in model_config.yaml",
         "",
-        "Run it with `planet-nn localise --model DIR --map MAP.png --query QUERY.png` (onnxruntime only).",
+        run,
         "",
     ]
+    if card.get("limits"):
+        lines += ["## Limits", "", *[f"- {x}" for x in card["limits"]], ""]
     if card.get("notes"):
         lines += ["## Notes", "", card["notes"], ""]
     return "\n".join(lines)
+
+
+def _metric_lines(metrics: dict[str, Any] | None, v1: bool) -> list[str]:
+    """The recorded metrics; for v1 the val ROC AUC and offset error on matches spelled out."""
+    if not metrics:
+        return ["- Metrics: not recorded"]
+    lines = []
+    val = metrics.get("val") or {}
+    if v1 and "auc" in val:
+        off = f", offset error on matching pairs {val['offset_err_m']:.2f} m" if "offset_err_m" in val else ""
+        pairs = f" ({val['pairs']} pairs)" if "pairs" in val else ""
+        lines.append(f"- Validation at the checkpoint{pairs}: match ROC AUC {val['auc']:.3f}{off}")
+    return [*lines, f"- Metrics: {json.dumps(metrics)}"]
 
 
 def _sun_line(sun: dict[str, float] | None) -> str:
@@ -256,6 +319,9 @@ def validate_onnx(
     """Max abs differences onnxruntime vs eager on random inputs, and batched vs single.
 
     Keys: ``query_tower``, ``map_tower``, ``score``, [``offset``], ``batched_vs_single``.
+    The batches (3 queries, ``n_map`` candidates) differ from the export's example batch (2),
+    so a batch size frozen into a graph (a tower that reshapes its views into a batch) shows;
+    ``batched_vs_single`` compares each tower and the head row by row with batches of one.
     """
     import onnxruntime as ort
 
@@ -268,7 +334,7 @@ def validate_onnx(
     }
     c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
     rng = np.random.default_rng(seed)
-    query = rng.random((2, c, h, w), dtype=np.float32)
+    query = rng.random((3, c, h, w), dtype=np.float32)
     maps = rng.random((n_map, c, h, w), dtype=np.float32)
     with eval_mode(model), torch.no_grad():
         f_q = model.encode_query(torch.from_numpy(query)).numpy()
@@ -285,12 +351,22 @@ def validate_onnx(
     single_pm = np.concatenate(
         [sess["map_tower"].run(None, {"map": maps[i : i + 1]})[0] for i in range(n_map)]
     )
-    single_fq = sess["query_tower"].run(None, {"query": query[1:2]})[0]
+    single_fq = np.concatenate(
+        [sess["query_tower"].run(None, {"query": query[i : i + 1]})[0] for i in range(len(query))]
+    )
+    single_head = [
+        sess["head"].run(None, {"f_query": o_fq[:1], "p_map": o_pm[i : i + 1]}) for i in range(n_map)
+    ]
+    head_gap = max(
+        float(np.abs(np.concatenate([r[k] for r in single_head]) - head[k]).max()) for k in range(len(head))
+    )
     diffs = {
         "query_tower": float(np.abs(o_fq - f_q).max()),
         "map_tower": float(np.abs(o_pm - p_m).max()),
         "score": float(np.abs(head[0] - ref_score).max()),
-        "batched_vs_single": float(max(np.abs(single_pm - o_pm).max(), np.abs(single_fq - o_fq[1:2]).max())),
+        "batched_vs_single": float(
+            max(np.abs(single_pm - o_pm).max(), np.abs(single_fq - o_fq).max(), head_gap)
+        ),
     }
     if ref_off is not None:
         diffs["offset"] = float(np.abs(head[1] - ref_off).max())
@@ -343,8 +419,12 @@ def run(args: argparse.Namespace) -> int:
     data = ckpt["config"].get("data") if isinstance(ckpt["config"].get("data"), dict) else {}
     card = {
         "window_m": float(args.window_m),
-        "trained_on": data.get("root", "not recorded"),
-        "training_data": _training_data(data.get("root")),
+        "trained_on": (
+            "synthetic zones (data.synthetic=true): no dataset"
+            if data.get("synthetic")
+            else data.get("root", "not recorded")
+        ),
+        "training_data": None if data.get("synthetic") else _training_data(data.get("root")),
         "training_sun": checkpoint_training_sun(ckpt),
         "checkpoint": {
             "path": str(args.checkpoint),

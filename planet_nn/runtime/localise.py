@@ -12,9 +12,13 @@
 
 v1 (MatchOffsetNet): the map side is views rendered in the twin world, and the renderer is
 torch code that does not run here, so the candidates come pre-rendered (thesis 4.4.1.4:
-"a dataset of uniformly distributed locations should be rendered beforehand") in an
-``.npz`` with ``views`` (N, 4, H, W) and ``xy_m`` (N, 2); ``--views`` gives the rover's 4
-images and each of the top N also reports the predicted offset and candidate + offset.
+"a dataset of uniformly distributed locations should be rendered beforehand") in a
+candidate file (``planet_nn.runtime.candidates``: views, places, the heading they were
+rendered at); ``--views`` gives the rover's 4 images. First pass: one query-tower forward and
+a matrix product against the cached index of the candidates' projected vectors; offset
+correction: each of the top N also reports the predicted offset and candidate + offset. The
+hybrid refinement (render new candidates where the offsets point) needs the renderer and
+stays on the ground side. A v0 model given v1 flags, or the reverse, is one line.
 
 The grid, the windows, the index and the ranking are the numpy core of ``planet_nn.search``;
 this module adds the image files, the ONNX scorer's checks and the command.
@@ -24,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import time
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -35,6 +38,7 @@ import numpy as np
 from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
+from planet_nn.runtime.candidates import read_candidates
 from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
@@ -186,11 +190,7 @@ def localise(
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
     scorer = OnnxScorer(model_dir, threads=threads)
-    if scorer.has_offset or scorer.in_channels != 1:
-        raise InputError(
-            f"model {scorer.name} takes {scorer.in_channels}-channel stacked views (v1): its map side is "
-            "twin-world renders, not orbital windows; pass --views and --candidates instead of --map/--query"
-        )
+    check_model_kind(scorer.card, model_dir, "v0")
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
@@ -250,30 +250,6 @@ def read_views(paths: list[str], size_hw: tuple[int, int]) -> np.ndarray:
     return np.stack(views)[None].astype(np.float32)
 
 
-def read_candidates(path: str | Path, size_hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Pre-rendered v1 candidates: ``views`` (N, 4, H, W) uint8 or float in [0, 1], ``xy_m`` (N, 2)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"candidate file {path} does not exist; give an .npz with views and xy_m")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            views, xy = z["views"], z["xy_m"]
-    except KeyError as exc:
-        raise DataError(
-            f"{path} lacks the array {exc.args[0]!r}; it needs views (N, 4, H, W) and xy_m (N, 2)"
-        ) from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataError(f"candidate file {path} is corrupt ({type(exc).__name__})") from None
-    if views.ndim != 4 or views.shape[1] != 4 or views.shape[2:] != size_hw or xy.shape != (len(views), 2):
-        raise InputError(
-            f"{path}: views {views.shape} / xy_m {xy.shape} do not fit the model: need views (N, 4, "
-            f"{size_hw[0]}, {size_hw[1]}) and xy_m (N, 2)"
-        )
-    if len(views) == 0:
-        raise InputError(f"{path} holds no candidates")
-    return views, np.asarray(xy, np.float64)
-
-
 def localise_views(
     model_dir: str | Path,
     view_paths: list[str],
@@ -282,20 +258,26 @@ def localise_views(
     out_dir: str | Path = "localise_out",
     threads: int = 0,
     batch_size: int = 64,
+    yaw_deg: float | None = None,
+    nms_m: float = 0.0,
 ) -> dict[str, Any]:
     """v1: the 4 rover views against pre-rendered twin-world candidates (thesis 4.4.1.4).
 
-    Each of the top N comes with the predicted offset and the estimate candidate + offset.
+    First pass: every candidate of the file at the rover's heading ``yaw_deg`` (None: the
+    file's one heading) is scored; offset correction: each of the top N comes with the
+    predicted offset (dx east, dy north) m and the estimate candidate + offset. The
+    refinement that renders new candidates where the offsets point needs the twin renderer
+    and stays on the ground side (``planet_nn.search.hybrid``).
     """
-    check_search_flags(top=top, threads=threads)
+    check_search_flags(top=top, threads=threads, nms_m=nms_m)
+    if yaw_deg is not None and not np.isfinite(yaw_deg):
+        raise InputError(f"--yaw-deg must be a finite heading in degrees, got {yaw_deg}")
     scorer = OnnxScorer(model_dir, threads=threads)
-    if not scorer.has_offset or scorer.in_channels != 4:
-        raise InputError(
-            f"model {scorer.name} is not a v1 (matchoffsetnet) export; use --map and --query with it"
-        )
+    check_model_kind(scorer.card, model_dir, "v1")
     query = read_views(view_paths, scorer.input_hw)
-    views, xy_m = read_candidates(candidates_path, scorer.input_hw)
-    grid = {"candidates": str(Path(candidates_path).name)}
+    cands = read_candidates(candidates_path, scorer.input_hw, yaw_deg, model_name=f"model {scorer.name}")
+    views, xy_m = cands.views, cands.xy_m
+    grid = {"candidates": str(Path(candidates_path).name), "yaw_deg": cands.yaw_deg, "n": len(xy_m)}
     out = Path(out_dir)
     meta = {"model": str(model_dir), "candidates": str(candidates_path)}
     what = f"the candidate views of {candidates_path}"
@@ -306,13 +288,43 @@ def localise_views(
         "model": str(model_dir),
         "views": [str(p) for p in view_paths],
         "candidates_file": str(candidates_path),
+        "candidates_in_file": cands.total,
+        "heading_deg": cands.yaw_deg,
+        "heading_source": cands.heading_source,
+        "candidate_meta": cands.meta,
         "index": str(index_path),
         "index_built": built,
         "index_seconds": round(t_index, 4),
-        **rank(scorer, query, proj, xy_m, top),
+        "nms_m": float(nms_m),
+        "refinement": "first pass + offset correction (hybrid refinement: ground side, needs the renderer)",
+        **rank(scorer, query, proj, xy_m, top, nms_m),
     }
     write_json_atomic(out / "localise.json", result)
     return result
+
+
+def model_kind(card: dict[str, Any]) -> str:
+    """ "v1" for a MatchOffsetNet export (4 stacked views, offset head), else "v0"."""
+    return "v1" if card.get("has_offset") or int(card["input"]["channels"]) != 1 else "v0"
+
+
+def check_model_kind(card: dict[str, Any], model_dir: str | Path, want: str) -> None:
+    """InputError, one line, when the model is not of the kind the chosen flags search with."""
+    kind = model_kind(card)
+    if kind == want:
+        return
+    name = card.get("name", "?")
+    if kind == "v1":
+        raise InputError(
+            f"model {model_dir} is v1 ({name}: the rover's 4 views against twin-world views): it cannot "
+            "search an orbital map; pass --views FRONT RIGHT REAR LEFT and --candidates CANDIDATES.npz "
+            "instead of --map/--query"
+        )
+    raise InputError(
+        f"model {model_dir} is v0 ({name}: a top-down query against orbital windows): it takes no "
+        "pre-rendered candidates; pass --map MAP.png with --query QUERY.png (or --rig RIG.yaml --views ...) "
+        "instead of --candidates"
+    )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -346,19 +358,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--yaw-deg",
         type=float,
         default=None,
-        help="v0 with --rig: rover heading (first view's azimuth), deg clockwise from north (default 0)",
+        help="rover heading (first view's azimuth), deg clockwise from north: v0 with --rig (default 0); "
+        "v1: checked against the candidates' heading (default: the candidate file's one heading)",
     )
     parser.add_argument(
         "--candidates",
         default=None,
-        help="v1: .npz of pre-rendered twin-world views (N, 4, H, W) and xy_m (N, 2)",
+        help="v1: .npz of pre-rendered twin-world candidates: views (N, 4, H, W) uint8 at the model's "
+        "input size, xy_m (N, 2), yaw_deg (N,) (planet_nn.runtime.candidates)",
     )
     parser.add_argument("--top", type=int, default=5, help="how many best candidates to print (default 5)")
     parser.add_argument(
         "--nms-m",
         type=float,
         default=0.0,
-        help="v0: return distinct places, no two closer than this many metres (default 0: off)",
+        help="return distinct places, no two closer than this many metres (default 0: off)",
     )
     parser.add_argument(
         "--step-m", type=float, default=5.0, help="v0: candidate spacing in metres (default 5)"
@@ -387,24 +401,48 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from planet_nn.search.onnx_scorer import read_model_card
+
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
+    card = read_model_card(Path(args.model))  # which search the flags must fit: v0 or v1
+    v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm]
+    if model_kind(card) == "v1" and any(f is not None for f in v0_flags):
+        check_model_kind(card, args.model, "v0")
+    if model_kind(card) == "v0" and args.candidates is not None:
+        check_model_kind(card, args.model, "v1")
     rover_query = None
-    if args.rig is not None or args.yaw_deg is not None:  # v0 from the rover's camera images
+    if model_kind(card) == "v0" and (args.rig is not None or args.yaw_deg is not None):
         from planet_nn.runtime.rover_views import check_rover_flags, make_rover_query
 
-        check_rover_flags(args)
+        check_rover_flags(args)  # v0 from the rover's camera images
         rover_query = make_rover_query(args.views, args.rig, args.yaw_deg or 0.0, args.out)
-    if args.views is not None and rover_query is None:
-        if args.candidates is None:
+    if model_kind(card) == "v1":
+        if args.views is None or args.candidates is None:
             raise InputError(
-                "--views needs --rig RIG.yaml (v0: reprojected here and searched on --map) or "
-                "--candidates CANDIDATES.npz of pre-rendered twin-world views (v1)"
+                f"model {args.model} is v1: give the rover's 4 views with --views FRONT RIGHT REAR LEFT "
+                "and the pre-rendered twin-world candidates with --candidates CANDIDATES.npz"
             )
         result = localise_views(
-            args.model, args.views, args.candidates, args.top, args.out, args.threads, args.batch_size
+            args.model,
+            args.views,
+            args.candidates,
+            args.top,
+            args.out,
+            args.threads,
+            args.batch_size,
+            yaw_deg=args.yaw_deg,
+            nms_m=args.nms_m,
         )
-        where = f"{result['candidates']} pre-rendered candidates"
+        where = (
+            f"{result['candidates']} pre-rendered candidates at heading {result['heading_deg']:g} deg "
+            f"({result['heading_source']})"
+        )
+    elif args.views is not None and rover_query is None:
+        raise InputError(
+            "--views needs --rig RIG.yaml (v0: reprojected here and searched on --map) or "
+            "--candidates CANDIDATES.npz of pre-rendered twin-world views (v1)"
+        )
     else:
         if (args.query is None and rover_query is None) or args.map is None:
             raise InputError(
@@ -451,12 +489,14 @@ def run(args: argparse.Namespace) -> int:
     has_est, has_ll = "est_x_m" in result["top"][0], "lat_deg" in result["top"][0]
     print(
         "rank      x_m        y_m      score"
-        + ("      est_x      est_y" if has_est else "")
+        + ("       dx_m       dy_m      est_x      est_y" if has_est else "")
         + ("     lat_deg     lon_deg" if has_ll else "")
     )
     for t in result["top"]:
-        est = f" {t['est_x_m']:10.2f} {t['est_y_m']:10.2f}" if has_est else ""
+        est = "".join(f" {t[k]:10.2f}" for k in ("dx_m", "dy_m", "est_x_m", "est_y_m")) if has_est else ""
         ll = f" {t['lat_deg']:11.6f} {t['lon_deg']:11.6f}" if has_ll else ""
         print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{est}{ll}")
+    if has_est:
+        print("est = candidate + predicted offset (first pass + offset correction)")
     print(f"wrote {Path(args.out) / 'localise.json'}")
     return 0

@@ -1,0 +1,139 @@
+"""The v1 candidate file: twin-world views pre-rendered at known places, numpy only.
+
+v1 (``MatchOffsetNet``) compares the rover's 4 views with 4 views rendered at a candidate
+place in the twin world. The renderer is torch code that stays on the ground, so the
+candidates travel to the rover pre-rendered (thesis 4.4.1.4: "a dataset of uniformly
+distributed locations should be rendered beforehand") in one ``.npz``:
+
+- ``views`` (N, 4, H, W) uint8: front, right, rear, left, at the model's input size;
+- ``xy_m`` (N, 2) float64: each candidate's place (x east, y north) in metres;
+- ``yaw_deg`` (N,) float64: the heading the views were rendered at (the first view's
+  azimuth, degrees clockwise from north); the rover's views must look the same way;
+- ``meta`` (0-d str): JSON with ``format`` (:data:`CANDIDATE_FORMAT`), ``view_order`` and
+  what the writer knows (zone, grid step, sun, source).
+
+:func:`read_candidates` refuses, with one line, a file the model cannot use: arrays missing,
+views of another size than the model's input, no candidate at the rover's heading.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planet_nn.errors import DataError, InputError
+from planet_nn.fileio import write_bytes_atomic
+
+CANDIDATE_FORMAT = 1
+VIEW_ORDER = ("front", "right", "rear", "left")
+HEADING_TOL_DEG = 2.0  # candidates within this of the rover's heading are searched
+
+
+@dataclass
+class Candidates:
+    """The candidates of one file that the search uses (those at the rover's heading)."""
+
+    views: np.ndarray  # (N, 4, H, W) uint8 (or float in [0, 1])
+    xy_m: np.ndarray  # (N, 2) float64
+    yaw_deg: float  # the heading they were rendered at
+    heading_source: str  # "checked against --yaw-deg" or "taken from the file"
+    meta: dict[str, Any] = field(default_factory=dict)
+    total: int = 0  # candidates in the file, all headings
+
+
+def write_candidates(
+    path: str | Path, views: np.ndarray, xy_m: np.ndarray, yaw_deg: float | np.ndarray, **meta: Any
+) -> Path:
+    """Write a candidate file atomically; ``meta`` goes into its JSON (zone, step_m, sun, ...)."""
+    views = np.ascontiguousarray(views)
+    xy = np.asarray(xy_m, np.float64).reshape(-1, 2)
+    if views.ndim != 4 or views.shape[1] != len(VIEW_ORDER) or len(views) != len(xy):
+        raise InputError(f"candidate views {views.shape} and xy_m {xy.shape} are not (N, 4, H, W), (N, 2)")
+    yaw = np.broadcast_to(np.asarray(yaw_deg, np.float64), (len(xy),)).copy()
+    info = {"format": CANDIDATE_FORMAT, "view_order": list(VIEW_ORDER), **meta}
+    buf = io.BytesIO()
+    np.savez(buf, views=views, xy_m=xy, yaw_deg=yaw, meta=np.array(json.dumps(info, default=str)))
+    return write_bytes_atomic(Path(path), buf.getvalue())
+
+
+def heading_gap_deg(a: np.ndarray | float, b: float) -> np.ndarray:
+    """|a - b| in degrees on the circle, in [0, 180]."""
+    return np.abs((np.asarray(a, np.float64) - b + 180.0) % 360.0 - 180.0)
+
+
+def read_candidates(
+    path: str | Path,
+    size_hw: tuple[int, int],
+    rover_yaw_deg: float | None = None,
+    tol_deg: float = HEADING_TOL_DEG,
+    model_name: str = "the model",
+) -> Candidates:
+    """The candidates of ``path`` at the rover's heading, checked against the model input.
+
+    ``rover_yaw_deg`` None: the file must hold one heading, which is then assumed to be the
+    rover's (recorded in ``heading_source``). InputError / DataError with one line otherwise.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"candidate file {path} does not exist; give an .npz with views, xy_m and yaw_deg")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in ("views", "xy_m", "yaw_deg") if k not in z.files]
+            if missing:
+                raise DataError(
+                    f"candidate file {path} lacks {', '.join(missing)}; it needs views (N, 4, H, W), "
+                    "xy_m (N, 2) and yaw_deg (N,) (the heading they were rendered at): re-render it"
+                )
+            views, xy, yaw = z["views"], z["xy_m"], z["yaw_deg"]
+            meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataError(f"candidate file {path} is corrupt ({type(exc).__name__})") from None
+    if int(meta.get("format", CANDIDATE_FORMAT)) > CANDIDATE_FORMAT:
+        raise DataError(
+            f"candidate file {path} has format {meta['format']}; this runtime reads up to {CANDIDATE_FORMAT}"
+        )
+    n = len(views) if views.ndim else 0
+    if views.ndim != 4 or views.shape[1] != 4 or xy.shape != (n, 2) or yaw.shape != (n,):
+        raise DataError(
+            f"candidate file {path}: views {views.shape}, xy_m {xy.shape}, yaw_deg {yaw.shape} do not "
+            "make N candidates of 4 views (N, 4, H, W), (N, 2), (N,)"
+        )
+    if n == 0:
+        raise InputError(f"candidate file {path} holds no candidates")
+    if views.shape[2:] != tuple(size_hw):
+        h, w = views.shape[2:]
+        raise InputError(
+            f"candidate file {path} holds {w} x {h} px views but {model_name} takes {size_hw[1]} x "
+            f"{size_hw[0]} px: render the candidates at the model's input size"
+        )
+    if not (np.isfinite(xy).all() and np.isfinite(yaw).all()):
+        raise DataError(f"candidate file {path} holds NaN or infinite places or headings")
+    headings = np.unique(np.round(yaw % 360.0, 3))
+    if rover_yaw_deg is None:
+        if len(headings) > 1:
+            raise InputError(
+                f"candidate file {path} holds candidates at {len(headings)} headings "
+                f"({_degrees(headings)}); give the rover's heading with --yaw-deg"
+            )
+        heading, source, keep = float(headings[0]), "taken from the file", np.ones(n, bool)
+    else:
+        keep = heading_gap_deg(yaw, rover_yaw_deg) <= tol_deg
+        if not keep.any():
+            raise InputError(
+                f"candidate file {path} was rendered at heading {_degrees(headings)}; the rover heads "
+                f"{rover_yaw_deg % 360.0:g} deg (--yaw-deg): render candidates at the rover's heading "
+                f"(within {tol_deg:g} deg)"
+            )
+        heading, source = float(rover_yaw_deg % 360.0), "checked against --yaw-deg"
+    return Candidates(views[keep], np.asarray(xy[keep], np.float64), heading, source, meta, n)
+
+
+def _degrees(values: np.ndarray) -> str:
+    shown = ", ".join(f"{v:g}" for v in values[:6])
+    return shown + (", ..." if len(values) > 6 else "") + " deg"
