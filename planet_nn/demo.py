@@ -9,6 +9,10 @@
    and the ONNX model shipped in ``models/``: the top N places on the map;
 5. print how far each of the top N is from the truth and draw them on the map.
 
+A v1 model (``--model`` of a MatchOffsetNet export) takes the v1 path after step 1
+(``planet_nn.demo_v1``): twin-world candidates pre-rendered over the zone, the rover's 4
+views matched against them, the error before and after the offset correction.
+
 ``--world-seed``, ``--crater-density`` and the sun options put the rover on a world (and
 under a light) of the user's choosing; they are checked before any rendering starts.
 """
@@ -35,14 +39,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default="demo_out", help="folder for the map, views, results (default demo_out)"
     )
     parser.add_argument(
-        "--model", default=str(DEFAULT_MODEL), help="exported v0 model folder (planet-nn export)"
+        "--model",
+        default=str(DEFAULT_MODEL),
+        help="exported model folder (planet-nn export): v0 (default, searches the orbital map) or v1 "
+        "(the rover's views against twin-world candidates pre-rendered here, with the offset correction)",
     )
     parser.add_argument(
         "--config", default=str(DEFAULT_DATA_CONFIG), help="data config: world, rig, artefacts"
     )
     parser.add_argument("--seed", type=int, default=1, help="seed of the rover's position (default 1)")
     parser.add_argument("--top", type=int, default=5, help="how many places to return (default 5)")
-    parser.add_argument("--step-m", type=float, default=5.0, help="candidate spacing on the map, metres")
+    parser.add_argument(
+        "--step-m", type=float, default=5.0, help="candidate spacing, metres (v0: on the map; v1: twin grid)"
+    )
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
     parser.add_argument(
@@ -134,10 +143,10 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.data.pipeline import LunaPipeline
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
-    from planet_nn.runtime.localise import localise
+    from planet_nn.runtime.localise import localise, model_kind
     from planet_nn.search.onnx_scorer import OnnxScorer
 
-    OnnxScorer(model, threads=1)  # a corrupt graph or model card is refused here
+    v1 = model_kind(OnnxScorer(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()
@@ -148,11 +157,15 @@ def run(args: argparse.Namespace) -> int:
     zone = pipe.world.zones[args.zone]
     o = pipe.world_cfg.sun
     print(
-        f"[1/4] world {pipe.world_path.name} (seed {pipe.world_cfg.seed}, craters K "
+        f"[1/{5 if v1 else 4}] world {pipe.world_path.name} (seed {pipe.world_cfg.seed}, craters K "
         f"{pipe.world_cfg.craters.K:.3g}): {pipe.world_cfg.size_m:g} m square, {args.zone} zone "
         f"{zone.size_m:g} m; orbital sun {o.elevation_deg:g}/{o.azimuth_deg:g} deg, rover sun "
         f"{sun.elevation_deg:g}/{sun.azimuth_deg:g} deg (elevation/azimuth)"
     )
+    if v1:
+        from planet_nn.demo_v1 import run_v1
+
+        return run_v1(args, pipe, model, sun, out, t_start)
 
     geo = pipe.orbital_geo(args.zone)
     map_path = out / f"orbital_{args.zone}.png"
