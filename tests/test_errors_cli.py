@@ -377,6 +377,96 @@ CASES += [
         setup=_corrupt_model,
     ),
 ]
+# --- v1 (MatchOffsetNet) on the rover: the model kind, the candidate file (assets: _v1_assets)
+V1_VIEWS = ["{tmp}/v_front.png", "{tmp}/v_right.png", "{tmp}/v_rear.png", "{tmp}/v_left.png"]
+V1 = ["localise", "--model", "{assets}/v1", "--out", "{tmp}/o"]
+V1_LOCALISE = [*V1, "--views", *V1_VIEWS, "--candidates"]
+
+
+def _v1_views(tmp: Path, assets: Path) -> None:
+    """The rover's 4 views at the v1_tiny input size (128 x 72 px)."""
+    import cv2
+    import numpy as np
+
+    for name in ("front", "right", "rear", "left"):
+        cv2.imwrite(str(tmp / f"v_{name}.png"), np.full((72, 128), 90, np.uint8))
+
+
+CASES += [
+    Case(
+        "v1_model_given_map_and_query",
+        [*V1, "--map", "{assets}/map.png", "--query", "{assets}/query.png"],
+        error=["is v1", "--views FRONT RIGHT REAR LEFT", "--candidates", "instead of --map/--query"],
+        check=_no_result,
+    ),
+    Case(
+        "v1_model_given_rig_and_views",
+        [*V1, "--rig", "{tmp}/rig.yaml", "--views", *VIEWS],
+        error=["is v1", "--candidates", "instead of --map/--query"],
+        setup=_rover(),
+        check=_no_result,
+    ),
+    Case(
+        "v0_model_given_candidates",
+        [*LOCALISE[:3], "--out", "{tmp}/o", "--views", *V1_VIEWS, "--candidates", "{assets}/cands.npz"],
+        error=["models/v0_tiny is v0", "no pre-rendered candidates", "--map", "instead of --candidates"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "v1_views_without_candidates",
+        [*V1, "--views", *V1_VIEWS],
+        error=["is v1", "--candidates CANDIDATES.npz"],
+        setup=_v1_views,
+    ),
+    Case(
+        "v1_candidates_missing",
+        [*V1_LOCALISE, "{tmp}/nothere.npz"],
+        error=["nothere.npz does not exist"],
+        setup=_v1_views,
+    ),
+    Case(
+        "v1_candidates_of_another_size",
+        [*V1_LOCALISE, "{assets}/cands_64.npz"],
+        error=["holds 64 x 64 px views", "takes 128 x 72 px", "model's input size"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "v1_candidates_at_another_heading",
+        [*V1_LOCALISE, "{assets}/cands_yaw90.npz", "--yaw-deg", "0"],
+        error=["rendered at heading 90 deg", "the rover heads 0 deg (--yaw-deg)"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "v1_candidates_without_heading",
+        [*V1_LOCALISE, "{assets}/cands_noyaw.npz"],
+        error=["lacks yaw_deg", "re-render"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "v1_candidates_at_two_headings_need_yaw",
+        [*V1_LOCALISE, "{assets}/cands_two.npz"],
+        error=["2 headings (0, 90 deg)", "--yaw-deg"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "v1_nonfinite_yaw",
+        [*V1_LOCALISE, "{assets}/cands.npz", "--yaw-deg", "nan"],
+        error=["--yaw-deg", "finite"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "demo_v1_step_m_0",
+        ["demo", "--out", "{tmp}/d", "--model", "{assets}/v1", "--step-m", "0"],
+        error=["--step-m"],
+        check=_demo_did_no_work,
+    ),
+]
 EVAL_FAKE = [
     "evaluate",
     "--config",
@@ -621,7 +711,28 @@ def assets(tmp_path_factory) -> Path:
     _fake_dataset(a / "data", rng)
     _nan_checkpoint(a / "nan.pt")
     _nan_onnx_model(REPO / "models" / "v0_tiny", a / "nan_model")
+    _v1_assets(a)
     return a
+
+
+def _v1_assets(a: Path) -> None:
+    """A v1_tiny export (random weights) and candidate files that fit it or not."""
+    import numpy as np
+    import torch
+
+    from planet_nn.export.onnx import export_onnx
+    from planet_nn.models.config import preset
+    from planet_nn.models.registry import build_model
+    from planet_nn.runtime.candidates import write_candidates
+
+    torch.manual_seed(0)
+    export_onnx(build_model(preset("v1_tiny", input_hw=[72, 128])), a / "v1")
+    views, xy = np.full((3, 4, 72, 128), 100, np.uint8), np.arange(6.0).reshape(3, 2)
+    write_candidates(a / "cands.npz", views, xy, 0.0)
+    write_candidates(a / "cands_64.npz", views[..., :64, :64], xy, 0.0)
+    write_candidates(a / "cands_yaw90.npz", views, xy, 90.0)
+    write_candidates(a / "cands_two.npz", views, xy, [0.0, 90.0, 90.0])
+    np.savez(a / "cands_noyaw.npz", views=views, xy_m=xy)
 
 
 def _write_geo(path: Path, **fields) -> None:
