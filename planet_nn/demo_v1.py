@@ -14,9 +14,9 @@ After the world is made (``planet_nn.demo``):
    (``OUT/candidates_<key>.npz``, ``planet_nn.runtime.candidates``); the key covers the world,
    the zone, the grid, the heading and the model's input size, so a second run reads it;
 4. :func:`planet_nn.runtime.localise.localise_views` (onnxruntime only): first pass and
-   offset correction; printed: each of the top N's error before and after the correction;
-   drawn (``localised.png``): the views, the candidates, the top N, their offset arrows and
-   the truth on the orbital map.
+   offset correction; printed: each of the top N's error before and after the correction
+   (and in ``demo.json`` with the truth and the timings); drawn (``localised.png``): the
+   views, the candidates, the top N, their offset arrows and the truth on the orbital map.
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ def candidate_file(
 def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: float) -> int:
     """Steps 2-5 of the v1 demo (the world is made); prints and draws the result."""
     from planet_nn.data.datasets import resize_stack
-    from planet_nn.fileio import save_image_atomic
+    from planet_nn.fileio import save_image_atomic, write_json_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise_views
     from planet_nn.search.onnx_scorer import read_model_card
@@ -166,7 +166,20 @@ def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: floa
         "the hybrid refinement (new candidates rendered where the offsets point) needs the twin renderer "
         "and stays on the ground side"
     )
-    print(f"figure {figure}; total {time.perf_counter() - t_start:.1f} s")
+    total = time.perf_counter() - t_start
+    print(f"figure {figure}; total {total:.1f} s")
+    summary = {
+        "truth_xy_m": [x, y],
+        "heading_deg": yaw,
+        "candidates_file": str(cand_path),
+        "candidates_rendered_now": rendered,
+        "candidates_seconds": round(t_cand, 3),
+        "query_seconds": result["query_seconds"],
+        "nearest_candidate_m": nearest,
+        "top": result["top"],
+        "total_seconds": round(total, 3),
+    }
+    write_json_atomic(out / "demo.json", summary)
     return 0
 
 

@@ -93,3 +93,67 @@ def test_demo_on_a_world_and_sun_of_the_users_choosing(tmp_path):
         a = cv2.imread(str(tmp_path / name), cv2.IMREAD_UNCHANGED)
         b = cv2.imread(str(tmp_path / "default" / name), cv2.IMREAD_UNCHANGED)
         assert a.shape == b.shape and np.abs(a.astype(int) - b.astype(int)).mean() > 5, name
+
+
+SHIPPED_V1 = REPO / "models" / "v1_tiny"
+
+
+@pytest.fixture(scope="module")
+def v1_model(tmp_path_factory):
+    """The shipped v1 export, or until one is shipped a v1_tiny export with random weights."""
+    if (SHIPPED_V1 / "model_card.json").is_file():
+        return SHIPPED_V1
+    import torch
+
+    from planet_nn.export.onnx import export_onnx
+    from planet_nn.models.config import preset
+    from planet_nn.models.registry import build_model
+
+    torch.manual_seed(0)
+    out = tmp_path_factory.mktemp("v1") / "model"
+    export_onnx(build_model(preset("v1_tiny")), out)
+    return out
+
+
+def test_shipped_v1_model_card_says_what_runs_on_the_rover():
+    if not (SHIPPED_V1 / "model_card.json").is_file():
+        pytest.skip("models/v1_tiny is not exported yet")
+    card = json.loads((SHIPPED_V1 / "model_card.json").read_text())
+    assert card["has_offset"] and card["views"]["order"] == ["front", "right", "rear", "left"]
+    md = (SHIPPED_V1 / "model_card.md").read_text()
+    assert "luna_tiny" in md and "match ROC AUC" in md and "stays on the ground side" in md
+    assert sum(p.stat().st_size for p in SHIPPED_V1.iterdir()) < 16 * 2**20
+
+
+@pytest.mark.slow
+def test_demo_runs_v1_end_to_end_and_caches_its_candidates(tmp_path, v1_model):
+    args = ["demo", "--model", str(v1_model), "--out", str(tmp_path), "--top", "3", "--step-m", "20"]
+    first = run_cli(*args)
+    assert first.returncode == 0, first.stderr
+    assert "rendered in" in first.stdout and "built in" in first.stdout
+    assert "before the offset correction" in first.stdout and "twin views" in first.stderr  # a bar
+    result = json.loads((tmp_path / "localise.json").read_text())
+    cand = next(tmp_path.glob("candidates_*.npz"))
+    with np.load(cand) as z:
+        xy, views, yaw = z["xy_m"], z["views"], z["yaw_deg"]
+    assert result["candidates"] == len(xy) == 9 and (yaw == 0).all()  # 70 m at 20 m: 3 x 3
+    inp = json.loads((v1_model / "model_card.json").read_text())["input"]
+    assert views.shape[1:] == (4, inp["height"], inp["width"])
+    for row in result["top"]:
+        assert row["est_x_m"] == pytest.approx(row["x_m"] + row["dx_m"])
+    demo = json.loads((tmp_path / "demo.json").read_text())
+    tx, ty = demo["truth_xy_m"]
+    best = result["top"][0]
+    before = float(np.hypot(best["x_m"] - tx, best["y_m"] - ty))
+    after = float(np.hypot(best["est_x_m"] - tx, best["est_y_m"] - ty))
+    said = f"best candidate: {before:.1f} m from the truth before the offset correction, {after:.1f} m after"
+    assert said in first.stdout
+    assert cv2.imread(str(tmp_path / "localised.png")) is not None
+    for name in ("front", "right", "rear", "left"):
+        view = cv2.imread(str(tmp_path / f"input_view_{name}.png"), cv2.IMREAD_UNCHANGED)
+        assert view.shape == views.shape[2:] and view.std() > 5
+    second = run_cli(*args)
+    assert second.returncode == 0, second.stderr
+    assert "cached ->" in second.stdout and "found in" in second.stdout and "index cached" in second.stdout
+    assert json.loads((tmp_path / "localise.json").read_text())["top"] == result["top"]
+    assert said in second.stdout
