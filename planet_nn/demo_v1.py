@@ -11,7 +11,7 @@ After the world is made (``planet_nn.demo``):
    the model's input size (``input_view_*.png``, what ``localise --views`` reads);
 3. the twin-world candidates: a uniform grid of ``step_m`` over where a rover may stand,
    rendered at the rover's heading and written as a candidate file
-   (``OUT/candidates_<key>.npz``, ``planet_nn.runtime.candidates``); the key covers the world,
+   (``OUT/candidates_<key>.npz``, ``planet_nn.search.candidate_file``); the key covers the world,
    the zone, the grid, the heading and the model's input size, so a second run reads it;
 4. :func:`planet_nn.runtime.localise.localise_views` (onnxruntime only): first pass and
    offset correction; printed: each of the top N's error before and after the correction
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from planet_nn.runtime.candidates import VIEW_ORDER
+from planet_nn.search.candidate_file import VIEW_ORDER
 
 
 def twin_dataset(pipe: Any, root: Path, zone: str) -> tuple[np.ndarray, Any, bool]:
@@ -79,7 +79,7 @@ def candidate_file(
 ) -> tuple[Path, bool, float]:
     """(path, rendered now, seconds): the zone's uniform twin-view candidates at heading 0."""
     from planet_nn.data.twin_views import TwinViewRenderer
-    from planet_nn.runtime.candidates import write_candidates
+    from planet_nn.search.candidate_file import write_candidates
     from planet_nn.search.hybrid import uniform_candidates
 
     region = pipe.location_area(zone)

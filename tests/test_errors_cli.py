@@ -723,7 +723,7 @@ def _v1_assets(a: Path) -> None:
     from planet_nn.export.onnx import export_onnx
     from planet_nn.models.config import preset
     from planet_nn.models.registry import build_model
-    from planet_nn.runtime.candidates import write_candidates
+    from planet_nn.search.candidate_file import write_candidates
 
     torch.manual_seed(0)
     export_onnx(build_model(preset("v1_tiny", input_hw=[72, 128])), a / "v1")

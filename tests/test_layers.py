@@ -41,6 +41,7 @@ RANKS: dict[str, int] = {
     "analysis": 8,  # co-registration of two rasters, realism report (synthetic vs real maps)
     "runtime": 9,  # the rover's onnxruntime localiser
     "demo": 10,  # from nothing to a localised rover
+    "demo_v1": 10,  # the demo's v1 path: twin-world candidates, the offset correction
     "cli": 10,  # the `planet-nn` command
 }
 

@@ -167,7 +167,7 @@ def test_v1_model_is_refused_by_the_runtime(tmp_path):
 
 
 def test_v1_views_against_prerendered_candidates(tmp_path):
-    from planet_nn.runtime.candidates import write_candidates
+    from planet_nn.search.candidate_file import write_candidates
 
     torch.manual_seed(0)
     model = build_model(preset("v1_tiny")).eval()

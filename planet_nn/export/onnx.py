@@ -220,7 +220,7 @@ V1_LIMITS = (
 
 def v1_card_fields(model: nn.Module) -> dict[str, Any]:
     """The v1 part of model_card.json: the views each side takes, the search, the limits."""
-    from planet_nn.runtime.candidates import CANDIDATE_FORMAT, VIEW_ORDER
+    from planet_nn.search.candidate_file import CANDIDATE_FORMAT, VIEW_ORDER
 
     cfg = model.cfg
     return {

@@ -13,7 +13,7 @@
 v1 (MatchOffsetNet): the map side is views rendered in the twin world, and the renderer is
 torch code that does not run here, so the candidates come pre-rendered (thesis 4.4.1.4:
 "a dataset of uniformly distributed locations should be rendered beforehand") in a
-candidate file (``planet_nn.runtime.candidates``: views, places, the heading they were
+candidate file (``planet_nn.search.candidate_file``: views, places, the heading they were
 rendered at); ``--views`` gives the rover's 4 images. First pass: one query-tower forward and
 a matrix product against the cached index of the candidates' projected vectors; offset
 correction: each of the top N also reports the predicted offset and candidate + offset. The
@@ -38,8 +38,8 @@ import numpy as np
 from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
-from planet_nn.runtime.candidates import read_candidates
 from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
+from planet_nn.search.candidate_file import read_candidates
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -365,7 +365,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--candidates",
         default=None,
         help="v1: .npz of pre-rendered twin-world candidates: views (N, 4, H, W) uint8 at the model's "
-        "input size, xy_m (N, 2), yaw_deg (N,) (planet_nn.runtime.candidates)",
+        "input size, xy_m (N, 2), yaw_deg (N,) (planet_nn.search.candidate_file)",
     )
     parser.add_argument("--top", type=int, default=5, help="how many best candidates to print (default 5)")
     parser.add_argument(
