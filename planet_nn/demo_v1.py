@@ -99,14 +99,22 @@ def candidate_file(
 def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: float) -> int:
     """Steps 2-5 of the v1 demo (the world is made); prints and draws the result."""
     from planet_nn.data.datasets import resize_stack
+    from planet_nn.errors import InputError
     from planet_nn.fileio import save_image_atomic, write_json_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise_views
+    from planet_nn.search.hybrid import uniform_candidates
     from planet_nn.search.onnx_scorer import read_model_card
 
     card = read_model_card(model)
     input_hw = (int(card["input"]["height"]), int(card["input"]["width"]))
     zone = pipe.world.zones[args.zone]
+    region = pipe.location_area(args.zone)
+    if not len(uniform_candidates(region, args.step_m)):  # before the twin world is built
+        raise InputError(
+            f"--step-m {args.step_m:g} leaves no candidate in the {region[2] - region[0]:g} m where a rover "
+            f"may stand in the {args.zone} zone; give a smaller step"
+        )
     t0 = time.perf_counter()
     orbital, geo, built = twin_dataset(pipe, out / "twin", args.zone)
     print(

@@ -79,3 +79,17 @@ def test_checkpoint_of_other_weights_fails_parity(exported, tmp_path, write_chec
         timeout=300,
     )
     one_line_error(res, "differs from eager", "max abs diff")
+
+
+def test_validate_passes_a_v1_export_with_offset_parity(tmp_path, write_checkpoint):
+    """A v1_tiny export: shapes of score and offset, ONNX vs eager within the bound."""
+    from planet_nn.export.onnx import export_onnx
+
+    torch.manual_seed(0)
+    model = build_model(preset("v1_tiny")).eval()
+    export_onnx(model, tmp_path / "onnx")
+    write_checkpoint(tmp_path / "best.pt", model)
+    report = validate_folder(tmp_path / "onnx", tmp_path / "best.pt")
+    assert report["output_shapes"]["offset"] == [3, 2] and report["output_shapes"]["score"] == [3]
+    assert set(report["max_abs_diff"]) >= {"offset", "batched_vs_single"}
+    assert max(report["max_abs_diff"].values()) <= PARITY_ATOL

@@ -406,7 +406,7 @@ def run(args: argparse.Namespace) -> int:
     if args.batch_size < 1:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     card = read_model_card(Path(args.model))  # which search the flags must fit: v0 or v1
-    v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm]
+    v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm, args.window_m, args.map_sun_azimuth_deg]
     if model_kind(card) == "v1" and any(f is not None for f in v0_flags):
         check_model_kind(card, args.model, "v0")
     if model_kind(card) == "v0" and args.candidates is not None:
