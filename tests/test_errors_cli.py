@@ -383,6 +383,10 @@ V1 = ["localise", "--model", "{assets}/v1", "--out", "{tmp}/o"]
 V1_LOCALISE = [*V1, "--views", *V1_VIEWS, "--candidates"]
 
 
+def _no_twin_world(tmp: Path, proc) -> None:
+    assert not (tmp / "d" / "twin").exists(), "refused before the twin world is built"
+
+
 def _v1_views(tmp: Path, assets: Path) -> None:
     """The rover's 4 views at the v1_tiny input size (128 x 72 px)."""
     import cv2
@@ -459,6 +463,19 @@ CASES += [
         error=["--yaw-deg", "finite"],
         setup=_v1_views,
         check=_no_result,
+    ),
+    Case(
+        "v1_model_given_window_m",
+        [*V1_LOCALISE, "{assets}/cands.npz", "--window-m", "50"],
+        error=["is v1", "instead of --map/--query"],
+        setup=_v1_views,
+        check=_no_result,
+    ),
+    Case(
+        "demo_v1_step_leaves_no_candidate",
+        ["demo", "--out", "{tmp}/d", "--model", "{assets}/v1", "--step-m", "500"],
+        error=["--step-m 500", "no candidate", "smaller step"],
+        check=_no_twin_world,
     ),
     Case(
         "demo_v1_step_m_0",
