@@ -7,8 +7,8 @@ After the world is made (``planet_nn.demo``):
    :class:`planet_nn.data.twin_views.TwinViewRenderer` renders them; a second run finds
    them stamped with the same config and skips this;
 2. the rover stands at a random place in the zone (heading north), its 4 views rendered
-   with the dataset's camera artefacts, written at the camera size (``view_*.png``) and at
-   the model's input size (``input_view_*.png``, what ``localise --views`` reads);
+   with the dataset's camera artefacts and written at the camera's size (``view_*.png``,
+   what ``localise --views`` reads and shrinks to the model's input);
 3. the twin-world candidates: a uniform grid of ``step_m`` over where a rover may stand,
    rendered at the rover's heading and written as a candidate file
    (``OUT/candidates_<key>.npz``, ``planet_nn.search.candidate_file``); the key covers the world,
@@ -127,14 +127,12 @@ def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: floa
     x, y = float(x), float(y)
     terrain = prepare_terrain(pipe.world.rover_terrain(x, y), sun, pipe.render_api.rover_cfg)
     views, _, _ = pipe.render_api.rover(terrain, x, y, yaw, args.seed, sun)
-    inputs = resize_stack(views, input_hw)  # as the loaders shrink the stored views
-    view_paths = []
-    for name, view, small in zip(VIEW_ORDER, views, inputs, strict=True):
-        save_image_atomic(out / f"view_{name}.png", view)
-        view_paths.append(str(save_image_atomic(out / f"input_view_{name}.png", small)))
+    named = zip(VIEW_ORDER, views, strict=True)
+    view_paths = [str(save_image_atomic(out / f"view_{name}.png", view)) for name, view in named]
     print(
-        f"[3/5] rover at ({x:.1f}, {y:.1f}) m heading 0 deg: 4 views rendered with camera artefacts, "
-        f"{input_hw[1]} x {input_hw[0]} px for the model -> {out}/input_view_*.png"
+        f"[3/5] rover at ({x:.1f}, {y:.1f}) m heading 0 deg: 4 views rendered with camera artefacts "
+        f"({views.shape[2]} x {views.shape[1]} px; the runtime shrinks them to {input_hw[1]} x "
+        f"{input_hw[0]}) -> {out}/view_*.png"
     )
 
     cand_path, rendered, t_cand = candidate_file(pipe, out / "twin", out, args.zone, args.step_m, input_hw)
@@ -165,7 +163,7 @@ def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: floa
         )
     best = result["top"][0]
     nearest = float(np.hypot(cand_xy[:, 0] - x, cand_xy[:, 1] - y).min())
-    figure = draw_v1(out, orbital, geo, inputs, cand_xy, (x, y), result)
+    figure = draw_v1(out, orbital, geo, resize_stack(views, input_hw), cand_xy, (x, y), result)
     print(
         f"\nbest candidate: {best['error_before_m']:.1f} m from the truth before the offset correction, "
         f"{best['error_after_m']:.1f} m after (nearest candidate of the grid: {nearest:.1f} m)"

@@ -150,8 +150,8 @@ def test_demo_runs_v1_end_to_end_and_caches_its_candidates(tmp_path, v1_model):
     assert said in first.stdout
     assert cv2.imread(str(tmp_path / "localised.png")) is not None
     for name in ("front", "right", "rear", "left"):
-        view = cv2.imread(str(tmp_path / f"input_view_{name}.png"), cv2.IMREAD_UNCHANGED)
-        assert view.shape == views.shape[2:] and view.std() > 5
+        view = cv2.imread(str(tmp_path / f"view_{name}.png"), cv2.IMREAD_UNCHANGED)
+        assert view.shape == (144, 256) and view.std() > 5  # the camera's size: the runtime shrinks it
     second = run_cli(*args)
     assert second.returncode == 0, second.stderr
     assert "cached ->" in second.stdout and "found in" in second.stdout and "index cached" in second.stdout

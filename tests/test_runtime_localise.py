@@ -324,3 +324,26 @@ def test_sun_alignment_turns_query_and_windows_for_a_map_lit_from_elsewhere(worl
     res = localise_cmd(root, "--top", 3, "--step-m", 10, "--sun-align", "off", "--out", root / "off")
     assert res.returncode == 0, res.stderr
     assert json.loads((root / "off" / "localise.json").read_text())["sun_align"]["applied"] is False
+
+
+def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):
+    """256 x 144 px camera images for a 128 x 72 px model: within 1 grey level of the
+    loaders' uint8 shrink (data/datasets.py resize_stack); another aspect ratio is refused."""
+    from planet_nn.data.datasets import resize_stack
+    from planet_nn.errors import InputError
+    from planet_nn.runtime.localise import read_views
+
+    rng = np.random.default_rng(5)
+    noise = rng.integers(0, 256, (4, 144, 256)).astype(np.uint8)
+    views = np.stack([cv2.GaussianBlur(v, (0, 0), 1.5) for v in noise])
+    paths = []
+    for k, view in enumerate(views):
+        cv2.imwrite(str(tmp_path / f"v{k}.png"), view)
+        paths.append(str(tmp_path / f"v{k}.png"))
+    got = read_views(paths, (72, 128))
+    want = resize_stack(views, (72, 128)).astype(np.float32) / 255.0
+    assert got.shape == (1, 4, 72, 128)
+    assert np.abs(got[0] - want).max() <= 1.0 / 255 + 1e-6
+    cv2.imwrite(str(tmp_path / "v3.png"), views[3][:, :200])
+    with pytest.raises(InputError, match="200 x 144 px; the model expects 128 x 72 px views"):
+        read_views(paths, (72, 128))

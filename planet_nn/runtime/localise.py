@@ -235,17 +235,26 @@ def localise(
 
 
 def read_views(paths: list[str], size_hw: tuple[int, int]) -> np.ndarray:
-    """(1, 4, H, W) query from the 4 view images (front, right, rear, left), each of the model size."""
+    """(1, 4, H, W) query from the 4 view images (front, right, rear, left).
+
+    Each image is the model's size, or larger with the same aspect ratio (the camera's own
+    images: 256 x 144 px for a 128 x 72 px model), shrunk here with ``cv2.INTER_AREA`` as the
+    training loaders shrink the stored views.
+    """
     if len(paths) != 4:
         raise InputError(f"--views gives {len(paths)} images; a v1 model takes 4 (front, right, rear, left)")
+    h, w = size_hw
     views = []
     for path in paths:
         img = read_grey(path, "view")
-        if img.shape != size_hw:
-            raise InputError(
-                f"view {path} is {img.shape[1]} x {img.shape[0]} px; the model expects "
-                f"{size_hw[1]} x {size_hw[0]} px views (render or resize them to the model input)"
-            )
+        ih, iw = img.shape
+        if (ih, iw) != (h, w):
+            if ih < h or iw < w or abs(iw / ih - w / h) > 0.01 * w / h:
+                raise InputError(
+                    f"view {path} is {iw} x {ih} px; the model expects {w} x {h} px views (or larger ones "
+                    f"of the same aspect ratio, shrunk here)"
+                )
+            img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
         views.append(img)
     return np.stack(views)[None].astype(np.float32)
 
