@@ -62,8 +62,11 @@ def twin_dataset(pipe: Any, root: Path, zone: str) -> tuple[np.ndarray, Any, boo
 
 
 def candidate_key(pipe: Any, zone: str, region, step_m: float, yaw_deg: float, input_hw) -> str:
-    """16 hex digits naming a candidate file: world + config, zone, grid, heading, view size."""
+    """16 hex digits naming a candidate file: its format, world + config, zone, grid, heading, size."""
+    from planet_nn.search.candidate_file import CANDIDATE_FORMAT
+
     spec = {
+        "format": CANDIDATE_FORMAT,
         "config": pipe.config_hash(),
         "zone": zone,
         "region": [round(v, 6) for v in region],

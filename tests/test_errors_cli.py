@@ -446,7 +446,7 @@ CASES += [
     Case(
         "v1_candidates_without_heading",
         [*V1_LOCALISE, "{assets}/cands_noyaw.npz"],
-        error=["lacks yaw_deg", "re-render"],
+        error=["gives no heading", "yaw_deg", "re-render"],
         setup=_v1_views,
         check=_no_result,
     ),

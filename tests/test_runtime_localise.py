@@ -347,3 +347,24 @@ def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):
     cv2.imwrite(str(tmp_path / "v3.png"), views[3][:, :200])
     with pytest.raises(InputError, match="200 x 144 px; the model expects 128 x 72 px views"):
         read_views(paths, (72, 128))
+
+
+def test_a_candidate_file_in_the_layout_of_planet_nn_candidates_is_read(tmp_path):
+    """views, xy_m and a meta JSON with the heading in it (no yaw_deg array), as the
+    evaluation's candidate command writes them; a meta of another format is refused."""
+    from planet_nn.errors import DataError
+    from planet_nn.search.candidate_file import read_candidates
+
+    rng = np.random.default_rng(4)
+    views = rng.integers(0, 256, (5, 4, 72, 128), dtype=np.uint8)
+    xy = rng.uniform(0, 50, (5, 2))
+    meta = {"format": "planet_nn.candidates/1", "zone": "test", "step_m": 5.0, "yaw_deg": 0.0}
+    meta.update(input_hw=[72, 128], grid={"rows": 1, "cols": 5}, twin_sha256="x", dataset="d")
+    np.savez(tmp_path / "c.npz", views=views, xy_m=xy, meta=np.array(json.dumps(meta)))
+    cands = read_candidates(tmp_path / "c.npz", (72, 128), rover_yaw_deg=359.0)
+    assert cands.heading_source == "checked against --yaw-deg" and cands.meta["zone"] == "test"
+    np.testing.assert_array_equal(cands.views, views)
+    np.testing.assert_array_equal(cands.xy_m, xy)
+    np.savez(tmp_path / "old.npz", views=views, xy_m=xy, meta=np.array(json.dumps({**meta, "format": "x/9"})))
+    with pytest.raises(DataError, match="has format 'x/9'; this runtime reads planet_nn.candidates/1"):
+        read_candidates(tmp_path / "old.npz", (72, 128))

@@ -3,17 +3,20 @@
 v1 (``MatchOffsetNet``) compares the rover's 4 views with 4 views rendered at a candidate
 place in the twin world. The renderer is torch code that stays on the ground, so the
 candidates travel to the rover pre-rendered (thesis 4.4.1.4: "a dataset of uniformly
-distributed locations should be rendered beforehand") in one ``.npz``:
+distributed locations should be rendered beforehand") in one ``.npz`` of format
+``planet_nn.candidates/1`` (the layout ``planet-nn candidates`` writes):
 
 - ``views`` (N, 4, H, W) uint8: front, right, rear, left, at the model's input size;
 - ``xy_m`` (N, 2) float64: each candidate's place (x east, y north) in metres;
-- ``yaw_deg`` (N,) float64: the heading the views were rendered at (the first view's
-  azimuth, degrees clockwise from north); the rover's views must look the same way;
-- ``meta`` (0-d str): JSON with ``format`` (:data:`CANDIDATE_FORMAT`), ``view_order`` and
-  what the writer knows (zone, grid step, sun, source).
+- ``meta`` (0-d str): JSON with ``format``, ``yaw_deg`` (the heading the views were rendered
+  at: the first view's azimuth, degrees clockwise from north), ``input_hw`` [H, W] and what
+  the writer knows (zone, ``step_m``, ``region_m``, sun, source);
+- ``yaw_deg`` (N,) float64, optional: one heading per candidate, for a file rendered at
+  several headings (it wins over ``meta["yaw_deg"]``).
 
 :func:`read_candidates` refuses, with one line, a file the model cannot use: arrays missing,
-views of another size than the model's input, no candidate at the rover's heading.
+no heading, views of another size than the model's input, no candidate at the rover's
+heading.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import numpy as np
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_bytes_atomic
 
-CANDIDATE_FORMAT = 1
+CANDIDATE_FORMAT = "planet_nn.candidates/1"
 VIEW_ORDER = ("front", "right", "rear", "left")
 HEADING_TOL_DEG = 2.0  # candidates within this of the rover's heading are searched
 
@@ -56,9 +59,17 @@ def write_candidates(
     if views.ndim != 4 or views.shape[1] != len(VIEW_ORDER) or len(views) != len(xy):
         raise InputError(f"candidate views {views.shape} and xy_m {xy.shape} are not (N, 4, H, W), (N, 2)")
     yaw = np.broadcast_to(np.asarray(yaw_deg, np.float64), (len(xy),)).copy()
-    info = {"format": CANDIDATE_FORMAT, "view_order": list(VIEW_ORDER), **meta}
+    one = len(np.unique(yaw)) == 1
+    info = {
+        **meta,
+        "format": CANDIDATE_FORMAT,
+        "view_order": list(VIEW_ORDER),
+        "input_hw": list(views.shape[2:]),
+        "yaw_deg": float(yaw[0]) if one else None,  # several headings: the yaw_deg array
+    }
     buf = io.BytesIO()
-    np.savez(buf, views=views, xy_m=xy, yaw_deg=yaw, meta=np.array(json.dumps(info, default=str)))
+    arrays = {"views": views, "xy_m": xy, "meta": np.array(json.dumps(info, sort_keys=True, default=str))}
+    np.savez(buf, **arrays, **({} if one else {"yaw_deg": yaw}))
     return write_bytes_atomic(Path(path), buf.getvalue())
 
 
@@ -81,22 +92,32 @@ def read_candidates(
     """
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"candidate file {path} does not exist; give an .npz with views, xy_m and yaw_deg")
+        raise InputError(f"candidate file {path} does not exist; give an .npz with views, xy_m and meta")
     try:
         with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ("views", "xy_m", "yaw_deg") if k not in z.files]
+            missing = [k for k in ("views", "xy_m") if k not in z.files]
             if missing:
                 raise DataError(
                     f"candidate file {path} lacks {', '.join(missing)}; it needs views (N, 4, H, W), "
-                    "xy_m (N, 2) and yaw_deg (N,) (the heading they were rendered at): re-render it"
+                    f"xy_m (N, 2) and meta ({CANDIDATE_FORMAT}): re-render it"
                 )
-            views, xy, yaw = z["views"], z["xy_m"], z["yaw_deg"]
+            views, xy = z["views"], z["xy_m"]
             meta = json.loads(str(z["meta"])) if "meta" in z.files else {}
+            yaw = z["yaw_deg"] if "yaw_deg" in z.files else None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise DataError(f"candidate file {path} is corrupt ({type(exc).__name__})") from None
-    if int(meta.get("format", CANDIDATE_FORMAT)) > CANDIDATE_FORMAT:
+    if not isinstance(meta, dict):
+        raise DataError(f"candidate file {path}: its meta is not a JSON object")
+    if meta.get("format", CANDIDATE_FORMAT) != CANDIDATE_FORMAT:
         raise DataError(
-            f"candidate file {path} has format {meta['format']}; this runtime reads up to {CANDIDATE_FORMAT}"
+            f"candidate file {path} has format {meta['format']!r}; this runtime reads {CANDIDATE_FORMAT}"
+        )
+    if yaw is None and meta.get("yaw_deg") is not None:
+        yaw = np.full(len(xy), float(meta["yaw_deg"]))
+    if yaw is None:
+        raise DataError(
+            f"candidate file {path} gives no heading (yaw_deg in its meta or as an array), so nothing "
+            "says its views look the way the rover's do; re-render it"
         )
     n = len(views) if views.ndim else 0
     if views.ndim != 4 or views.shape[1] != 4 or xy.shape != (n, 2) or yaw.shape != (n,):
@@ -106,6 +127,8 @@ def read_candidates(
         )
     if n == 0:
         raise InputError(f"candidate file {path} holds no candidates")
+    if "input_hw" in meta and list(meta["input_hw"]) != list(views.shape[2:]):
+        raise DataError(f"candidate file {path}: meta input_hw {meta['input_hw']} but views {views.shape}")
     if views.shape[2:] != tuple(size_hw):
         h, w = views.shape[2:]
         raise InputError(
