@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -10,13 +9,14 @@ import sys
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from planet_nn.config import to_dict
 from planet_nn.export.onnx import export_onnx, validate_onnx
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
-from planet_nn.models.siamese import MatchOffsetNet, Tower
+from planet_nn.models.siamese import MatchOffsetNet
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.train.checkpoint import save_checkpoint
 
@@ -97,25 +97,34 @@ def test_export_refuses_a_checkpoint_of_another_architecture(tmp_path):
 
 
 class ViewBatchTower(nn.Module):
-    """(B, 4, H, W) -> the 4 views as a batch of B * 4 one-channel images through one tower,
-    features kept in azimuth order: (B, 4 * D). The reshape the v1 towers may make."""
+    """(B, 4, H, W) -> the 4 views as a batch of B * 4 one-channel images through one small
+    conv net, pooled to a 1 x 2 layout (left / right half) in azimuth order: (B, 4 * 2 * C).
+    The reshape the v1 towers may make. ``adaptive``: pool with ``F.adaptive_avg_pool2d``,
+    which the TorchScript exporter cannot convert after such a reshape."""
 
-    def __init__(self, cfg) -> None:
+    def __init__(self, input_hw: tuple[int, int], width: int = 8, adaptive: bool = False) -> None:
         super().__init__()
-        self.inner = Tower(dataclasses.replace(cfg, in_channels=1), use_stem=True)
-        self.num_features = 4 * self.inner.num_features
+        self.hw, self.width, self.adaptive = tuple(input_hw), width, adaptive
+        self.inner = nn.Sequential(nn.Conv2d(1, width, 3, 2, 1), nn.BatchNorm2d(width), nn.ReLU())
+        self.num_features = 4 * 2 * width
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        b, v, h, w = x.shape
-        return self.inner(x.reshape(b * v, 1, h, w)).reshape(b, v * self.inner.num_features)
+        h, w = self.hw
+        fmap = self.inner(x.reshape(-1, 1, h, w))  # (B * 4, C, h / 2, w / 2)
+        if self.adaptive:
+            pooled = F.adaptive_avg_pool2d(fmap, (1, 2))
+        else:  # a mean over fixed blocks: the same numbers, static shapes
+            pooled = fmap.reshape(-1, self.width, 1, h // 2, 2, w // 4).mean(dim=(3, 5))
+        return pooled.reshape(-1, self.num_features)
 
 
-def view_batch_model() -> MatchOffsetNet:
+def view_batch_model(adaptive: bool = False) -> MatchOffsetNet:
     """A MatchOffsetNet whose towers reshape their views into a batch (dims follow the towers)."""
     cfg = preset("v1_tiny")
     torch.manual_seed(0)
     model = MatchOffsetNet(cfg)
-    model.query_tower, model.map_tower = ViewBatchTower(cfg), ViewBatchTower(cfg)
+    model.query_tower = ViewBatchTower(cfg.input_hw, adaptive=adaptive)
+    model.map_tower = ViewBatchTower(cfg.input_hw, adaptive=adaptive)
     model.query_dim = model.map_dim = model.query_tower.num_features
     model.fc1 = nn.Linear(2 * model.query_dim, cfg.head_dim)
     return model.eval()
@@ -136,6 +145,14 @@ def test_towers_that_batch_their_views_export_with_a_dynamic_batch(tmp_path):
     p = scorer.encode_map(views)
     np.testing.assert_allclose(scorer.score_projected(f_q, p), model.match_score(ref).numpy(), atol=1e-4)
     np.testing.assert_allclose(scorer.offset_projected(f_q, p), ref["offset"].numpy(), atol=1e-4)
+
+
+def test_adaptive_pooling_after_a_view_reshape_is_one_clear_error(tmp_path):
+    from planet_nn.errors import DataError
+
+    with pytest.raises(DataError, match="adaptive_avg_pool2d.*fixed kernel"):
+        export_onnx(view_batch_model(adaptive=True), tmp_path)
+    assert not list(tmp_path.glob("*.onnx"))
 
 
 def test_v1_export_command_writes_a_card_for_the_rover(tmp_path, write_checkpoint):

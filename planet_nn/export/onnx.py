@@ -93,6 +93,20 @@ class HeadGraph(nn.Module):
         return tuple(outputs) if len(outputs) > 1 else outputs[0]
 
 
+def export_failure(graph: str, exc: Exception) -> str:
+    """One line for a model the TorchScript exporter cannot convert, with the known remedy."""
+    first = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:300]
+    hint = ""
+    if "adaptive_avg_pool2d" in first:
+        # after (B, 4, H, W) -> (B * 4, 1, H, W) the exporter no longer sees the map's size
+        hint = (
+            "; the towers pool with adaptive_avg_pool2d on a map whose size the exporter cannot see "
+            "(views reshaped into a batch?): pool with avg_pool2d of a fixed kernel or a mean over "
+            "fixed blocks instead"
+        )
+    return f"cannot export {graph}.onnx: {first}{hint}"
+
+
 def default_shapes(model: nn.Module) -> dict[str, tuple[int, ...]]:
     """Example input shapes for export from the model's config (batch 2 to keep axes dynamic)."""
     c, (h, w) = model.cfg.in_channels, model.cfg.input_hw
@@ -138,18 +152,21 @@ def export_onnx(
         warnings.simplefilter("ignore")  # legacy-exporter deprecation notes are not actionable here
         for name, module, args, in_names, out_names, axes in jobs:
             path = out / f"{name}.onnx"
-            with atomic_open(path, "wb") as f:
-                torch.onnx.export(
-                    module,
-                    args,
-                    f,
-                    input_names=in_names,
-                    output_names=out_names,
-                    dynamic_axes=axes,
-                    opset_version=opset,
-                    dynamo=False,
-                    do_constant_folding=True,
-                )
+            try:
+                with atomic_open(path, "wb") as f:
+                    torch.onnx.export(
+                        module,
+                        args,
+                        f,
+                        input_names=in_names,
+                        output_names=out_names,
+                        dynamic_axes=axes,
+                        opset_version=opset,
+                        dynamo=False,
+                        do_constant_folding=True,
+                    )
+            except torch.onnx.errors.OnnxExporterError as exc:
+                raise DataError(export_failure(name, exc)) from None
             paths[name] = path
     cfg = model.cfg
     paths["config"] = save_config(cfg, out / "model_config.yaml")
