@@ -83,6 +83,7 @@ def candidate_file(
     """(path, rendered now, seconds): the zone's uniform twin-view candidates at heading 0."""
     from planet_nn.data.twin_views import TwinViewRenderer
     from planet_nn.search.candidate_file import write_candidates
+    from planet_nn.search.grid import centre_axes
     from planet_nn.search.hybrid import uniform_candidates
 
     region = pipe.location_area(zone)
@@ -94,7 +95,16 @@ def candidate_file(
     renderer = TwinViewRenderer(twin_root, zone, out_hw=input_hw)
     views = renderer.render(xy, 0.0, progress=True)
     sun = {"elevation_deg": renderer.sun.elevation_deg, "azimuth_deg": renderer.sun.azimuth_deg}
-    meta = {"zone": zone, "step_m": step_m, "region_m": list(region), "sun": sun, "source": "planet-nn demo"}
+    cols, rows = (len(a) for a in centre_axes(region, step_m, step_m))
+    meta = {
+        "dataset": str(twin_root),
+        "zone": zone,
+        "step_m": step_m,
+        "region_m": list(region),
+        "grid": {"rows": rows, "cols": cols},
+        "sun": sun,
+        "source": "planet-nn demo",
+    }
     write_candidates(path, views, xy, 0.0, **meta)
     return path, True, time.perf_counter() - t0
 

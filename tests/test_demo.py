@@ -135,8 +135,10 @@ def test_demo_runs_v1_end_to_end_and_caches_its_candidates(tmp_path, v1_model):
     result = json.loads((tmp_path / "localise.json").read_text())
     cand = next(tmp_path.glob("candidates_*.npz"))
     with np.load(cand) as z:
-        xy, views, yaw = z["xy_m"], z["views"], z["yaw_deg"]
-    assert result["candidates"] == len(xy) == 9 and (yaw == 0).all()  # 70 m at 20 m: 3 x 3
+        xy, views, meta = z["xy_m"], z["views"], json.loads(str(z["meta"]))
+    assert result["candidates"] == len(xy) == 9  # 70 m at 20 m: 3 x 3
+    assert meta["grid"] == {"rows": 3, "cols": 3} and meta["yaw_deg"] == 0.0 and meta["zone"] == "test"
+    assert meta["format"] == "planet_nn.candidates/1" and meta["input_hw"] == list(views.shape[2:])
     inp = json.loads((v1_model / "model_card.json").read_text())["input"]
     assert views.shape[1:] == (4, inp["height"], inp["width"])
     for row in result["top"]:
