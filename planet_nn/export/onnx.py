@@ -231,7 +231,8 @@ V1_LIMITS = (
     "them again) needs the twin renderer (torch) and stays on the ground side.",
     "Offsets are trained on matching pairs only (within match_radius_m of the rover); far from the "
     "rover the offset means nothing, the score decides.",
-    "Trained and evaluated on synthetic worlds only; real rover images were never seen.",
+    "Trained on rendered worlds only (procedural, or a real DTM with procedural detail): real rover "
+    "camera images were never seen.",
 )
 
 
@@ -259,7 +260,7 @@ def card_markdown(card: dict[str, Any]) -> str:
     parity = json.dumps(card["parity"]) if card.get("parity") else "not checked"
     side = (
         f"- Each side: 4 views ({', '.join(card['views']['order'])}) of {inp['width']} x {inp['height']} "
-        "px stacked as channels; query = the rover's camera views, map side = "
+        "px, given as (B, 4, H, W), one channel per view; query = the rover's camera views, map side = "
         f"{card['map_side']}; offsets trained within {card['match_radius_m']:g} m"
         if v1 and "views" in card
         else f"- Map window: {card['window_m']:g} m"
