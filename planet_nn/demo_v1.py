@@ -12,7 +12,8 @@ After the world is made (``planet_nn.demo``):
 3. the twin-world candidates: a uniform grid of ``step_m`` over where a rover may stand,
    rendered at the rover's heading and written as a candidate file
    (``OUT/candidates_<key>.npz``, ``planet_nn.search.candidate_file``); the key covers the world,
-   the zone, the grid, the heading and the model's input size, so a second run reads it;
+   the zone, the grid, the heading and the model's input size, so a second run reads it; it
+   is rendered in parts (``OUT/candidates_<key>.parts/``), so an interrupted run resumes;
 4. :func:`planet_nn.runtime.localise.localise_views` (onnxruntime only): first pass and
    offset correction; printed: each of the top N's error before and after the correction
    (and in ``demo.json`` with the truth and the timings); drawn (``localised.png``): the
@@ -24,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -31,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from planet_nn.search.candidate_file import VIEW_ORDER
+
+PART_SIZE = 64  # candidates rendered and kept on disk at a time (resume after an interruption)
 
 
 def twin_dataset(pipe: Any, root: Path, zone: str) -> tuple[np.ndarray, Any, bool]:
@@ -93,7 +97,7 @@ def candidate_file(
     t0 = time.perf_counter()
     xy = uniform_candidates(region, step_m)
     renderer = TwinViewRenderer(twin_root, zone, out_hw=input_hw)
-    views = renderer.render(xy, 0.0, progress=True)
+    views = render_in_parts(renderer, xy, path.with_suffix(".parts"))
     sun = {"elevation_deg": renderer.sun.elevation_deg, "azimuth_deg": renderer.sun.azimuth_deg}
     cols, rows = (len(a) for a in centre_axes(region, step_m, step_m))
     meta = {
@@ -106,7 +110,37 @@ def candidate_file(
         "source": "planet-nn demo",
     }
     write_candidates(path, views, xy, 0.0, **meta)
+    shutil.rmtree(path.with_suffix(".parts"), ignore_errors=True)
     return path, True, time.perf_counter() - t0
+
+
+def render_in_parts(renderer: Any, xy: np.ndarray, parts: Path, part_size: int = PART_SIZE) -> np.ndarray:
+    """(N, 4, h, w) uint8 twin views at ``xy`` (heading 0), rendered ``part_size`` at a time
+    into ``parts/part_<k>.npy``: an interrupted run keeps its parts and renders the rest."""
+    from tqdm import tqdm
+
+    from planet_nn.data.twin_files import save_npy_atomic
+
+    parts.mkdir(parents=True, exist_ok=True)
+    chunks = []
+    with tqdm(total=len(xy), desc="twin-world candidates", unit="place") as bar:
+        for k, start in enumerate(range(0, len(xy), part_size)):
+            part, n = parts / f"part_{k:05d}.npy", len(xy[start : start + part_size])
+            views = _load_part(part)
+            if views is None or len(views) != n:
+                views = renderer.render(xy[start : start + part_size], 0.0)
+                save_npy_atomic(part, views)
+            chunks.append(views)
+            bar.update(n)
+    return np.concatenate(chunks)
+
+
+def _load_part(path: Path) -> np.ndarray | None:
+    """A rendered part, or None when it is absent or unreadable (then it is rendered again)."""
+    try:
+        return np.load(path, allow_pickle=False) if path.is_file() else None
+    except (OSError, ValueError, EOFError):
+        return None
 
 
 def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: float) -> int:

@@ -131,7 +131,7 @@ def test_demo_runs_v1_end_to_end_and_caches_its_candidates(tmp_path, v1_model):
     first = run_cli(*args)
     assert first.returncode == 0, first.stderr
     assert "rendered in" in first.stdout and "built in" in first.stdout
-    assert "before the offset correction" in first.stdout and "twin views" in first.stderr  # a bar
+    assert "before the offset correction" in first.stdout and "twin-world candidates" in first.stderr  # a bar
     result = json.loads((tmp_path / "localise.json").read_text())
     cand = next(tmp_path.glob("candidates_*.npz"))
     with np.load(cand) as z:
@@ -159,3 +159,13 @@ def test_demo_runs_v1_end_to_end_and_caches_its_candidates(tmp_path, v1_model):
     assert "cached ->" in second.stdout and "found in" in second.stdout and "index cached" in second.stdout
     assert json.loads((tmp_path / "localise.json").read_text())["top"] == result["top"]
     assert said in second.stdout
+    # an interrupted pre-render resumes from its parts: a kept part is used, not rendered again
+    cand.unlink()
+    parts = cand.with_suffix(".parts")
+    parts.mkdir()
+    np.save(parts / "part_00000.npy", np.zeros_like(views))
+    third = run_cli(*args)
+    assert third.returncode == 0, third.stderr
+    with np.load(cand) as z:
+        assert not z["views"].any()  # the part's (zero) views, so nothing was rendered
+    assert not parts.exists()
