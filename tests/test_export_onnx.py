@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
+import typing
 
 import numpy as np
 import pytest
@@ -13,8 +15,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from planet_nn.config import to_dict
+from planet_nn.errors import PlanetNNError
 from planet_nn.export.onnx import export_onnx, validate_onnx
-from planet_nn.models.config import preset
+from planet_nn.models.config import ModelConfig, preset
 from planet_nn.models.registry import build_model
 from planet_nn.models.siamese import MatchOffsetNet
 from planet_nn.search.onnx_scorer import OnnxScorer
@@ -45,6 +48,40 @@ def test_exported_graphs_match_eager(tmp_path, preset_name, objective):
     assert (tmp_path / "model_config.yaml").is_file() and "Architecture" in (
         tmp_path / "model_card.md"
     ).read_text()
+
+
+def v1_variants() -> list[dict]:
+    """Every v1 architecture the model config offers: each combination of its choice fields
+    (objective, view layout, offset head: whichever exist) that the config accepts."""
+    hints = typing.get_type_hints(ModelConfig)
+    axes = {k: typing.get_args(hints[k]) for k in ("objective", "view_layout", "offset_head") if k in hints}
+    variants = []
+    for combo in itertools.product(*axes.values()):
+        kw = dict(zip(axes, combo, strict=True))
+        try:
+            preset("v1_tiny", **kw)
+        except PlanetNNError:
+            continue
+        variants.append(kw)
+    return variants
+
+
+@pytest.mark.parametrize("variant", v1_variants(), ids=lambda kw: "-".join(map(str, kw.values())))
+def test_every_v1_variant_exports_score_and_offset_like_the_plain_forward(tmp_path, variant):
+    """ONNX (what the rover runs) against the eager model's plain forward on every pair."""
+    torch.manual_seed(0)
+    model = build_model(preset("v1_tiny", **variant)).eval()
+    export_onnx(model, tmp_path)
+    diffs = validate_onnx(model, tmp_path)
+    print(variant, diffs)
+    assert max(diffs.values()) < 1e-4
+    scorer = OnnxScorer(tmp_path)
+    views = np.random.default_rng(3).random((6, 4, *model.cfg.input_hw), dtype=np.float32)
+    with torch.no_grad():
+        plain = model(torch.from_numpy(views[:1]).expand(6, -1, -1, -1), torch.from_numpy(views))
+    f_q, p = scorer.encode_query(views[:1]), scorer.encode_map(views)
+    np.testing.assert_allclose(scorer.score_projected(f_q, p), model.match_score(plain).numpy(), atol=1e-4)
+    np.testing.assert_allclose(scorer.offset_projected(f_q, p), plain["offset"].numpy(), atol=1e-4)
 
 
 def test_runtime_scorer_ranks_like_the_plain_forward(tmp_path):
