@@ -214,6 +214,12 @@ def describe(model: nn.Module) -> str:
     )
     stem = f", learned stem {cfg.in_channels}->{cfg.stem_out_channels} ch" if model.has_offset else ""
     offset = ", + (dx, dy) offset head" if model.has_offset else ""
+    # later v1 layouts (getattr: configs without these fields are the stacked MLP one)
+    if getattr(cfg, "view_layout", "stacked") == "strip":
+        rows, cols = getattr(cfg, "strip_rows", 1), getattr(cfg, "strip_cols", 1)
+        stem = f", each view on its own (a batch of 4), pooled to {rows} x {cols} per view in azimuth order"
+    if getattr(cfg, "offset_head", "mlp") == "correlation":
+        offset = ", + (dx, dy) offset from the correlation of the two feature panoramas"
     return (
         f"{type(model).__name__}: pre-activation ResNet-{cfg.depth} (width x{cfg.width}){stem}, "
         f"{towers}; head {head}{offset}"
