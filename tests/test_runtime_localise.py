@@ -167,13 +167,19 @@ def test_v1_model_is_refused_by_the_runtime(tmp_path):
 
 
 def test_v1_views_against_prerendered_candidates(tmp_path):
+    from planet_nn.search.candidates_file import write_candidates
+
     torch.manual_seed(0)
-    model = build_model(preset("v1_tiny", input_hw=[48, 80])).eval()
+    model = build_model(preset("v1_tiny")).eval()
+    h, w = model.cfg.input_hw
     export_onnx(model, tmp_path / "model")
     rng = np.random.default_rng(3)
-    views = (rng.random((12, 4, 48, 80)) * 255).astype(np.uint8)
+    views = (rng.random((12, 4, h, w)) * 255).astype(np.uint8)
     xy = np.stack([np.arange(12) * 5.0, np.arange(12) * -2.0], axis=1)
-    np.savez(tmp_path / "cands.npz", views=views, xy_m=xy)
+    # 12 candidates at heading 0 and 3 more at 90 deg, which a rover heading 0 never searches
+    more = (rng.random((3, 4, h, w)) * 255).astype(np.uint8)
+    yaw = np.r_[np.zeros(12), np.full(3, 90.0)]
+    write_candidates(tmp_path / "cands.npz", np.concatenate([views, more]), np.r_[xy, xy[:3]], yaw, zone="t")
     for k in range(4):
         cv2.imwrite(str(tmp_path / f"view{k}.png"), views[7, k])
     view_args = [str(tmp_path / f"view{k}.png") for k in range(4)]
@@ -192,13 +198,25 @@ def test_v1_views_against_prerendered_candidates(tmp_path):
         str(tmp_path / "out"),
     ]
     res = subprocess.run(
-        [*base, "--views", *view_args, "--candidates", str(tmp_path / "cands.npz"), "--top", "4"],
+        [
+            *base,
+            "--views",
+            *view_args,
+            "--candidates",
+            str(tmp_path / "cands.npz"),
+            "--top",
+            "4",
+            "--yaw-deg",
+            "0",
+        ],
         capture_output=True,
         text=True,
     )
     assert res.returncode == 0, res.stderr
     assert "T False" in res.stdout
     out = json.loads((tmp_path / "out" / "localise.json").read_text())
+    assert out["candidates"] == 12 and out["candidates_in_file"] == 15 and out["heading_deg"] == 0.0
+    assert "est = candidate + predicted offset" in res.stdout
     with torch.no_grad():
         q = torch.from_numpy(views[7:8].astype(np.float32) / 255).expand(12, -1, -1, -1)
         plain = model(q, torch.from_numpy(views.astype(np.float32) / 255))
@@ -214,7 +232,7 @@ def test_v1_views_against_prerendered_candidates(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert res.returncode == 2 and "the model expects 80 x 48 px views" in res.stderr
+    assert res.returncode == 2 and f"the model expects {w} x {h} px views" in res.stderr
     res = subprocess.run([*base, "--views", *view_args], capture_output=True, text=True)
     assert res.returncode == 2 and "--candidates" in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
@@ -306,3 +324,47 @@ def test_sun_alignment_turns_query_and_windows_for_a_map_lit_from_elsewhere(worl
     res = localise_cmd(root, "--top", 3, "--step-m", 10, "--sun-align", "off", "--out", root / "off")
     assert res.returncode == 0, res.stderr
     assert json.loads((root / "off" / "localise.json").read_text())["sun_align"]["applied"] is False
+
+
+def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):
+    """256 x 144 px camera images for a 128 x 72 px model: within 1 grey level of the
+    loaders' uint8 shrink (data/datasets.py resize_stack); another aspect ratio is refused."""
+    from planet_nn.data.datasets import resize_stack
+    from planet_nn.errors import InputError
+    from planet_nn.runtime.localise import read_views
+
+    rng = np.random.default_rng(5)
+    noise = rng.integers(0, 256, (4, 144, 256)).astype(np.uint8)
+    views = np.stack([cv2.GaussianBlur(v, (0, 0), 1.5) for v in noise])
+    paths = []
+    for k, view in enumerate(views):
+        cv2.imwrite(str(tmp_path / f"v{k}.png"), view)
+        paths.append(str(tmp_path / f"v{k}.png"))
+    got = read_views(paths, (72, 128))
+    want = resize_stack(views, (72, 128)).astype(np.float32) / 255.0
+    assert got.shape == (1, 4, 72, 128)
+    assert np.abs(got[0] - want).max() <= 1.0 / 255 + 1e-6
+    cv2.imwrite(str(tmp_path / "v3.png"), views[3][:, :200])
+    with pytest.raises(InputError, match="200 x 144 px; the model expects 128 x 72 px views"):
+        read_views(paths, (72, 128))
+
+
+def test_a_candidate_file_in_the_layout_of_planet_nn_candidates_is_read(tmp_path):
+    """views, xy_m and a meta JSON with the heading in it (no yaw_deg array), as the
+    evaluation's candidate command writes them; a meta of another format is refused."""
+    from planet_nn.errors import DataError
+    from planet_nn.search.candidates_file import read_candidates
+
+    rng = np.random.default_rng(4)
+    views = rng.integers(0, 256, (5, 4, 72, 128), dtype=np.uint8)
+    xy = rng.uniform(0, 50, (5, 2))
+    meta = {"format": "planet_nn.candidates/1", "zone": "test", "step_m": 5.0, "yaw_deg": 0.0}
+    meta.update(input_hw=[72, 128], grid={"rows": 1, "cols": 5}, twin_sha256="x", dataset="d")
+    np.savez(tmp_path / "c.npz", views=views, xy_m=xy, meta=np.array(json.dumps(meta)))
+    cands = read_candidates(tmp_path / "c.npz", (72, 128), rover_yaw_deg=359.0)
+    assert cands.heading_source == "checked against --yaw-deg" and cands.meta["zone"] == "test"
+    np.testing.assert_array_equal(cands.views, views)
+    np.testing.assert_array_equal(cands.xy_m, xy)
+    np.savez(tmp_path / "old.npz", views=views, xy_m=xy, meta=np.array(json.dumps({**meta, "format": "x/9"})))
+    with pytest.raises(DataError, match="has format 'x/9'; this runtime reads planet_nn.candidates/1"):
+        read_candidates(tmp_path / "old.npz", (72, 128))

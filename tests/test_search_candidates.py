@@ -77,8 +77,9 @@ def test_candidate_file_round_trip_and_index(dataset, tmp_path):
     # the runtime reads the same file
     from planet_nn.runtime.localise import read_candidates
 
-    views, xy = read_candidates(path, HW)
-    np.testing.assert_array_equal(xy, cands.xy_m)
+    got = read_candidates(path, HW)
+    np.testing.assert_array_equal(got.views, cands.views)
+    np.testing.assert_array_equal(got.xy_m, cands.xy_m)
     # a finished file is reused; the map index is built once per model and views
     assert ensure_candidates(path, spec, progress=False)[1] is False
     model = _v1_model(0)

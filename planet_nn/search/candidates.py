@@ -27,7 +27,13 @@ from typing import Any
 import numpy as np
 
 from planet_nn.errors import DataError, InputError
-from planet_nn.search.candidates_file import FORMAT, CandidateViews, load_candidates, save_candidates
+from planet_nn.search.candidates_file import (
+    FORMAT,
+    VIEW_ORDER,
+    CandidateViews,
+    load_candidates,
+    save_candidates,
+)
 
 Region = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max) metres
 SPEC_KEYS = ("zone", "step_m", "region_m", "yaw_deg", "input_hw", "twin_sha256")  # what the views depend on
@@ -157,6 +163,7 @@ def candidate_spec(
         "location_area_m": [float(v) for v in area],
         "yaw_deg": float(yaw_deg) % 360.0,
         "input_hw": [h, w],
+        "view_order": list(VIEW_ORDER),
         "grid": {"rows": rows, "cols": cols},
         "twin_sha256": twin_fingerprint(root, zone),
     }
