@@ -285,10 +285,16 @@ def test_strip_layout_is_refused_for_v0():
         tiny_config("matchnet", view_layout="strip")
 
 
-@pytest.mark.parametrize("objective", ["classifier", "contrastive"])
-def test_correlation_offset_head_factorises_over_stored_features(objective):
+@pytest.mark.parametrize(("objective", "stage"), [("classifier", 4), ("contrastive", 4), ("contrastive", 2)])
+def test_correlation_offset_head_factorises_over_stored_features(objective, stage):
     cfg = tiny_config(
-        "matchoffsetnet", objective, view_layout="strip", strip_cols=2, offset_head="correlation", corr_cols=1
+        "matchoffsetnet",
+        objective,
+        view_layout="strip",
+        strip_cols=2,
+        offset_head="correlation",
+        corr_cols=1,
+        corr_stage=stage,
     )
     model = build_model(cfg)
     batch = tiny_batch(cfg)
@@ -299,7 +305,10 @@ def test_correlation_offset_head_factorises_over_stored_features(objective):
     with torch.no_grad():
         f_q, f_m = model.encode_query(batch["query"][:1]), model.encode_map(batch["map"])
         p = model.project_map(f_m)
-        assert p.shape[1] == model.projected_dim and torch.equal(p[:, model.projected_parts["features"]], f_m)
+        offset_part = f_m[:, model.offset_start :]
+        assert p.shape[1] == model.projected_dim
+        assert torch.equal(p[:, model.projected_parts["features"]], offset_part)
+        assert (stage == 4) == (model.match_dim == model.query_dim)
         full = model(batch["query"][:1].expand_as(batch["map"]), batch["map"])
         assert torch.allclose(model.offset_projected(f_q, p), full["offset"], atol=1e-5)
         assert torch.allclose(model.score_projected(f_q, p), model.match_score(full), atol=1e-4)

@@ -77,10 +77,11 @@ class HeadGraph(nn.Module):
         parts = m.projected_parts
         outputs = []
         if m.contrastive:
-            e_q = F.normalize(m.embed_query(f_query), dim=1)  # (1, E)
+            e_q = F.normalize(m.embed_query(f_query[:, : m.match_dim]), dim=1)  # (1, E)
             outputs.append((p_map[:, parts["embed"]] * e_q).sum(dim=1))
         else:
-            q_hidden = F.linear(f_query, m.fc1.weight[:, : m.query_dim], m.fc1.bias)  # (1, head_dim)
+            d = m.match_dim
+            q_hidden = F.linear(f_query[:, :d], m.fc1.weight[:, :d], m.fc1.bias)  # (1, head_dim)
             hidden = F.relu(p_map[:, parts["hidden"]] + q_hidden)
             w = m.fc2.weight[1] - m.fc2.weight[0]
             b = m.fc2.bias[1] - m.fc2.bias[0]

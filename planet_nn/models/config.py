@@ -53,6 +53,9 @@ class ModelConfig:
     offset_head: Literal["mlp", "correlation"] = "mlp"
     corr_rows: int = 1
     corr_cols: int = 2
+    # which backbone stage's map the correlation compares: 4 = the final one (stride 32, the
+    # strip), 2 or 3 = a finer one (stride 8 / 16) at full resolution, appended to the features
+    corr_stage: int = 4
     freeze_backbone: bool = False  # keep the backbone fixed (eval mode, no gradient), as the thesis
     pretrained: str | None = None  # local weight file for the backbone(s) (.safetensors/.pt) or null
 
@@ -79,6 +82,7 @@ class ModelConfig:
         )
         require(self.offset_hidden >= 0, "model.offset_hidden must be >= 0")
         require(self.corr_rows >= 0 and self.corr_cols >= 0, "model.corr_rows / corr_cols must be >= 0")
+        require(self.corr_stage in (2, 3, 4), f"model.corr_stage must be 2, 3 or 4, got {self.corr_stage}")
         require(
             self.offset_head == "mlp" or self.view_layout == "strip",
             "model.offset_head 'correlation' compares feature panoramas: set model.view_layout: strip",

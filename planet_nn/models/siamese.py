@@ -103,6 +103,17 @@ class Tower(nn.Module):
             self.strip_pool = (fh // cfg.strip_rows, fw // cfg.strip_cols)
             chs = self.backbone.num_features // cfg.pool_grid**2
             self.num_features = chs * cfg.strip_rows * cfg.strip_cols * cfg.in_channels
+        # (B, D) = [match part (D_match) | offset part]: the offset part is the panorama the
+        # correlation offset head compares, (chs, rows, cols) = offset_shape
+        self.match_dim = self.num_features
+        self.corr_stage = cfg.corr_stage if self.strip else 4
+        if self.strip:
+            self.offset_shape = (chs, cfg.strip_rows, cfg.strip_cols * cfg.in_channels)
+        if self.strip and self.corr_stage < 4:
+            with torch.no_grad():
+                c_k, h_k, w_k = self._stage_map(torch.zeros(1, 1, *self.input_hw)).shape[1:]
+            self.offset_shape = (c_k, h_k, w_k * cfg.in_channels)
+            self.num_features += c_k * h_k * w_k * cfg.in_channels
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
         if self.strip:
@@ -117,13 +128,32 @@ class Tower(nn.Module):
     def _forward_strip(self, x: torch.Tensor) -> torch.Tensor:
         # sizes as Python ints from the config (x is checked against them), so that an ONNX
         # export keeps only the batch axis dynamic (adaptive pooling needs a static size)
-        v, (h, w), (r, c) = self.views, self.input_hw, self.strip_hw
-        d = self.num_features // (r * v * c)
+        v, (h, w) = self.views, self.input_hw
         x = x.reshape(-1, 1, h, w)  # each view on its own: its statistics, its features
         x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
-        fmap = F.avg_pool2d(self.backbone.forward_map(x), self.strip_pool)  # (B V, D', r, c)
-        # (B, V, D', r, c) -> (B, D', r, V, c): views side by side in azimuth order
-        return fmap.reshape(-1, v, d, r, c).permute(0, 2, 3, 1, 4).reshape(-1, d * r * v * c)
+        bb = self.backbone
+        if self.corr_stage < 4:
+            fine = self._stage_map(x)  # (B V, C_k, h_k, w_k)
+            last = bb.act(bb.norm(bb.stages[self.corr_stage :](fine)))
+        else:
+            last = bb.forward_map(x)
+        fmap = F.avg_pool2d(last, self.strip_pool)  # (B V, D', r, c)
+        match = _panorama(fmap, v)
+        if self.corr_stage == 4:
+            return match
+        return torch.cat([match, _panorama(fine, v)], dim=1)
+
+    def _stage_map(self, x: torch.Tensor) -> torch.Tensor:
+        """(B V, 1, H, W) standardised views -> the output of backbone stage ``corr_stage``."""
+        bb = self.backbone
+        return bb.stages[: self.corr_stage](bb.stem(x))
+
+
+def _panorama(fmap: torch.Tensor, views: int) -> torch.Tensor:
+    """(B V, C, r, c) feature maps -> (B, C r V c): the views side by side in azimuth order."""
+    _, ch, r, c = fmap.shape
+    ch, r, c = int(ch), int(r), int(c)  # static: an ONNX export keeps only the batch axis dynamic
+    return fmap.reshape(-1, views, ch, r, c).permute(0, 2, 3, 1, 4).reshape(-1, ch * r * views * c)
 
 
 class SiameseMatcher(nn.Module):
@@ -139,17 +169,20 @@ class SiameseMatcher(nn.Module):
         self.map_tower = None if cfg.shared_towers else Tower(cfg, use_stem)
         self.query_dim = self.query_tower.num_features  # Dq
         self.map_dim = self.query_tower.num_features  # Dm (same backbone config on both sides)
+        self.match_dim = self.query_tower.match_dim  # the part of f the score head reads (= D but
+        # for a fine-stage correlation offset head, whose panorama follows it in f)
+        self.offset_start = 0 if self.query_tower.corr_stage == 4 else self.match_dim
         self.contrastive = cfg.objective == "contrastive"
         self.corr_offset = self.has_offset and cfg.offset_head == "correlation"
         need_hidden = (not self.contrastive) or (self.has_offset and not self.corr_offset)
         if need_hidden:
-            self.fc1 = nn.Linear(self.query_dim + self.map_dim, cfg.head_dim)
+            self.fc1 = nn.Linear(2 * self.match_dim, cfg.head_dim)
             self.drop = nn.Dropout(cfg.dropout)
         if not self.contrastive:
             self.fc2 = nn.Linear(cfg.head_dim, 2)
         else:
-            self.embed_query = nn.Linear(self.query_dim, cfg.embed_dim)
-            self.embed_map = nn.Linear(self.map_dim, cfg.embed_dim)
+            self.embed_query = nn.Linear(self.match_dim, cfg.embed_dim)
+            self.embed_map = nn.Linear(self.match_dim, cfg.embed_dim)
         if self.corr_offset:
             self.offset_corr = CorrelationOffset(self.query_tower, cfg)
         elif self.has_offset:
@@ -183,7 +216,7 @@ class SiameseMatcher(nn.Module):
         sizes = {
             "embed": self.cfg.embed_dim if self.contrastive else 0,
             "hidden": self.cfg.head_dim if hasattr(self, "fc1") else 0,
-            "features": self.map_dim if self.corr_offset else 0,
+            "features": self.map_dim - self.offset_start if self.corr_offset else 0,
         }
         parts, start = {}, 0
         for name, size in sizes.items():
@@ -243,17 +276,19 @@ class SiameseMatcher(nn.Module):
         out: dict[str, torch.Tensor] = {}
         hidden = None
         if hasattr(self, "fc1"):
-            hidden = self.drop(F.relu(self.fc1(torch.cat([f_q, f_m], dim=1))))  # (B, head_dim)
+            m = self.match_dim
+            hidden = self.drop(F.relu(self.fc1(torch.cat([f_q[:, :m], f_m[:, :m]], dim=1))))  # (B, head_dim)
         if self.contrastive:
             # normalised in float32: under bf16 autocast a cosine / 0.07 would lose ~0.1 logit
-            e_q = F.normalize(self.embed_query(f_q).float(), dim=1)
-            e_m = F.normalize(self.embed_map(f_m).float(), dim=1)
+            e_q = F.normalize(self.embed_query(f_q[:, : self.match_dim]).float(), dim=1)
+            e_m = F.normalize(self.embed_map(f_m[:, : self.match_dim]).float(), dim=1)
             out["embed_query"], out["embed_map"] = e_q, e_m
             out["score"] = (e_q * e_m).sum(dim=1)
         else:
             out["logits"] = self.fc2(hidden)
         if self.corr_offset:
-            out["offset"] = self.offset_corr(f_q, f_m) * self.cfg.match_radius_m
+            o = self.offset_start
+            out["offset"] = self.offset_corr(f_q[:, o:], f_m[:, o:]) * self.cfg.match_radius_m
         elif self.has_offset:
             out["offset"] = self.fc_offset(hidden) * self.cfg.match_radius_m
         return out
@@ -291,24 +326,29 @@ class SiameseMatcher(nn.Module):
         """(N, Dm) map features -> (N, P) map-index vectors (see ``projected_dim``)."""
         parts = []
         if self.contrastive:
-            parts.append(F.normalize(self.embed_map(f_map).float(), dim=1).to(f_map.dtype))
+            parts.append(
+                F.normalize(self.embed_map(f_map[:, : self.match_dim]).float(), dim=1).to(f_map.dtype)
+            )
         if hasattr(self, "fc1"):
-            parts.append(f_map @ self.fc1.weight[:, self.query_dim :].T)  # W_m f_m, no bias
+            parts.append(
+                f_map[:, : self.match_dim] @ self.fc1.weight[:, self.match_dim :].T
+            )  # W_m f_m, no bias
         if self.corr_offset:
-            parts.append(f_map)  # the correlation head compares feature maps, not projections
+            parts.append(f_map[:, self.offset_start :])  # the correlation head compares feature maps
         return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
     def _query_parts(self, f_query: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """(1, Dq) -> (query embedding (E,) or None, W_q f_q + b (head_dim,) or None)."""
         f_query = f_query.reshape(1, -1)
         e_q = (
-            F.normalize(self.embed_query(f_query).float(), dim=1)[0].to(f_query.dtype)
+            F.normalize(self.embed_query(f_query[:, : self.match_dim]).float(), dim=1)[0].to(f_query.dtype)
             if self.contrastive
             else None
         )
         q_hidden = None
         if hasattr(self, "fc1"):
-            q_hidden = (f_query @ self.fc1.weight[:, : self.query_dim].T + self.fc1.bias)[0]
+            m = self.match_dim
+            q_hidden = (f_query[:, :m] @ self.fc1.weight[:, :m].T + self.fc1.bias)[0]
         return e_q, q_hidden
 
     def score_projected(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
@@ -339,8 +379,9 @@ class SiameseMatcher(nn.Module):
         f_query = f_query.reshape(1, -1)
         if self.corr_offset:
             f_map = p_map[:, self.projected_parts["features"]]
-            return self.offset_corr(f_query, f_map) * self.cfg.match_radius_m
-        q_hidden = F.linear(f_query, self.fc1.weight[:, : self.query_dim], self.fc1.bias)  # (1, head_dim)
+            return self.offset_corr(f_query[:, self.offset_start :], f_map) * self.cfg.match_radius_m
+        m = self.match_dim
+        q_hidden = F.linear(f_query[:, :m], self.fc1.weight[:, :m], self.fc1.bias)  # (1, head_dim)
         hidden = F.relu(p_map[:, self.projected_parts["hidden"]] + q_hidden)
         return self.fc_offset(hidden) * self.cfg.match_radius_m
 
@@ -362,13 +403,23 @@ class CorrelationOffset(nn.Module):
         super().__init__()
         if not tower.strip:
             raise ValueError("the correlation offset head needs model.view_layout: strip")
-        self.rows, self.cols = cfg.strip_rows, cfg.strip_cols * cfg.in_channels
-        self.chs = tower.num_features // (self.rows * self.cols)
+        self.chs, self.rows, self.cols = tower.offset_shape
         self.dr, self.dc = min(cfg.corr_rows, self.rows - 1), cfg.corr_cols
         n_shifts = (2 * self.dr + 1) * (2 * self.dc + 1)
         hidden = cfg.offset_hidden or 128
+        self.conv = None
+        cells = n_shifts * self.rows * self.cols
+        if tower.corr_stage < 4:
+            # a fine panorama: a conv over the cost volume, pooled to the strip's grid, keeps
+            # where around the rover each shift is seen without an MLP over every position
+            self.pool = (
+                max(1, self.rows // cfg.strip_rows),
+                max(1, self.cols // (cfg.strip_cols * cfg.in_channels)),
+            )
+            self.conv = nn.Sequential(nn.Conv2d(n_shifts, 32, 3, 1, 1), nn.ReLU())
+            cells = 32 * (self.rows // self.pool[0]) * (self.cols // self.pool[1])
         self.mlp = nn.Sequential(
-            nn.Linear(n_shifts * self.rows * self.cols, hidden),
+            nn.Linear(cells, hidden),
             nn.ReLU(),
             nn.Linear(hidden, hidden),
             nn.ReLU(),
@@ -376,7 +427,7 @@ class CorrelationOffset(nn.Module):
         )
 
     def forward(self, f_q: torch.Tensor, f_m: torch.Tensor) -> torch.Tensor:
-        """(B or 1, D), (B, D) strip features -> (B, 2) offset / match radius."""
+        """(B or 1, D_off), (B, D_off) offset panoramas -> (B, 2) offset / match radius."""
         r, c, dr, dc = self.rows, self.cols, self.dr, self.dc
         q = F.normalize(f_q.reshape(-1, self.chs, r, c), dim=1)
         m = F.normalize(f_m.reshape(-1, self.chs, r, c), dim=1)
@@ -388,7 +439,10 @@ class CorrelationOffset(nn.Module):
             for i in range(2 * dr + 1)
             for j in range(2 * dc + 1)
         ]
-        return self.mlp(torch.stack(corr, dim=1).flatten(1))
+        volume = torch.stack(corr, dim=1)  # (B, shifts, rows, cols)
+        if self.conv is not None:
+            volume = F.avg_pool2d(self.conv(volume), self.pool)
+        return self.mlp(volume.flatten(1))
 
 
 class MatchNet(SiameseMatcher):
