@@ -1,43 +1,64 @@
-# v1 MatchOffsetNet (thesis 4.4), tiny: 4 rover views vs 4 twin-world views, match + offset.
-# python train.py --config configs/model/v1_tiny.yaml --out runs/v1_tiny [data.root=DATA]
-# The dataset must have a fixed rover heading (luna_tiny with random_yaw=false): the map-side
-# views of another location must look the same way as the rover's (heading is known).
+# v1 MatchOffsetNet (thesis 4.4), tiny: the rover's 4 views against 4 views rendered in the
+# twin world at a candidate place, match score + (dx, dy) offset. Trains on 2 CPU cores.
+# python train.py --config configs/model/v1_tiny.yaml --out runs/v1_tiny   (models/v1_tiny)
+# Needs a dataset with a fixed rover heading (random_yaw: false): candidates look the way the
+# rover does. The first run renders twin views at offsets from every location once
+# (data.twin_offsets, DATA/cache/twin_offsets/, about 2.5 min per 400 locations per core).
+# What the choices below did (README "v1: what was measured"): the views as a strip instead
+# of stacked channels, InfoNCE within one world, twin renders at offsets as the pairs.
 seed: 0
-model:                       # planet_nn.models.config.PRESETS["v1_tiny"]
+model:
   name: matchoffsetnet
   depth: 18
   width: 0.25
   in_channels: 4
   input_hw: [72, 128]        # the dataset's 144 x 256 views halved
-  head_dim: 64
-  stem_channels: 16
+  input_norm: image          # each view to zero mean, unit std over its imaged pixels
+  view_layout: strip         # each view through one backbone; a feature panorama in azimuth order
+  strip_rows: 3              # the whole 3 x 4 final feature map of each view is kept
+  strip_cols: 4
+  head_dim: 256
+  dropout: 0.1
+  objective: contrastive     # InfoNCE over the batch (one world's locations) and the 10-30 m near misses
+  offset_head: correlation   # offset from a local correlation of the two panoramas
+  corr_stage: 4
+  offset_hidden: 128
+  offset_loss_weight: 10.0
   match_radius_m: 5.0
-  offset_loss_weight: 1.0
 train:
-  steps: 600
+  steps: 1500
   batch_size: 32
   lr: 2.0e-3
   min_lr: 1.0e-5
-  warmup_steps: 50
+  warmup_steps: 100
+  weight_decay: 0.05
   grad_clip: 1.0
-  amp: none
+  amp: none                  # bf16 autocast was 8x slower for these 1-channel convs on this CPU
   channels_last: false
   device: cpu
-  threads: 1                 # 1 torch thread: on 2 shared busy cores, 2 threads ran ~15x slower (bench)
-  val_every: 100
+  threads: 1                 # 1 torch thread: on 2 shared busy cores more threads ran slower
+  val_every: 250
   val_batch_size: 64
-  ckpt_every: 100
+  ckpt_every: 250
   log_every: 10
   best_metric: auc
 data:
-  root: data/luna_tiny
+  root: data/luna_worlds_onesun_tiny   # 8 worlds, 400 training locations each, one sun (issue 10)
   train_zone: train
   val_zone: val
-  max_val_pairs: 400
+  world_batches: true        # every batch from one world: its negatives share its sun
+  max_val_pairs: 768
+  val_pairs_per_location: 3
+  twin_offsets:              # per location: 4 renders within 4.5 m (matches), 2 at 10-30 m
+    positives: 4
+    sigma_m: 2.5
+    max_positive_m: 4.5
+    hard: 2
+    hard_min_m: 10.0
+    hard_max_m: 30.0
   pairs:
-    v1_offset_sigma_m: 5.0   # thesis fig. 4.15: candidates at a Gaussian offset from the rover
-    v1_far_fraction: 0.2     # and uniformly far away
-    v1_far_min_m: 50.0
-    match_radius_m: 5.0      # a candidate within 5 m is a match
+    v1_far_fraction: 0.2     # and 20% another location's view, at least 15 m away
+    v1_far_min_m: 15.0
+    match_radius_m: 5.0
   augment:
     enabled: true

@@ -115,7 +115,9 @@ def model_config_from_dict(d: dict[str, Any], source: str = "<model config>") ->
     return from_dict(ModelConfig, d, source=source, prefix="model.")
 
 
-# Recommended ``model:`` blocks. Tiny ones train in minutes on 2 CPU cores.
+# Named ``model:`` blocks. Tiny ones train in minutes on 2 CPU cores. The v1 ones are the
+# first v1 (4 views stacked as channels); configs/model/v1*.yaml hold the measured recipe
+# (view_layout: strip, correlation offset head), which these blocks plus overrides reach.
 PRESETS: dict[str, dict[str, Any]] = {
     "v0": {"name": "matchnet", "depth": 50, "width": 1.0, "in_channels": 1, "input_hw": [224, 224]},
     "v0_tiny": {
