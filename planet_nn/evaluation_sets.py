@@ -31,7 +31,7 @@ import numpy as np
 
 from planet_nn.config import load_config, read_yaml, require, save_config, to_dict
 from planet_nn.errors import InputError
-from planet_nn.fileio import write_bytes_atomic, write_json_atomic
+from planet_nn.fileio import write_results
 
 
 @dataclasses.dataclass
@@ -174,10 +174,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
         if turns:
             pooled[s.name]["sun_quarter_turns"] = turns
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
-    write_json_atomic(out / "results.json", results)
-    text = format_tables(results)
-    write_bytes_atomic(out / "table.md", (text + "\n").encode())
-    print(text)
+    write_results(out, results, format_tables(results))
     print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
     return results
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from planet_nn.config import save_config, to_dict
 from planet_nn.errors import DataError, InputError
-from planet_nn.fileio import write_bytes_atomic, write_json_atomic
+from planet_nn.fileio import write_results
 from planet_nn.search.config import EvalConfig
 
 LABELS = {
@@ -117,10 +117,7 @@ def evaluate_v1(
 
         title = f"Best N within distance d (v0 and baselines on the orbital grid) — zone {zone.zone}"
         plot_best_n(panels, out / "best_n.png", title=title)
-    write_json_atomic(out / "results.json", results)
-    text = format_table(results)
-    write_bytes_atomic(out / "table.md", (text + "\n").encode())
-    print(text)
+    write_results(out, results, format_table(results))
     print(f"wrote {out / 'results.json'}, {out / 'table.md'} and figures in {out}")
     return results
 

@@ -71,6 +71,14 @@ def write_json_atomic(path: str | os.PathLike, obj: Any) -> Path:
     return Path(path)
 
 
+def write_results(out: str | os.PathLike, results: Any, table: str) -> None:
+    """An evaluation's ``OUT/results.json`` and ``OUT/table.md`` (atomically); the table is printed."""
+    out = Path(out)
+    write_json_atomic(out / "results.json", results)
+    write_bytes_atomic(out / "table.md", (table + "\n").encode())
+    print(table)
+
+
 def save_torch_atomic(path: str | os.PathLike, obj: Any) -> Path:
     """``torch.save`` to ``path`` atomically (tensors, dicts of plain types only)."""
     import torch

@@ -312,15 +312,19 @@ def sample_pairs_v1_rendered(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch
         cand_row[far] = _far_locations(zone, xy[far], cfg.v1_far_min_m, rng)
         cand_k[far] = -1
         cand_xy[far] = zone.xy_m[cand_row[far]]
+    return _v1_table(query, xy, cand_row, cand_xy, np.where(far, KIND_FAR, KIND_RENDERED), cfg, cand_k)
+
+
+def _v1_table(query, xy, cand_row, cand_xy, kind, cfg: PairConfig, cand_k=None) -> PairTable:
+    """The v1 pair table: offset = rover - candidate, a match when closer than the match radius."""
     offset = xy - cand_xy
-    label = (np.linalg.norm(offset, axis=1) < cfg.match_radius_m).astype(np.int64)
     return PairTable(
         query=query,
-        label=label,
+        label=(np.linalg.norm(offset, axis=1) < cfg.match_radius_m).astype(np.int64),
         cand_row=cand_row,
         cand_xy_m=cand_xy,
         offset_m=offset.astype(np.float32),
-        kind=np.where(far, KIND_FAR, KIND_RENDERED).astype(np.int8),
+        kind=np.asarray(kind, np.int8),
         cand_k=cand_k,
     )
 
@@ -356,13 +360,4 @@ def sample_pairs_v1(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0
             )
     cand_row = nearest_locations(zone.xy_m.astype(np.float64), target)
     cand_xy = zone.xy_m[cand_row].astype(np.float64)
-    offset = xy - cand_xy
-    label = (np.linalg.norm(offset, axis=1) < cfg.match_radius_m).astype(np.int64)
-    return PairTable(
-        query=query,
-        label=label,
-        cand_row=cand_row,
-        cand_xy_m=cand_xy,
-        offset_m=offset.astype(np.float32),
-        kind=np.where(far, KIND_FAR, KIND_GAUSSIAN).astype(np.int8),
-    )
+    return _v1_table(query, xy, cand_row, cand_xy, np.where(far, KIND_FAR, KIND_GAUSSIAN), cfg)
