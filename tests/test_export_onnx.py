@@ -162,7 +162,7 @@ def view_batch_model(adaptive: bool = False) -> MatchOffsetNet:
     model = MatchOffsetNet(cfg)
     model.query_tower = ViewBatchTower(cfg.input_hw, adaptive=adaptive)
     model.map_tower = ViewBatchTower(cfg.input_hw, adaptive=adaptive)
-    model.query_dim = model.map_dim = model.query_tower.num_features
+    model.query_dim = model.map_dim = model.match_dim = model.query_tower.num_features
     model.fc1 = nn.Linear(2 * model.query_dim, cfg.head_dim)
     return model.eval()
 
