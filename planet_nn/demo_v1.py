@@ -85,7 +85,7 @@ def candidate_file(
     pipe: Any, twin_root: Path, out: Path, zone: str, step_m: float, input_hw: tuple[int, int]
 ) -> tuple[Path, bool, float]:
     """(path, rendered now, seconds): the zone's uniform twin-view candidates at heading 0."""
-    from planet_nn.data.twin_views import TwinViewRenderer
+    from planet_nn.data.twin_views import TwinViewRenderer, render_in_parts
     from planet_nn.search.candidates_file import write_candidates
     from planet_nn.search.grid import centre_axes
     from planet_nn.search.hybrid import uniform_candidates
@@ -97,7 +97,7 @@ def candidate_file(
     t0 = time.perf_counter()
     xy = uniform_candidates(region, step_m)
     renderer = TwinViewRenderer(twin_root, zone, out_hw=input_hw)
-    views = render_in_parts(renderer, xy, path.with_suffix(".parts"))
+    views = render_in_parts(renderer, xy, 0.0, path.with_suffix(".parts"), PART_SIZE, "twin-world candidates")
     sun = {"elevation_deg": renderer.sun.elevation_deg, "azimuth_deg": renderer.sun.azimuth_deg}
     cols, rows = (len(a) for a in centre_axes(region, step_m, step_m))
     meta = {
@@ -112,35 +112,6 @@ def candidate_file(
     write_candidates(path, views, xy, 0.0, **meta)
     shutil.rmtree(path.with_suffix(".parts"), ignore_errors=True)
     return path, True, time.perf_counter() - t0
-
-
-def render_in_parts(renderer: Any, xy: np.ndarray, parts: Path, part_size: int = PART_SIZE) -> np.ndarray:
-    """(N, 4, h, w) uint8 twin views at ``xy`` (heading 0), rendered ``part_size`` at a time
-    into ``parts/part_<k>.npy``: an interrupted run keeps its parts and renders the rest."""
-    from tqdm import tqdm
-
-    from planet_nn.data.twin_files import save_npy_atomic
-
-    parts.mkdir(parents=True, exist_ok=True)
-    chunks = []
-    with tqdm(total=len(xy), desc="twin-world candidates", unit="place") as bar:
-        for k, start in enumerate(range(0, len(xy), part_size)):
-            part, n = parts / f"part_{k:05d}.npy", len(xy[start : start + part_size])
-            views = _load_part(part)
-            if views is None or len(views) != n:
-                views = renderer.render(xy[start : start + part_size], 0.0)
-                save_npy_atomic(part, views)
-            chunks.append(views)
-            bar.update(n)
-    return np.concatenate(chunks)
-
-
-def _load_part(path: Path) -> np.ndarray | None:
-    """A rendered part, or None when it is absent or unreadable (then it is rendered again)."""
-    try:
-        return np.load(path, allow_pickle=False) if path.is_file() else None
-    except (OSError, ValueError, EOFError):
-        return None
 
 
 def run_v1(args: Any, pipe: Any, model: Path, sun: Any, out: Path, t_start: float) -> int:

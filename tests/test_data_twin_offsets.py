@@ -66,11 +66,10 @@ def test_offset_renders_are_cached_and_resume(small):
 
     # an interrupted build (only its first part on disk) finishes with the same arrays
     path = cache_path(root, "val", cfg, HW)
-    first = path.with_name(f"{path.stem}.part0000.npz")
-    buf = io.BytesIO()
-    np.savez(buf, views=got.views[:2], offset_m=got.offset_m[:2])
+    first = path.with_name(f"{path.stem}.parts") / "part_00000.npy"  # 2 locations x 3 renders
+    first.parent.mkdir()
+    np.save(first, got.views[:2].reshape(6, 4, *HW))
     path.unlink()
-    first.write_bytes(buf.getvalue())
     again = ensure_twin_offsets(root, zone, cfg, HW, progress=False)
     assert np.array_equal(again.views, got.views) and np.array_equal(again.offset_m, got.offset_m)
     assert not first.exists()

@@ -12,8 +12,9 @@ near-but-wrong places a search confuses), drawn from ``(seed, location id)``.
 File: ``DATA/cache/twin_offsets/<zone>_<key>.npz`` (``key`` hashes the config, the output
 size and the zone's twin files), arrays ``views`` (L, K, 4, h, w) uint8, ``offset_m``
 (L, K, 2) float32 (candidate - rover, x east, y north, metres: where each render stands
-relative to the rover) and ``index`` (L,) the location ids. Built in parts of
-``part_size`` locations (``.part<k>.npz``), so an interrupted build resumes where it stopped.
+relative to the rover) and ``index`` (L,) the location ids. Rendered in parts of
+``part_size`` locations (``<name>.parts/``, ``data.twin_views.render_in_parts``), so an
+interrupted build resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -85,13 +86,10 @@ def draw_offsets(cfg: TwinOffsetConfig, location_id: int) -> np.ndarray:
 
 
 def _key(root: Path, zone: str, cfg: TwinOffsetConfig, out_hw: tuple[int, int]) -> str:
-    manifest = root / "manifest.json"
-    twin_sha = ""
-    if manifest.is_file():
-        files = json.loads(manifest.read_text()).get("files", {})
-        twin_sha = json.dumps({k: v for k, v in sorted(files.items()) if k.startswith(f"zones/{zone}_")})
+    from planet_nn.data.twin_views import twin_fingerprint
+
     spec = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "part_size"}
-    text = json.dumps({"cfg": spec, "hw": list(out_hw), "twin": twin_sha}, sort_keys=True)
+    text = json.dumps({"cfg": spec, "hw": list(out_hw), "twin": twin_fingerprint(root, zone)}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
@@ -114,7 +112,10 @@ def ensure_twin_offsets(
     progress: bool = True,
 ) -> TwinOffsets:
     """The offset renders of a loaded zone (a ZoneArrays of ``root``), rendered once and cached."""
-    from planet_nn.fileio import write_bytes_atomic
+    import shutil
+
+    from planet_nn.data.twin_views import TwinViewRenderer, render_in_parts
+    from planet_nn.fileio import atomic_open
 
     root = Path(root)
     path = cache_path(root, zone.zone, cfg, out_hw)
@@ -123,41 +124,27 @@ def ensure_twin_offsets(
         if np.array_equal(got.index, zone.index):
             return got
         raise DataError(f"{path} holds other locations than zone {zone.zone!r} of {root}; delete it")
-    from planet_nn.data.twin_views import TwinViewRenderer
-
-    renderer = None
+    renderer = TwinViewRenderer(root, zone.zone, out_hw)
+    off = np.stack([draw_offsets(cfg, int(i)) for i in zone.index])  # (L, K, 2)
+    target = zone.xy_m[:, None, :] + off
+    flat = _inside(target.reshape(-1, 2), renderer.bounds)
+    off = flat.reshape(target.shape) - zone.xy_m[:, None, :]  # clipped at the world's edge
+    parts = path.with_name(path.stem + ".parts")
+    views = render_in_parts(
+        renderer,
+        flat,
+        np.repeat(zone.yaw_rad, cfg.count),
+        parts,
+        cfg.part_size * cfg.count,
+        f"twin offsets {root.name}/{zone.zone}",
+        progress,
+    ).reshape(len(zone), cfg.count, 4, *out_hw)
+    got = TwinOffsets(views=views, offset_m=off.astype(np.float32), index=zone.index.astype(np.int64))
     path.parent.mkdir(parents=True, exist_ok=True)
-    n, step = len(zone), cfg.part_size
-    parts = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n, desc=f"twin offsets {root.name}/{zone.zone}", unit="loc")
-    for p, s in enumerate(range(0, n, step)):
-        part = path.with_name(f"{path.stem}.part{p:04d}.npz")
-        rows = np.arange(s, min(s + step, n))
-        if not part.is_file():
-            renderer = renderer or TwinViewRenderer(root, zone.zone, out_hw)
-            off = np.stack([draw_offsets(cfg, int(zone.index[r])) for r in rows])  # (l, K, 2)
-            target = zone.xy_m[rows, None, :] + off
-            flat = _inside(target.reshape(-1, 2), renderer.bounds)
-            off = flat.reshape(target.shape) - zone.xy_m[rows, None, :]  # clipped at the world's edge
-            yaw = np.repeat(zone.yaw_rad[rows], cfg.count)
-            views = renderer.render(flat, yaw).reshape(len(rows), cfg.count, 4, *out_hw)
-            write_bytes_atomic(part, _npz_bytes(views=views, offset_m=off.astype(np.float32)))
-        parts.append(part)
-        if bar is not None:
-            bar.update(len(rows))
-    if bar is not None:
-        bar.close()
-    loaded = [np.load(p, allow_pickle=False) for p in parts]
-    views = np.concatenate([d["views"] for d in loaded])
-    offset = np.concatenate([d["offset_m"] for d in loaded])
-    write_bytes_atomic(path, _npz_bytes(views=views, offset_m=offset, index=zone.index.astype(np.int64)))
-    for p in parts:
-        p.unlink(missing_ok=True)
-    return TwinOffsets(views=views, offset_m=offset, index=zone.index.astype(np.int64))
+    with atomic_open(path, "wb") as f:
+        np.savez(f, views=got.views, offset_m=got.offset_m, index=got.index)
+    shutil.rmtree(parts, ignore_errors=True)
+    return got
 
 
 def load_twin_offsets(path: str | Path) -> TwinOffsets:
@@ -167,11 +154,3 @@ def load_twin_offsets(path: str | Path) -> TwinOffsets:
             return TwinOffsets(views=d["views"], offset_m=d["offset_m"], index=d["index"])
     except (OSError, KeyError, ValueError) as exc:
         raise DataError(f"{path} is not a readable twin-offset cache ({exc}); delete it to rebuild") from None
-
-
-def _npz_bytes(**arrays: np.ndarray) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()

@@ -17,8 +17,6 @@ costs one query-tower forward and a matrix product.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import shutil
 from pathlib import Path
@@ -26,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from planet_nn.data.twin_views import twin_fingerprint
 from planet_nn.errors import DataError, InputError
 from planet_nn.search.candidates_file import (
     FORMAT,
@@ -61,24 +60,6 @@ def location_area(root: str | Path, zone: str) -> Region:
     m = sum(dataset_margins(root))
     x0, y0, x1, y1 = MapGeo.load(sidecar).bounds
     return (x0 + m, y0 + m, x1 - m, y1 - m)
-
-
-def twin_fingerprint(root: str | Path, zone: str) -> str:
-    """sha256 over the zone's twin and orbital files and the dataset's render settings
-    (``config.yaml``, ``rig.yaml``): what a twin-world render of the zone depends on."""
-    from planet_nn.data.shards import check_zone_files, zone_file_hashes
-    from planet_nn.fileio import sha256_file
-
-    root = Path(root)
-    check_zone_files(root, zone)
-    try:
-        files = zone_file_hashes(root, zone)
-        files.update({name: sha256_file(root / name) for name in ("config.yaml", "rig.yaml")})
-    except FileNotFoundError as exc:
-        raise DataError(
-            f"{root} lacks {exc.filename}; is it a dataset made by 'planet-nn generate'?"
-        ) from None
-    return hashlib.sha256(json.dumps(files, sort_keys=True).encode()).hexdigest()
 
 
 def zone_headings_deg(root: str | Path, zone: str) -> np.ndarray:
