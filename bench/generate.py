@@ -13,6 +13,8 @@ is reset), one JSON object per line and a summary:
 
     python bench/generate.py --zone-sizes 120,250 --locations 8 [--modes blocks,whole]
     python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
+    python bench/generate.py --config configs/data/luna_cpu.yaml --zone-sizes 120,500,1050 \
+        --locations 100 --modes blocks --block-side 100 --far-side 400 --per-block 50  # luna_cpu
 
 Repair cost: the val zone in 4 shards rendered fresh, one shard truncated, the rerun timed
 (it re-renders that shard alone), per mode; the repaired shard must be byte-identical:
@@ -51,6 +53,10 @@ def main() -> int:
     ap.add_argument("--zone-sizes", default=None, help="instead: sweep val zone sides, metres, e.g. 120,250")
     ap.add_argument("--modes", default="blocks,whole", help="sweep: rover terrain modes (blocks, whole)")
     ap.add_argument("--block-side", type=float, default=50.0, help="sweep: rover_blocks.side_m")
+    ap.add_argument(
+        "--far-side", type=float, default=None, help="sweep: rover_blocks.far_side_m (default none)"
+    )
+    ap.add_argument("--per-block", type=int, default=20, help="sweep: locations per block to project to")
     ap.add_argument("--repair", action="store_true", help="instead: time fresh vs one-shard repair")
     ap.add_argument("--one-size", type=float, default=None, help=argparse.SUPPRESS)  # a sweep's child
     ap.add_argument("--mode", default="blocks", help=argparse.SUPPRESS)
@@ -94,6 +100,12 @@ def main() -> int:
     return 0
 
 
+def block_override(args: argparse.Namespace) -> str:
+    """The ``rover_blocks`` override of ``--block-side`` and ``--far-side``."""
+    far = "null" if args.far_side is None else args.far_side
+    return f"rover_blocks={{side_m: {args.block_side}, far_side_m: {far}}}"
+
+
 def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
     """The bench config with its val zone ``side_m`` wide, in a world just large enough."""
     base = load_config(DataConfig, args.config)
@@ -109,7 +121,7 @@ def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
         f"world_overrides=[{', '.join([*base.world_overrides, f'zones.val_m={side_m}', f'size_m={size}'])}]",
     ]
     if args.mode == "blocks":
-        overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+        overrides.append(block_override(args))
     return load_config(DataConfig, args.config, overrides)
 
 
@@ -160,9 +172,10 @@ def one_size(args: argparse.Namespace) -> int:
         "zone_files_seconds": round(zone_s, 1),
         "peak_rss_gb": round(peak_kb / 2**20, 2),
     }
-    if pipe.blocks_prepared:  # what a dataset with 20 locations per block would reach
+    if pipe.blocks_prepared:  # what a dataset with --per-block locations per block would reach
         per_block = pipe.terrain_seconds / pipe.blocks_prepared
-        row["projected_locations_per_s_at_20_per_block"] = round(1.0 / (per_loc + per_block / 20), 3)
+        key = f"projected_locations_per_s_at_{args.per_block}_per_block"
+        row[key] = round(1.0 / (per_loc + per_block / args.per_block), 3)
     print(json.dumps(row), flush=True)
     return 0
 
@@ -189,6 +202,8 @@ def sweep(args: argparse.Namespace) -> int:
         for mode in args.modes.split(","):
             cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
             cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
+            cmd += ["--per-block", str(args.per_block)]
+            cmd += [] if args.far_side is None else ["--far-side", str(args.far_side)]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 sys.exit(f"zone {side:g} m, {mode}: the child failed:\n{proc.stderr[-2000:]}")
@@ -216,7 +231,7 @@ def repair(args: argparse.Namespace) -> int:
         else:
             overrides = [f"zones={{val: {n}}}", f"shard_size={max(1, n // 4)}"]
             if mode == "blocks":
-                overrides.append(f"rover_blocks={{side_m: {args.block_side}}}")
+                overrides.append(block_override(args))
             cfg = load_config(DataConfig, args.config, overrides)
         with tempfile.TemporaryDirectory() as tmp:
             root = Path(tmp) / "data"

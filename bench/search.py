@@ -1,6 +1,12 @@
 """Search speed: naive Siamese search vs the map index, index build, one query-tower forward.
 
     python bench/search.py [--preset v0|v0_tiny] [--candidates 40401] [--no-baselines]
+    python bench/search.py --model models/v0_cpu --dataset data/luna_cpu [--zone test]
+
+With ``--model`` (an exported folder) and ``--dataset``: the real trained model on the real
+map, the index built over every 50 m window every 5 m of the zone (40,401 for luna_cpu's
+1.05 km test zone) and timed whole, then each test location's top-down square searched over
+it (the median and minimum over ``--queries`` of them).
 
 Prints one JSON object. Naive search (every (query, candidate) pair through the whole
 network) and the index build over 40,401 candidates are extrapolated from a measured batch;
@@ -55,7 +61,16 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5, help="timed repetitions (median)")
     ap.add_argument("--no-baselines", action="store_true", help="skip the OpenCV baselines")
     ap.add_argument("--ncc-window", action="store_true", help="also time NCC as a per-window loop (~40 s)")
+    ap.add_argument("--model", default=None, help="instead: an exported model folder, with --dataset")
+    ap.add_argument("--dataset", default=None, help="with --model: the dataset whose zone map is searched")
+    ap.add_argument("--zone", default="test", help="with --model: the zone (default test)")
+    ap.add_argument("--queries", type=int, default=50, help="with --model: queries timed")
     args = ap.parse_args()
+    if args.model or args.dataset:
+        if not (args.model and args.dataset):
+            ap.error("--model and --dataset go together")
+        print(json.dumps(real_model(args), indent=1))
+        return
 
     torch.manual_seed(0)
     model = build_model(preset(args.preset)).eval()
@@ -119,6 +134,47 @@ def main() -> None:
                 lambda r=route: opencv_scores("ncc", q, map_image, grid, ncc_route=r), 1
             )
     print(json.dumps(out, indent=1))
+
+
+def real_model(args: argparse.Namespace) -> dict:
+    """Index build over the whole zone and query time, with a trained model on a real map."""
+    from planet_nn.data.shards import load_zone
+    from planet_nn.evaluation import model_input_px, zone_region
+    from planet_nn.search.adapters import load_model, torch_api
+    from planet_nn.search.candidates import dataset_margins
+    from planet_nn.search.torch_index import build_index, orbital_candidates, to_model_input
+
+    scorer = torch_api(load_model(args.model))
+    px = model_input_px(scorer, 224)
+    zone = load_zone(args.dataset, args.zone, skip=("views", "twin_views"))
+    grid = make_grid(
+        zone.orbital_geo, 50.0, 5.0, zone_region(zone.orbital_geo, dataset_margins(args.dataset)[0])
+    )
+    t0 = time.perf_counter()
+    windows = orbital_candidates(zone.orbital_map, grid, px)
+    index = build_index(scorer, windows, grid.xy_m, "bench", batch_size=64, progress=False)
+    build_s = time.perf_counter() - t0
+    times = []
+    for q in range(min(args.queries, len(zone))):
+        query = to_model_input(zone.topdown[q : q + 1], px)
+        t0 = time.perf_counter()
+        sliding_search(scorer, query, index, top_n=100)
+        times.append(time.perf_counter() - t0)
+    return {
+        "model": args.model,
+        "dataset": args.dataset,
+        "zone": args.zone,
+        "candidates": len(grid),
+        "input_px": px,
+        "index_build_s": build_s,
+        "index_build_ms_per_window": 1e3 * build_s / len(grid),
+        "query_s_median": statistics.median(times),
+        "query_s_min": min(times),
+        "queries": len(times),
+        "torch_threads": torch.get_num_threads(),
+        "cpu": platform.processor() or platform.machine(),
+        "load_average_1min": os.getloadavg()[0],
+    }
 
 
 if __name__ == "__main__":

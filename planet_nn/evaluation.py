@@ -107,7 +107,8 @@ def load_scorer(args: argparse.Namespace, methods: list[str]) -> SiameseScorer |
 # ----------------------------------------------------------------------------- model input
 
 
-def _model_input_px(scorer: SiameseScorer, default: int) -> int:
+def model_input_px(scorer: SiameseScorer, default: int) -> int:
+    """The side of the square v0 input of ``scorer`` (``default`` when it does not say)."""
     cfg = getattr(scorer, "cfg", None)
     hw = tuple(getattr(cfg, "input_hw", ()) or getattr(scorer, "input_hw", ()) or ())
     if hw and hw[0] != hw[1]:
@@ -212,7 +213,7 @@ def evaluate(
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, out / "config.yaml")
-    input_px = _model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
+    input_px = model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
     zone_bounds = zone_bounds_of(cfg, zone)
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
     if cfg.sun_align and scorer is not None:

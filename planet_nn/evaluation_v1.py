@@ -51,7 +51,7 @@ def evaluate_v1(
     cfg: EvalConfig, scorer: Any, v0_scorer: Any = None, zone: Any = None, progress: bool = True
 ) -> dict:
     """Run the v1 evaluation and write its outputs; returns the results (also results.json)."""
-    from planet_nn.evaluation import _model_input_px, check_window, region_queries, zone_bounds_of
+    from planet_nn.evaluation import check_window, model_input_px, region_queries, zone_bounds_of
     from planet_nn.search.adapters import model_input_hw, model_version
 
     if cfg.v1 is None:
@@ -76,7 +76,7 @@ def evaluate_v1(
     cands, cand_path, index, index_path, cost = _candidates(cfg, zone, scorer, hw, out, progress)
     zone_bounds = zone_bounds_of(cfg, zone)
     grid_methods = [m for m in cfg.methods if m != "model"] + (["model"] if v0_scorer is not None else [])
-    v0_px = _model_input_px(v0_scorer, cfg.input_px) if v0_scorer is not None else cfg.input_px
+    v0_px = model_input_px(v0_scorer, cfg.input_px) if v0_scorer is not None else cfg.input_px
     renderer = _Renderer(cfg.dataset, zone.zone, hw, math.radians(cands.meta["yaw_deg"]))
     results: dict[str, Any] = {
         "config": to_dict(cfg),

@@ -34,11 +34,13 @@ def test_block_plan_is_a_function_of_the_position():
     np.testing.assert_allclose(grown, (0.0, 0.0, 15.0, 10.0), atol=1e-9)
 
 
-def test_blocks_render_the_whole_zone_views_when_the_overlap_covers_its_layer(whole):
+@pytest.mark.parametrize("far_side", ["null", "40"])  # the far layer per block, or per 2 x 2 blocks
+def test_blocks_render_the_whole_zone_views_when_the_overlap_covers_its_layer(whole, far_side):
     """With the overlap as large as the whole-zone layer and no halo, blocks are the same terrain:
     each location of the whole-zone shard rendered again from its block."""
     root, pipe, arrays = whole
-    blocks, _ = rendered(tiny_cfg(*SIX, "rover_blocks={side_m: 20, overlap_m: 100, shadow_cap_m: 0}"), root)
+    opts = f"rover_blocks={{side_m: 20, overlap_m: 100, shadow_cap_m: 0, far_side_m: {far_side}}}"
+    blocks, _ = rendered(tiny_cfg(*SIX, opts), root)
     sun = pipe.world_cfg.sun
     for k, loc_id in enumerate(arrays["index"]):
         x, y, yaw, seed = pipe.location_pose("val", int(loc_id))
@@ -116,6 +118,56 @@ def test_the_block_setting_enters_the_hash_only_when_set(whole):
     blocks, _ = rendered(tiny_cfg(*SIX, BLOCKS), whole[0])
     assert identity(blocks.cfg)["rover_blocks"]["side_m"] == 20.0
     assert blocks.config_hash() != pipe.config_hash()  # resume never mixes the two
+    assert "far_side_m" not in identity(blocks.cfg)["rover_blocks"]  # nor block datasets made before
+    shared = tiny_cfg(*SIX, "rover_blocks={side_m: 20, far_side_m: 60}")
+    assert identity(shared)["rover_blocks"]["far_side_m"] == 60.0
+
+
+def test_a_far_square_must_hold_whole_blocks():
+    from planet_nn.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="whole multiple of side_m"):
+        tiny_cfg("rover_blocks={side_m: 20, far_side_m: 50}")
+
+
+def test_a_shared_far_layer_is_prepared_once_per_square(whole):
+    """A shard's blocks in one far square share one far layer; the near field is unchanged."""
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import all_jobs
+
+    root, _, _ = whole
+    per_block = LunaPipeline.from_config(tiny_cfg(*SIX, BLOCKS))
+    shared = LunaPipeline.from_config(tiny_cfg(*SIX, "rover_blocks={side_m: 20, far_side_m: 80}"))
+    job = all_jobs(shared.cfg)[0]
+    x, y = shared.location_pose("val", job.first_id)[:2]
+    sun = shared.world_cfg.sun
+    a, b = per_block.rover_terrain("val", sun, (x, y)), shared.rover_terrain("val", sun, (x, y))
+    torch.testing.assert_close(a.fields[0], b.fields[0], rtol=0, atol=0)  # the same near layer
+    assert b.layers[1].geo.width_px >= a.layers[1].geo.width_px  # a far layer at least as wide
+    area = shared.location_area("val")
+    neighbour = block_of(area, 20.0, x, y)
+    neighbour = (neighbour[0] ^ 1, neighbour[1])  # the other block of its 2-block column pair
+    c = shared.rover_block("val", sun, neighbour)
+    assert c.fields[1] is b.fields[1]  # not shaded again
+    # squares of one block: the next square frees the blocks holding the last (one far layer alive)
+    single = LunaPipeline.from_config(tiny_cfg(*SIX, "rover_blocks={side_m: 20, far_side_m: 20}"))
+    single.rover_block("val", sun, (0, 0))
+    single.rover_block("val", sun, (1, 0))
+    assert [key[3] for key in single._rover_shaded] == [(1, 0)]
+
+
+def test_grouped_placement_keeps_each_far_square_together():
+    area = (0.0, 0.0, 100.0, 70.0)  # 5 x 4 blocks of 20 m (the last row narrower)
+    plain, _ = placement_cells(area, 20.0)
+    grouped, share = placement_cells(area, 20.0, 2)
+    assert sorted(map(tuple, grouped)) == sorted(map(tuple, plain))  # the same blocks, reordered
+    assert share[-1] == pytest.approx(1.0)
+    squares = [(int(r[0] // 40), int(r[1] // 40)) for r in grouped]
+    runs = [sq for k, sq in enumerate(squares) if k == 0 or sq != squares[k - 1]]
+    assert len(runs) == len(set(squares)) == 6  # each 2 x 2 square once, in one run
+    steps = np.abs(np.diff(grouped[:, :2], axis=0)).sum(axis=1)
+    assert (steps[[k for k in range(len(steps)) if squares[k] == squares[k + 1]]] == 20.0).all()
+    assert visit_order([(3, 0), (0, 1), (1, 0), (2, 1)], group=2) == [2, 1, 0, 3]
 
 
 def test_stratified_placement_is_uniform_and_block_major():

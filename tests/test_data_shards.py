@@ -55,6 +55,27 @@ def test_load_zone_concatenates_in_order(tmp_path):
     assert shards.verify_dataset(tmp_path) == []
 
 
+def test_load_zone_leaves_skipped_images_unread(tmp_path):
+    from planet_nn.errors import InputError
+
+    written = _dataset(tmp_path)
+    za = shards.load_zone(tmp_path, "val", skip=("views", "twin_views"))
+    assert za.views is None and za.twin_views is None
+    np.testing.assert_array_equal(za.topdown, np.concatenate([w["topdown"] for w in written]))
+    np.testing.assert_array_equal(za.index, np.arange(100, 113))
+    with pytest.raises(InputError, match="only image arrays"):
+        shards.load_zone(tmp_path, "val", skip=("index",))
+
+
+def test_load_zone_takes_the_first_shards_only(tmp_path):
+    written = _dataset(tmp_path)  # shards of 5, 5 and 3 locations
+    za = shards.load_zone(tmp_path, "val", shards=2)
+    np.testing.assert_array_equal(za.index, np.arange(100, 110))
+    np.testing.assert_array_equal(za.topdown, np.concatenate([w["topdown"] for w in written[:2]]))
+    with pytest.raises(DataError, match="4 shards asked for"):
+        shards.load_zone(tmp_path, "val", shards=4)
+
+
 def test_flipped_byte_is_found_and_named(tmp_path):
     _dataset(tmp_path)
     path = tmp_path / shards.shard_relpath("val", 1)

@@ -83,29 +83,48 @@ def clipped(b: Bounds, world: Bounds) -> Bounds:
     return (max(world[0], b[0]), max(world[1], b[1]), min(world[2], b[2]), min(world[3], b[3]))
 
 
-def visit_order(keys: list[tuple[int, int]]) -> list[int]:
-    """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order)."""
-    return sorted(range(len(keys)), key=lambda k: (keys[k][1], keys[k][0], k))
+def visit_order(keys: list[tuple[int, int]], group: int = 1) -> list[int]:
+    """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order);
+    with ``group`` > 1, first by square of ``group`` x ``group`` blocks (row-major)."""
+
+    def key(k: int) -> tuple[int, ...]:
+        bx, by = keys[k]
+        return (by // group, bx // group, by, bx, k)
+
+    return sorted(range(len(keys)), key=key)
+
+
+def serpentine(nx: int, ny: int) -> list[tuple[int, int]]:
+    """(column, row) of an nx x ny grid row by row, alternating direction, so neighbours touch."""
+    return [(bx, by) for by in range(ny) for bx in (range(nx) if by % 2 == 0 else reversed(range(nx)))]
 
 
 @functools.lru_cache(maxsize=16)
-def placement_cells(area: Bounds, side_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """(blocks (n, 4) of ``area`` in serpentine order, their cumulative area share (n,))."""
+def placement_cells(area: Bounds, side_m: float, group: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(blocks (n, 4) of ``area`` in serpentine order, their cumulative area share (n,)).
+
+    With ``group`` > 1 the blocks come square by square of ``group`` x ``group`` blocks (the
+    squares in serpentine order, the blocks of each in serpentine order), so that the blocks
+    sharing a far layer (``rover_blocks.far_side_m``) are consecutive."""
     if not (area[2] > area[0] and area[3] > area[1]):
         raise ConfigError(f"the location margin leaves no room in the zone (locations in {area})")
     nx, ny = block_counts(area, side_m)
-    cells = [
-        block_bounds(area, side_m, (bx, by))
-        for by in range(ny)
-        for bx in (range(nx) if by % 2 == 0 else reversed(range(nx)))
-    ]
+    if group == 1:
+        order = serpentine(nx, ny)
+    else:
+        order = []
+        for gx, gy in serpentine(math.ceil(nx / group), math.ceil(ny / group)):
+            cols, rows = min(group, nx - gx * group), min(group, ny - gy * group)
+            order += [(gx * group + bx, gy * group + by) for bx, by in serpentine(cols, rows)]
+    cells = [block_bounds(area, side_m, b) for b in order]
     rects = np.array(cells, dtype=np.float64)
     area = (rects[:, 2] - rects[:, 0]) * (rects[:, 3] - rects[:, 1])
     return rects, np.cumsum(area) / area.sum()
 
 
-def placement_cell(area: Bounds, side_m: float, k: int, count: int) -> Bounds:
-    """The block of location ``k`` of the zone's ``count``: the one holding quantile (k + 0.5) / count."""
-    rects, share = placement_cells(area, side_m)
+def placement_cell(area: Bounds, side_m: float, k: int, count: int, group: int = 1) -> Bounds:
+    """The block of location ``k`` of the zone's ``count``: the one holding quantile (k + 0.5) / count
+    (blocks ordered as :func:`placement_cells` with ``group``)."""
+    rects, share = placement_cells(area, side_m, group)
     b = min(int(np.searchsorted(share, (k + 0.5) / count, side="right")), len(rects) - 1)
     return tuple(float(v) for v in rects[b])

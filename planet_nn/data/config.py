@@ -111,15 +111,30 @@ class RoverBlocks:
     cache: int = 2  # prepared blocks a worker keeps (LRU)
     shadow_cap_m: float = 48.0  # longest cast shadow the halo holds, metres
     overlap_m: float | None = None  # fine layer beyond the block; unset: rover.near_half_m
+    # shade the far layer once per square of this side (a whole number of blocks) and share
+    # it between its blocks; unset: one far layer per block (the bytes of older datasets)
+    far_side_m: float | None = None
 
     def __post_init__(self) -> None:
         require(self.side_m > 0, f"rover_blocks.side_m must be positive, got {self.side_m}")
+        if self.far_side_m is not None:
+            ratio = self.far_side_m / self.side_m
+            require(
+                ratio >= 1 and abs(ratio - round(ratio)) < 1e-9,
+                f"rover_blocks.far_side_m must be a whole multiple of side_m ({self.side_m:g}), "
+                f"got {self.far_side_m:g}",
+            )
         require(self.cache >= 1, f"rover_blocks.cache must be at least 1, got {self.cache}")
         require(self.shadow_cap_m >= 0, f"rover_blocks.shadow_cap_m must be >= 0, got {self.shadow_cap_m}")
         require(
             self.overlap_m is None or self.overlap_m >= 0,
             f"rover_blocks.overlap_m must be >= 0 or null, got {self.overlap_m}",
         )
+
+    @property
+    def far_group(self) -> int:
+        """Blocks per side of a far-layer square (1 when ``far_side_m`` is unset)."""
+        return 1 if self.far_side_m is None else round(self.far_side_m / self.side_m)
 
 
 @dataclasses.dataclass
@@ -200,4 +215,6 @@ def identity(cfg: DataConfig) -> dict[str, Any]:
     for key, default in LATER_DEFAULTS.items():
         if d.get(key) == default:
             d.pop(key)
+    if d.get("rover_blocks") and d["rover_blocks"].get("far_side_m") is None:
+        d["rover_blocks"].pop("far_side_m", None)  # added later: unset keeps older block datasets' hash
     return d

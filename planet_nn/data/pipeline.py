@@ -77,6 +77,7 @@ class LunaPipeline:
         self._zone_cache: dict[str, Any] = {}
         self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
         self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
+        self._far_shaded: tuple | None = None  # (key, ShadedTerrain) of rover_blocks.far_side_m
         self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
         self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
         self.terrain_seconds = 0.0  # time spent preparing rover terrain (zone layer or blocks)
@@ -293,10 +294,17 @@ class LunaPipeline:
             blocks.clipped(blocks.towards_sun(view, reach, sun.azimuth_deg), self.world.bounds), rc.near_res_m
         )
         near_geo = snapped_geo(view, rc.near_res_m)
-        far = self._layer(cell, rc.far_half_m, rc.far_res_m)
-        stack = RasterStack([self.world.raster(shade_geo), far])
-        shaded = prepare_terrain(stack, sun, self.render_api.rover_cfg)
-        del stack
+        if opts.far_side_m is None:
+            far = self._layer(cell, rc.far_half_m, rc.far_res_m)
+            shaded = prepare_terrain(
+                RasterStack([self.world.raster(shade_geo), far]), sun, self.render_api.rover_cfg
+            )
+        else:
+            wide = prepare_terrain(self.world.raster(shade_geo), sun, self.render_api.rover_cfg)
+            shared = self._far_block(zone, sun, self._far_cell(block))
+            shaded = ShadedTerrain(
+                [wide.layers[0], shared.layers[0]], [wide.fields[0], shared.fields[0]], False
+            )
         # crop the shading window to the near layer: the same lattice, so an index window
         i0 = round((shade_geo.y_max_m - near_geo.y_max_m) / rc.near_res_m)
         j0 = round((near_geo.x_min_m - shade_geo.x_min_m) / rc.near_res_m)
@@ -310,6 +318,30 @@ class LunaPipeline:
         self.blocks_prepared += 1
         self.terrain_seconds += time.perf_counter() - t0
         return self._rover_shaded[key]
+
+    def _far_cell(self, block: tuple[int, int]) -> tuple[int, int]:
+        """The far square (column, row) holding ``block``: squares of far_group x far_group blocks."""
+        k = self.cfg.rover_blocks.far_group
+        return block[0] // k, block[1] // k
+
+    def _far_block(self, zone: str, sun: Any, far_cell: tuple[int, int]):
+        """The shaded far layer of square ``far_cell`` (side ``rover_blocks.far_side_m``) of
+        ``zone`` grown by ``rover.far_half_m``: one for all the blocks inside it (the last kept)."""
+        key = (zone, sun.elevation_deg, sun.azimuth_deg, far_cell)
+        if self._far_shaded is None or self._far_shaded[0] != key:
+            from planet_nn.data import blocks
+            from planet_nn.render.surface import prepare_terrain
+
+            # free the last square and the cached blocks that hold it, so that one far layer
+            # is alive at a time (blocks come square by square: they are not needed again soon)
+            for old in [b for b in self._rover_shaded if (*b[:3], self._far_cell(b[3])) != key]:
+                del self._rover_shaded[old]
+            self._far_shaded = None
+            rc, side = self.world_cfg.rover, self.cfg.rover_blocks.far_side_m
+            square = blocks.block_bounds(self.location_area(zone), side, far_cell)
+            far = self._layer(square, rc.far_half_m, rc.far_res_m)
+            self._far_shaded = (key, prepare_terrain(far, sun, self.render_api.rover_cfg))
+        return self._far_shaded[1]
 
     def location_pose(self, zone: str, loc_id: int) -> tuple[float, float, float, int]:
         """(x, y, yaw_rad, artefact seed) of a location: uniform in the zone less the margin,
@@ -325,7 +357,8 @@ class LunaPipeline:
 
             k = loc_id - zone_bases(self.cfg)[zone]
             area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
-            cell, margin = placement_cell(area, side, k, self.cfg.zones[zone]), 0.0
+            cell = placement_cell(area, side, k, self.cfg.zones[zone], self.cfg.rover_blocks.far_group)
+            margin = 0.0
         for attempt in range(_REDRAWS):
             if attempt == _REDRAWS // 2:  # the block is (nearly) all keep-out: draw in the zone
                 cell, margin = self.zone_bounds(zone), None
@@ -347,7 +380,7 @@ class LunaPipeline:
         from planet_nn.data.blocks import block_of, visit_order
 
         side, area = self.cfg.rover_blocks.side_m, self.location_area(zone)
-        return visit_order([block_of(area, side, p[0], p[1]) for p in poses])
+        return visit_order([block_of(area, side, p[0], p[1]) for p in poses], self.cfg.rover_blocks.far_group)
 
     def zone_products(self, root: Path, zone: str):
         """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""

@@ -43,6 +43,7 @@ from __future__ import annotations
 import io
 import json
 import re
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
 from planet_nn.data.zone_arrays import ZoneArrays
-from planet_nn.errors import DataError
+from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import sha256_file, write_bytes_atomic, write_json_atomic
 
 DATASET_VERSION = 1  # bump when the shard layout changes
@@ -134,11 +135,12 @@ def write_shard(path: str | Path, arrays: dict[str, np.ndarray]) -> str:
     return sha256_file(path)
 
 
-def read_shard(path: str | Path) -> dict[str, np.ndarray]:
-    """Every array of one shard; a truncated or unreadable file is a DataError naming it."""
+def read_shard(path: str | Path, skip: Iterable[str] = ()) -> dict[str, np.ndarray]:
+    """Every array of one shard but those in ``skip`` (never decompressed); a truncated or
+    unreadable file is a DataError naming it."""
     try:
         with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+            return {k: z[k] for k in z.files if k not in skip}
     except Exception as exc:  # zipfile / numpy raise many kinds on a damaged file
         raise DataError(f"shard {path} is unreadable ({type(exc).__name__}: {exc}); regenerate it") from None
 
@@ -292,15 +294,33 @@ def load_zone_map(root: str | Path, zone: str, verify: bool = True) -> tuple[np.
     return image, MapGeo.load(png.with_suffix(".json"))
 
 
-def load_zone(root: str | Path, zone: str, verify: bool = True) -> ZoneArrays:
+def load_zone(
+    root: str | Path, zone: str, verify: bool = True, skip: Iterable[str] = (), shards: int | None = None
+) -> ZoneArrays:
     """Every location of ``zone``, its shards concatenated in order.
 
     With ``verify`` each shard's sha256 is checked first; a corrupted, truncated or missing
     shard is a DataError that names it. A gap in the shard sequence is an error too.
+    ``skip``: image arrays left unread (None in the result), e.g. ``("views", "twin_views")``
+    for v0, which reads only the squares: a 20,000-location zone's views are ~6 GB.
+    ``shards``: only the zone's first N shards (with ``rover_blocks``, a sub-area of the zone:
+    locations are placed block by block), e.g. to train on part of a zone still rendering.
     """
+    unknown = set(skip) - {"views", "topdown", "orbital", "twin_views"}
+    if unknown:
+        raise InputError(f"load_zone can skip only image arrays, not {sorted(unknown)}")
     root = Path(root)
     manifest = read_manifests(root)
     entries = zone_entries(manifest, zone)
+    if shards is not None:
+        if shards < 1:
+            raise InputError(f"shards must be at least 1, got {shards}")
+        entries = [e for e in entries if e["shard"] < shards]
+        if len(entries) < shards:
+            raise DataError(
+                f"zone {zone}: {shards} shards asked for, {root} has {len(entries)} of the first {shards}; "
+                "lower the count or let 'planet-nn generate' finish them"
+            )
     if not entries:
         known = sorted({e["zone"] for e in manifest["shards"].values()})
         raise DataError(f"dataset {root} holds no shard of zone '{zone}'; it has {known}")
@@ -316,13 +336,13 @@ def load_zone(root: str | Path, zone: str, verify: bool = True) -> ZoneArrays:
             problem = check_entry(root, e)
             if problem:
                 raise DataError(f"{problem}; rerun 'planet-nn generate' with the same --out to rewrite it")
-        arrays = read_shard(root / e["path"])
+        arrays = read_shard(root / e["path"], skip)
         if len(arrays["index"]) != e["locations"]:
             raise DataError(
                 f"shard {e['path']} holds {len(arrays['index'])} locations, manifest says {e['locations']}"
             )
         parts.append(arrays)
-    cat = {name: np.concatenate([p[name] for p in parts]) for name in SHARD_ARRAYS}
+    cat = {name: None if name in skip else np.concatenate([p[name] for p in parts]) for name in SHARD_ARRAYS}
     if all("sun_rad" in p for p in parts):
         cat["sun_rad"] = np.concatenate([p["sun_rad"] for p in parts])
     if verify:

@@ -77,6 +77,9 @@ class TrainDataConfig:
     val_zone: str = "val"  # zone whose locations are validated on
     verify: bool = True  # check every shard's sha256 when loading
     max_train_pairs: int | None = None  # use only the first N pairs of each epoch (null = all)
+    # train on the first N shards of each train zone only (null = all): with rover_blocks a
+    # sub-area of the zone, for training-size ablations or a zone still being generated
+    train_shards: int | None = None
     max_val_pairs: int | None = 1024  # validate on the first N pairs of the fixed val table (null = all)
     val_pairs_per_location: int | None = None  # pairs per val location (null = pairs.pairs_per_location)
     val_positive_fraction: float | None = (

@@ -136,8 +136,12 @@ def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
     from planet_nn.data.shards import load_zone
 
     folders = training_roots(d.root)
-    train_zones = [load_zone(f, d.train_zone, verify=d.verify) for f in folders]
-    val_zones = [load_zone(f, d.val_zone, verify=d.verify) for f in folders]
+    # v0 pairs are squares only: leave the views (most of a shard's bytes) unread
+    skip = ("views", "twin_views") if cfg.mode == "v0" else ()
+    train_zones = [
+        load_zone(f, d.train_zone, verify=d.verify, skip=skip, shards=d.train_shards) for f in folders
+    ]
+    val_zones = [load_zone(f, d.val_zone, verify=d.verify, skip=skip) for f in folders]
     if d.twin_offsets is not None:
         from planet_nn.data.twin_offsets import ensure_twin_offsets
 
