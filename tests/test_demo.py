@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SHIPPED = [REPO / "models" / "v0_tiny", REPO / "models" / "v0_tiny_worlds"]  # the demo's default first
+# the demo's default first
+SHIPPED = [REPO / "models" / name for name in ("v0_tiny", "v0_tiny_worlds", "v0_cpu")]
 
 
 def run_cli(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:

@@ -326,7 +326,7 @@ class LunaPipeline:
 
     def _far_block(self, zone: str, sun: Any, far_cell: tuple[int, int]):
         """The shaded far layer of square ``far_cell`` (side ``rover_blocks.far_side_m``) of
-        ``zone`` grown by ``rover.far_half_m``: one for all the blocks inside it (the last kept)."""
+        ``zone`` grown by ``rover.far_half_m``: one for all the blocks inside it, one square at a time."""
         key = (zone, sun.elevation_deg, sun.azimuth_deg, far_cell)
         if self._far_shaded is None or self._far_shaded[0] != key:
             from planet_nn.data import blocks
