@@ -138,18 +138,19 @@ def main() -> None:
 
 def real_model(args: argparse.Namespace) -> dict:
     """Index build over the whole zone and query time, with a trained model on a real map."""
+    from planet_nn.config import load_config
     from planet_nn.data.shards import load_zone
-    from planet_nn.evaluation import model_input_px, zone_region
+    from planet_nn.evaluation import model_input_px, zone_bounds_of
     from planet_nn.search.adapters import load_model, torch_api
-    from planet_nn.search.candidates import dataset_margins
+    from planet_nn.search.config import EvalConfig
     from planet_nn.search.torch_index import build_index, orbital_candidates, to_model_input
 
+    # the evaluation's grid (50 m windows every 5 m) over the evaluation's zone proper
+    cfg = load_config(EvalConfig, None, [f"dataset={args.dataset}", f"zone={args.zone}"])
     scorer = torch_api(load_model(args.model))
-    px = model_input_px(scorer, 224)
+    px = model_input_px(scorer, cfg.input_px)
     zone = load_zone(args.dataset, args.zone, skip=("views", "twin_views"))
-    grid = make_grid(
-        zone.orbital_geo, 50.0, 5.0, zone_region(zone.orbital_geo, dataset_margins(args.dataset)[0])
-    )
+    grid = make_grid(zone.orbital_geo, cfg.grid.window_m, cfg.grid.step_m, zone_bounds_of(cfg, zone))
     t0 = time.perf_counter()
     windows = orbital_candidates(zone.orbital_map, grid, px)
     index = build_index(scorer, windows, grid.xy_m, "bench", batch_size=64, progress=False)

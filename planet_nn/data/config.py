@@ -198,12 +198,14 @@ class DataConfig:
 
 
 # keys whose default leaves the dataset's bytes and hash as they were before the key existed
+# (dotted for a key inside a section, which is left alone when the section itself is unset)
 LATER_DEFAULTS: dict[str, Any] = {
     "eval_only": False,
     "rover_sun": None,
     "orbital_res_scale": 1.0,
     "worlds": None,
     "rover_blocks": None,
+    "rover_blocks.far_side_m": None,
 }
 
 
@@ -213,8 +215,10 @@ def identity(cfg: DataConfig) -> dict[str, Any]:
 
     d = to_dict(cfg)
     for key, default in LATER_DEFAULTS.items():
-        if d.get(key) == default:
-            d.pop(key)
-    if d.get("rover_blocks") and d["rover_blocks"].get("far_side_m") is None:
-        d["rover_blocks"].pop("far_side_m", None)  # added later: unset keeps older block datasets' hash
+        *sections, leaf = key.split(".")
+        node = d
+        for name in sections:
+            node = node.get(name) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf in node and node[leaf] == default:
+            node.pop(leaf)
     return d

@@ -55,7 +55,8 @@ from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import sha256_file, write_bytes_atomic, write_json_atomic
 
 DATASET_VERSION = 1  # bump when the shard layout changes
-SHARD_ARRAYS = ("index", "xy_m", "z_m", "yaw_rad", "views", "topdown", "orbital", "twin_views")
+IMAGE_ARRAYS = ("views", "topdown", "orbital", "twin_views")  # what load_zone(skip=...) may leave unread
+SHARD_ARRAYS = ("index", "xy_m", "z_m", "yaw_rad", *IMAGE_ARRAYS)
 MANIFEST_NAME = "manifest.json"
 ZONE_FILES = ("orbital.png", "orbital.json", "twin_dem.npy", "twin_dem.json", "twin_far.png", "twin_far.json")
 _PART_RE = re.compile(r"^manifest\.(\d+)-of-(\d+)\.json$")
@@ -306,7 +307,7 @@ def load_zone(
     ``shards``: only the zone's first N shards (with ``rover_blocks``, a sub-area of the zone:
     locations are placed block by block), e.g. to train on part of a zone still rendering.
     """
-    unknown = set(skip) - {"views", "topdown", "orbital", "twin_views"}
+    unknown = set(skip) - set(IMAGE_ARRAYS)
     if unknown:
         raise InputError(f"load_zone can skip only image arrays, not {sorted(unknown)}")
     root = Path(root)
