@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from planet_nn.config import load_config
+from planet_nn.config import load_config, to_dict
 from planet_nn.data.config import DataConfig, resolve_path
 from planet_nn.search.config import EvalConfig
+from planet_nn.train.config import RunConfig
 from planet_nn.world.config import WorldConfig
 from planet_nn.world.zones import make_zones
 
@@ -35,3 +36,11 @@ def test_the_thesis_experiment_config_searches_the_whole_test_zone():
     side = 1050.0  # candidates of the whole zone: window centres every step_m that keep the window in
     per_row = int((side - cfg.grid.window_m) / cfg.grid.step_m) + 1
     assert per_row**2 == 40_401
+
+
+def test_the_mined_negatives_ablation_changes_nothing_else():
+    plain = to_dict(load_config(RunConfig, REPO / "configs/model/v0_cpu.yaml"))
+    mined = to_dict(load_config(RunConfig, REPO / "configs/model/v0_cpu_mined.yaml"))
+    assert plain["data"].pop("hard_negatives") is None
+    assert mined["data"].pop("hard_negatives")["grid_m"] > 0
+    assert plain == mined

@@ -83,13 +83,20 @@ class PairDataset(Dataset):
         self.augment = augment if augment is not None and augment.enabled else None
         self.epoch = -1
         self.table: PairTable
+        self.mined: np.ndarray | None = None
         self.set_epoch(epoch)
+
+    def set_mined(self, mined: np.ndarray | None) -> None:
+        """Give every positive pair one of these (L, K, 2) mined negatives (v0); drawn at the next
+        :meth:`set_epoch`, so the table of an epoch is a function of the mined table too."""
+        self.mined = mined
+        self._table_epoch = -1
 
     def set_epoch(self, epoch: int) -> None:
         """Draw this epoch's pair table (once only when ``pairs.fixed``) and augmentation seeds."""
         table_epoch = 0 if self.pairs_cfg.fixed else epoch
         if self.epoch < 0 or table_epoch != self._table_epoch:
-            table = sample_pairs(self.zone, self.mode, self.pairs_cfg, self.seed, table_epoch)
+            table = sample_pairs(self.zone, self.mode, self.pairs_cfg, self.seed, table_epoch, self.mined)
             if self.max_pairs is not None:
                 table = table.take(np.arange(min(self.max_pairs, len(table))))
             self.table, self._table_epoch = table, table_epoch
@@ -124,22 +131,48 @@ class PairDataset(Dataset):
             )
         return resize_stack(query, self.image_hw), resize_stack(cand, self.image_hw)
 
+    def hard_image(self, k: int) -> np.ndarray | None:
+        """(1, H, W) uint8 mined negative of pair ``k`` (zeros where it has none), or None
+        when the table carries no mined negatives."""
+        xy = self.table.hard_xy_m
+        if xy is None:
+            return None
+        side = self.zone.topdown.shape[-1]
+        if np.isnan(xy[k]).any():
+            return np.zeros((1, *self.image_hw), np.uint8)
+        hard = orbital_square(self.zone, float(xy[k, 0]), float(xy[k, 1]), side)
+        if self.augment is not None and self.augment.paired_crop < 1.0:  # the pair's own crop box
+            box = crop_box(side, self.augment.paired_crop, sample_generator(self.seed, self.epoch, k, 3))
+            hard = hard[box[0] : box[1], box[2] : box[3]]
+        return resize_stack(hard, self.image_hw)
+
     def __getitem__(self, k: int) -> dict[str, torch.Tensor]:
         query, cand = (_to_float(a) for a in self.images(k))
+        hard_u8 = self.hard_image(k)
+        hard = None if hard_u8 is None else _to_float(hard_u8)
         if self.augment is not None:
             query = photometric(query, self.augment, sample_generator(self.seed, self.epoch, k, 0))
             if self.augment.map_side:
                 cand = photometric(cand, self.augment, sample_generator(self.seed, self.epoch, k, 1))
+                if hard is not None:
+                    hard = photometric(hard, self.augment, sample_generator(self.seed, self.epoch, k, 4))
             if self.augment.paired_dihedral and self.mode == "v0":
+                # the mined negative turns with its pair: a negative in another orientation
+                # would be easy for the wrong reason
                 turn = draw_dihedral(sample_generator(self.seed, self.epoch, k, 2))
                 query, cand = dihedral(query, turn), dihedral(cand, turn)
-        return {
+                hard = None if hard is None else dihedral(hard, turn)
+        item = {
             "query": query,
             "map": cand,
             "label": torch.tensor(int(self.table.label[k]), dtype=torch.long),
             "offset_m": torch.from_numpy(self.table.offset_m[k].copy()),
             "index": torch.tensor(k, dtype=torch.long),
         }
+        if hard is not None:
+            item["hard_map"] = hard
+            item["hard_valid"] = torch.tensor(not np.isnan(self.table.hard_xy_m[k]).any())
+        return item
 
 
 def part_seed(seed: int, part: int) -> int:
@@ -172,6 +205,13 @@ class ConcatPairDataset(Dataset):
         for p in self.parts:
             p.set_epoch(epoch)
         self._count()
+
+    def set_mined(self, mined: list[np.ndarray | None]) -> None:
+        """One (L, K, 2) mined table per part (world), see :meth:`PairDataset.set_mined`."""
+        if len(mined) != len(self.parts):
+            raise ValueError(f"{len(mined)} mined tables for {len(self.parts)} worlds")
+        for p, m in zip(self.parts, mined, strict=True):
+            p.set_mined(m)
 
     def __len__(self) -> int:
         return int(self._offsets[-1])

@@ -9,7 +9,12 @@ was similar-looking places:
   distance from the query's centre in ``[square_m, near_max_m]``);
 - *look-alike*: of ``lookalike_candidates`` random non-overlapping squares, the one whose
   normalised cross-correlation with the query's true orbital square is highest (the place a
-  classical baseline would confuse with the truth).
+  classical baseline would confuse with the truth);
+- *mined* (contrastive v0 only): given a table of the squares the model itself scores highest
+  for each location (``mined``, made by ``planet_nn.train.mining`` from the zone map), every
+  positive pair also carries one of them as ``hard_xy_m``: a second map for the same query,
+  so InfoNCE's row of that query holds a negative the model gets wrong (a label-0 pair's own
+  row is not in InfoNCE, so a mined negative must ride with its query's positive).
 
 v1 (thesis 4.4.1, fig. 4.15): the candidate is another dataset location, the one nearest to
 the rover's position plus an offset drawn from an isotropic Gaussian (``v1_offset_sigma_m``
@@ -89,6 +94,7 @@ class PairTable:
     offset_m: np.ndarray  # (N, 2) float32 rover - candidate (x east, y north), metres
     kind: np.ndarray  # (N,) int8 one of the KIND_* codes
     cand_k: np.ndarray | None = None  # (N,) int64 v1: which twin render of cand_row (-1: its own place)
+    hard_xy_m: np.ndarray | None = None  # (N, 2) float64 v0: centre of a mined negative, NaN where none
 
     def __len__(self) -> int:
         return len(self.query)
@@ -103,10 +109,17 @@ class PairTable:
         )
 
 
-def sample_pairs(zone: ZoneArrays, mode: str, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
-    """The pair table of one epoch: ``mode`` "v0" (top-down vs orbital) or "v1" (views vs twin)."""
+def sample_pairs(
+    zone: ZoneArrays, mode: str, cfg: PairConfig, seed: int, epoch: int = 0, mined: np.ndarray | None = None
+) -> PairTable:
+    """The pair table of one epoch: ``mode`` "v0" (top-down vs orbital) or "v1" (views vs twin).
+
+    ``mined`` (v0 only): (L, K, 2) centres of mined negatives per location, see ``sample_pairs_v0``.
+    """
     if mode == "v0":
-        return sample_pairs_v0(zone, cfg, seed, epoch)
+        return sample_pairs_v0(zone, cfg, seed, epoch, mined)
+    if mined is not None:
+        raise ValueError("mined negatives are for v0 pairs only")
     if mode == "v1":
         return sample_pairs_v1(zone, cfg, seed, epoch)
     raise ValueError(f"pair mode must be 'v0' or 'v1', got {mode!r}")
@@ -204,8 +217,16 @@ def _lookalike_squares(zone: ZoneArrays, xy: np.ndarray, k: int, rng: np.random.
     return out
 
 
-def sample_pairs_v0(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0) -> PairTable:
-    """v0 pairs: exact matches and non-overlapping (random, near, look-alike) negatives."""
+def sample_pairs_v0(
+    zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0, mined: np.ndarray | None = None
+) -> PairTable:
+    """v0 pairs: exact matches and non-overlapping (random, near, look-alike) negatives.
+
+    ``mined``: (L, K, 2) float centres, metres, of K mined negatives of each of the zone's L
+    locations (NaN rows where fewer were found). Each positive pair then draws one of its
+    query's K uniformly as ``hard_xy_m``; negative pairs get NaN. The draw comes from its own
+    random stream, so the rest of the table is the same with or without ``mined``.
+    """
     rng = _rng(seed, epoch, 0)
     query = _queries(zone, cfg)
     n = len(query)
@@ -240,7 +261,22 @@ def sample_pairs_v0(zone: ZoneArrays, cfg: PairConfig, seed: int, epoch: int = 0
         cand_xy_m=cand_xy,
         offset_m=(xy - cand_xy).astype(np.float32),
         kind=kind,
+        hard_xy_m=None if mined is None else _draw_mined(zone, mined, query, positive, seed, epoch),
     )
+
+
+def _draw_mined(
+    zone: ZoneArrays, mined: np.ndarray, query: np.ndarray, positive: np.ndarray, seed: int, epoch: int
+) -> np.ndarray:
+    """(N, 2) one of the K mined centres of each positive pair's query; NaN for negatives."""
+    if mined.ndim != 3 or mined.shape[0] != len(zone) or mined.shape[2] != 2:
+        raise DataError(
+            f"zone {zone.zone!r}: mined negatives must be (L={len(zone)}, K, 2) centres, got {mined.shape}"
+        )
+    k = _rng(seed, epoch, 7).integers(0, mined.shape[1], len(query))
+    out = np.full((len(query), 2), np.nan)
+    out[positive] = mined[query[positive], k[positive]]
+    return out
 
 
 def orbital_square(zone: ZoneArrays, x_m: float, y_m: float, size_px: int) -> np.ndarray:

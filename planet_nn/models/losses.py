@@ -14,16 +14,23 @@ def classifier_loss(logits: torch.Tensor, label: torch.Tensor) -> tuple[torch.Te
 
 
 def info_nce_loss(
-    embed_query: torch.Tensor, embed_map: torch.Tensor, label: torch.Tensor, temperature: float
+    embed_query: torch.Tensor,
+    embed_map: torch.Tensor,
+    label: torch.Tensor,
+    temperature: float,
+    embed_extra: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """InfoNCE of each matching pair against every other map in the batch.
 
     embed_query, embed_map: (B, E) L2-normalised embeddings of the batch's pairs; label (B,).
     For every row i with label 1, map i is the positive and all other maps of the batch are
     negatives: the in-batch negatives plus the explicit (hard) negatives, i.e. the maps of the
-    label-0 pairs. A batch without any match gives a zero loss that still carries a graph.
+    label-0 pairs. ``embed_extra`` (M, E): more negative maps for every row, the mined
+    negatives that ride with the batch's positives. A batch without any match gives a zero
+    loss that still carries a graph.
     """
-    logits = embed_query.float() @ embed_map.float().T / temperature  # (B, B)
+    maps = embed_map if embed_extra is None else torch.cat([embed_map, embed_extra], dim=0)
+    logits = embed_query.float() @ maps.float().T / temperature  # (B, B + M)
     pos = torch.nonzero(label == 1).flatten()
     if pos.numel() == 0:
         zero = logits.sum() * 0.0

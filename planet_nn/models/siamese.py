@@ -264,12 +264,34 @@ class SiameseMatcher(nn.Module):
 
     # ------------------------------------------------------------------ head, plain form
 
-    def forward(self, query: torch.Tensor, map: torch.Tensor) -> dict[str, torch.Tensor]:  # noqa: A002
-        """Score (B,) query/map pairs: ``logits`` (B, 2) or ``score`` (B,) [+ ``offset`` (B, 2) m]."""
+    def forward(
+        self,
+        query: torch.Tensor,
+        map: torch.Tensor,  # noqa: A002
+        hard_map: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """Score (B,) query/map pairs: ``logits`` (B, 2) or ``score`` (B,) [+ ``offset`` (B, 2) m].
+
+        ``hard_map`` (M, C, H, W), contrastive only: mined negatives, returned as
+        ``embed_hard`` (M, E) for the loss (one forward, so DistributedDataParallel sees them).
+        """
         if query.shape[0] != map.shape[0]:
             raise InputError(f"query batch {query.shape[0]} and map batch {map.shape[0]} differ")
         f_q, f_m = self.encode_query(query), self.encode_map(map)
-        return self.head(f_q, f_m)
+        out = self.head(f_q, f_m)
+        if hard_map is not None:
+            if not self.contrastive:
+                raise InputError("hard_map (mined negatives) needs model.objective: contrastive")
+            out["embed_hard"] = self.map_embedding(self.encode_map(hard_map))
+        return out
+
+    def query_embedding(self, f_query: torch.Tensor) -> torch.Tensor:
+        """(B, Dq) query features -> (B, E) float32 L2-normalised embeddings (contrastive)."""
+        return F.normalize(self.embed_query(f_query[:, : self.match_dim]).float(), dim=1)
+
+    def map_embedding(self, f_map: torch.Tensor) -> torch.Tensor:
+        """(N, Dm) map features -> (N, E) float32 L2-normalised embeddings (contrastive)."""
+        return F.normalize(self.embed_map(f_map[:, : self.match_dim]).float(), dim=1)
 
     def head(self, f_q: torch.Tensor, f_m: torch.Tensor) -> dict[str, torch.Tensor]:
         """(B, Dq), (B, Dm) features -> the outputs dict of ``forward``."""
@@ -280,8 +302,7 @@ class SiameseMatcher(nn.Module):
             hidden = self.drop(F.relu(self.fc1(torch.cat([f_q[:, :m], f_m[:, :m]], dim=1))))  # (B, head_dim)
         if self.contrastive:
             # normalised in float32: under bf16 autocast a cosine / 0.07 would lose ~0.1 logit
-            e_q = F.normalize(self.embed_query(f_q[:, : self.match_dim]).float(), dim=1)
-            e_m = F.normalize(self.embed_map(f_m[:, : self.match_dim]).float(), dim=1)
+            e_q, e_m = self.query_embedding(f_q), self.map_embedding(f_m)
             out["embed_query"], out["embed_map"] = e_q, e_m
             out["score"] = (e_q * e_m).sum(dim=1)
         else:
@@ -307,7 +328,11 @@ class SiameseMatcher(nn.Module):
         label = batch["label"]
         if self.contrastive:
             loss, metrics = info_nce_loss(
-                outputs["embed_query"], outputs["embed_map"], label, self.cfg.temperature
+                outputs["embed_query"],
+                outputs["embed_map"],
+                label,
+                self.cfg.temperature,
+                outputs.get("embed_hard"),
             )
         else:
             loss, metrics = classifier_loss(outputs["logits"], label)
@@ -326,9 +351,7 @@ class SiameseMatcher(nn.Module):
         """(N, Dm) map features -> (N, P) map-index vectors (see ``projected_dim``)."""
         parts = []
         if self.contrastive:
-            parts.append(
-                F.normalize(self.embed_map(f_map[:, : self.match_dim]).float(), dim=1).to(f_map.dtype)
-            )
+            parts.append(self.map_embedding(f_map).to(f_map.dtype))
         if hasattr(self, "fc1"):
             parts.append(
                 f_map[:, : self.match_dim] @ self.fc1.weight[:, self.match_dim :].T
@@ -340,11 +363,7 @@ class SiameseMatcher(nn.Module):
     def _query_parts(self, f_query: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """(1, Dq) -> (query embedding (E,) or None, W_q f_q + b (head_dim,) or None)."""
         f_query = f_query.reshape(1, -1)
-        e_q = (
-            F.normalize(self.embed_query(f_query[:, : self.match_dim]).float(), dim=1)[0].to(f_query.dtype)
-            if self.contrastive
-            else None
-        )
+        e_q = self.query_embedding(f_query)[0].to(f_query.dtype) if self.contrastive else None
         q_hidden = None
         if hasattr(self, "fc1"):
             m = self.match_dim

@@ -69,6 +69,30 @@ class TrainConfig:
 
 
 @dataclasses.dataclass
+class HardNegativeConfig:
+    """Negatives mined from the zone map by the model itself (``data.hard_negatives``, v0 contrastive).
+
+    At the start of a mining epoch the model scores every location's top-down query against
+    windows of its zone's map on a ``grid_m`` grid; the ``top_k`` best-scoring windows that do
+    not overlap the location's square become its mined negatives until the next mining, and
+    every positive pair carries one of them (``planet_nn.train.mining``).
+    """
+
+    start_epoch: int = 1  # first epoch that mines (before it, random negatives: a random model mines noise)
+    every_epochs: int = 1  # mine again every this many epochs
+    grid_m: float = 10.0  # spacing of the map windows searched, metres
+    top_k: int = 8  # mined negatives kept per location; each epoch's positive pair draws one
+    batch_size: int = 256  # images per forward while mining
+
+    def __post_init__(self) -> None:
+        require(self.start_epoch >= 0, "data.hard_negatives.start_epoch must be >= 0")
+        require(self.every_epochs >= 1, "data.hard_negatives.every_epochs must be >= 1")
+        require(self.grid_m > 0, "data.hard_negatives.grid_m must be positive")
+        require(self.top_k >= 1, "data.hard_negatives.top_k must be >= 1")
+        require(self.batch_size >= 1, "data.hard_negatives.batch_size must be >= 1")
+
+
+@dataclasses.dataclass
 class TrainDataConfig:
     """Where the pairs come from (the ``data:`` section)."""
 
@@ -94,6 +118,9 @@ class TrainDataConfig:
     # v1: twin renders at offsets from every location (matches and 10-30 m near misses),
     # rendered once into DATA/cache/twin_offsets/; null = pair with other locations' stored views
     twin_offsets: TwinOffsetConfig | None = None
+    # v0 contrastive: negatives the model itself confuses with the truth, mined from the zone
+    # map every few epochs (null = random / near / look-alike negatives only)
+    hard_negatives: HardNegativeConfig | None = None
 
     def __post_init__(self) -> None:
         require(bool(self.root), "data.root must name the dataset folder (or a list of folders)")
@@ -130,6 +157,11 @@ class RunConfig:
         require(
             self.data.twin_offsets is None or self.mode == "v1",
             "data.twin_offsets renders twin views for v1 pairs; a v0 (matchnet) run does not use them",
+        )
+        require(
+            self.data.hard_negatives is None or (self.mode == "v0" and self.model.objective == "contrastive"),
+            "data.hard_negatives mines extra InfoNCE negatives: it needs a matchnet with "
+            "model.objective: contrastive",
         )
         want = 1 if self.mode == "v0" else 4
         require(

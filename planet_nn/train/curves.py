@@ -2,7 +2,10 @@
 
 ``curves.png`` in the run folder has two panels against the optimiser step: the training
 loss (light: every logged record; dark: a running mean) with the validation loss, and the
-validation metrics (ROC AUC, accuracy). The training loop redraws it at every validation;
+validation metrics (ROC AUC, accuracy). A run that mines hard negatives
+(``data.hard_negatives``) gets a third: the share of the training zone's map windows that
+outscore each query's own square at every mining round (mean and median, log scale), the
+training zone's Best N. The training loop redraws it at every validation;
 ``planet-nn curves RUN [RUN ...]`` redraws it by hand (several runs: one figure each, or
 ``--out FILE`` for all of them overlaid, as in an ablation).
 """
@@ -51,14 +54,23 @@ def plot_runs(
     A DataError when a run folder has no ``metrics.jsonl`` record at all.
     """
     labels = list(labels) if labels is not None else [Path(r).name for r in runs]
-    fig = Figure(figsize=(10.0, 3.8))
-    ax_loss, ax_val = fig.subplots(1, 2)
-    single = len(runs) == 1
-    for k, (run, label) in enumerate(zip(runs, labels, strict=True)):
-        records = read_jsonl(Path(run) / "metrics.jsonl")
+    all_records = [read_jsonl(Path(run) / "metrics.jsonl") for run in runs]
+    for run, records in zip(runs, all_records, strict=True):
         if not records:
             raise DataError(f"{run} holds no metrics.jsonl records; is it a run folder of 'planet-nn train'?")
+    mined = any(r.get("split") == "mine" for records in all_records for r in records)
+    fig = Figure(figsize=(15.0 if mined else 10.0, 3.8))
+    axes = fig.subplots(1, 3 if mined else 2)
+    ax_loss, ax_val = axes[0], axes[1]
+    single = len(runs) == 1
+    for k, (records, label) in enumerate(zip(all_records, labels, strict=True)):
         colour = f"C{k}"
+        if mined:
+            for key, style in (("mine_rank_pct", "o-"), ("mine_rank_pct_median", "s--")):
+                s, y = _series(records, "mine", key)
+                if len(s):
+                    kind = "median" if key.endswith("median") else "mean"
+                    axes[2].plot(s, y, style, color=colour, ms=3, label=f"{label} {kind}")
         s, y = _series(records, "train", "loss")
         if len(s):
             if single:
@@ -82,7 +94,14 @@ def plot_runs(
     ax_loss.set(xlabel="step", ylabel="loss", title="loss")
     ax_val.set(xlabel="step", ylabel="metric", title="validation", ylim=(0.0, 1.0))
     ax_val.axhline(0.5, color="0.6", lw=0.8, ls=":")
-    for ax in (ax_loss, ax_val):
+    if mined:
+        axes[2].set(
+            xlabel="step",
+            ylabel="% of far windows above the truth",
+            title="training zone, at each mining round",
+            yscale="log",
+        )
+    for ax in axes:
         ax.grid(alpha=0.3)
         if ax.lines:
             ax.legend(fontsize=7)

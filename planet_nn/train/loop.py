@@ -119,6 +119,14 @@ def _to_device(batch: dict[str, torch.Tensor], device: torch.device, channels_la
     return out
 
 
+def _valid_hard_maps(batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
+    """(M, C, H, W) the batch's mined negatives that exist (positive pairs), or None."""
+    if "hard_map" not in batch:
+        return None
+    valid = batch["hard_valid"]
+    return batch["hard_map"][valid] if bool(valid.any()) else None
+
+
 def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
     """(train zones, val zones), one per world behind ``data.root`` (or synthetic ones).
 
@@ -307,6 +315,17 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             f"of {t.batch_size}; lower train.batch_size or raise data.pairs.pairs_per_location"
         )
 
+    miner = None
+    if cfg.data.hard_negatives is not None:
+        from planet_nn.train.mining import HardNegativeMiner
+
+        miner = HardNegativeMiner(
+            cfg.data.hard_negatives, train_zones, hw, device, progress=t.progress and info.is_main
+        )
+        if state is not None and state.get("mined"):
+            miner.load_state(state["mined"])
+            miner.apply(train_ds)
+
     step = int(state["step"]) if state is not None else 0
     best = dict(state["best"]) if state is not None else {"metric": t.best_metric, "value": None, "step": 0}
     last_val: dict[str, float] = dict(state.get("val", {})) if state is not None else {}
@@ -330,6 +349,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                 "total_steps": t.steps,
             },
             "scaler": scaler.state_dict() if scaler is not None else {},
+            "mined": miner.state() if miner is not None else {},
             "step": step,
             "best": dict(best),
             "val": dict(last_val),
@@ -349,6 +369,11 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
     tic = time.perf_counter()
     while step < end:
         epoch, within = divmod(step, steps_per_epoch)
+        if miner is not None and miner.due(epoch):
+            record = miner.mine(core, epoch)
+            miner.apply(train_ds)
+            log.write({"step": step, "split": "mine", **record})
+            tic = time.perf_counter()  # the round is not training time
         set_loader_epoch(loader, epoch, start_batch=within)
         for batch in loader:
             lr = lr_at(step, t.lr, t.warmup_steps, t.steps, t.min_lr)
@@ -363,7 +388,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                 sync = model.no_sync() if info.distributed and m < accum - 1 else contextlib.nullcontext()
                 with sync:
                     with amp_ctx:
-                        outputs = model(b["query"], b["map"])
+                        outputs = model(b["query"], b["map"], _valid_hard_maps(b))
                     loss, metrics = core.loss({k: v.float() for k, v in outputs.items()}, b)
                     loss = loss / accum
                     (scaler.scale(loss) if scaler is not None else loss).backward()
