@@ -66,10 +66,10 @@ def plot_runs(
     for k, (records, label) in enumerate(zip(all_records, labels, strict=True)):
         colour = f"C{k}"
         if mined:
-            for key, style in (("mine_rank_pct", "o-"), ("mine_rank_pct_median", "s--")):
+            mine_series = (("mine_rank_pct", "o-", "mean"), ("mine_rank_pct_median", "s--", "median"))
+            for key, style, kind in mine_series:
                 s, y = _series(records, "mine", key)
                 if len(s):
-                    kind = "median" if key.endswith("median") else "mean"
                     axes[2].plot(s, y, style, color=colour, ms=3, label=f"{label} {kind}")
         s, y = _series(records, "train", "loss")
         if len(s):

@@ -70,22 +70,23 @@ def mine_zone(
     centres = window_centres(zone, cfg.grid_m)
     xy = zone.xy_m.astype(np.float64)
 
-    def windows(a: int, b: int) -> np.ndarray:
-        crops = np.stack([orbital_square(zone, float(x), float(y), side) for x, y in centres[a:b]])
-        return resize_stack(crops, image_hw)
+    def squares(points: np.ndarray):
+        """images(a, b): the map squares centred on points[a:b], as training cuts them."""
 
-    def own_squares(a: int, b: int) -> np.ndarray:
-        crops = np.stack([orbital_square(zone, float(x), float(y), side) for x, y in xy[a:b]])
-        return resize_stack(crops, image_hw)
+        def images(a: int, b: int) -> np.ndarray:
+            crops = np.stack([orbital_square(zone, float(x), float(y), side) for x, y in points[a:b]])
+            return resize_stack(crops, image_hw)
+
+        return images
 
     def queries(a: int, b: int) -> np.ndarray:
         return resize_stack(zone.topdown[a:b], image_hw)
 
     with torch.no_grad():
-        bs = cfg.batch_size
-        e_win = _embed(core, windows, len(centres), bs, device, "map", f"mine {zone.zone} map", progress)
-        e_own = _embed(core, own_squares, len(xy), bs, device, "map", f"mine {zone.zone} truth", progress)
-        e_q = _embed(core, queries, len(xy), bs, device, "query", f"mine {zone.zone} queries", progress)
+        bs, name = cfg.batch_size, zone.zone
+        e_win = _embed(core, squares(centres), len(centres), bs, device, "map", f"mine {name} map", progress)
+        e_own = _embed(core, squares(xy), len(xy), bs, device, "map", f"mine {name} truth", progress)
+        e_q = _embed(core, queries, len(xy), bs, device, "query", f"mine {name} queries", progress)
         k = min(cfg.top_k, len(centres))
         mined = np.full((len(xy), cfg.top_k, 2), np.nan)
         rank_pct = np.zeros(len(xy))
