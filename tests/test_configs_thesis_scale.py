@@ -33,9 +33,34 @@ def test_the_thesis_experiment_config_searches_the_whole_test_zone():
     assert cfg.dataset == "data/luna_cpu" and cfg.zone == "test"
     sizes = {r.name: (r.size_m, r.num_queries) for r in cfg.regions}
     assert sizes == {"sub300": (300.0, 50), "zone": (None, 300)}
-    side = 1050.0  # candidates of the whole zone: window centres every step_m that keep the window in
-    per_row = int((side - cfg.grid.window_m) / cfg.grid.step_m) + 1
-    assert per_row**2 == 40_401
+    assert per_row_candidates(1050.0, cfg) ** 2 == 40_401  # the whole zone's candidates
+
+
+def test_the_dense_sub_region_set_is_luna_cpus_test_zone_centre():
+    """heldout_luna_cpu_sub300: 50 queries in the 300 m square eval_cpu.yaml's sub300 searches."""
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.evaluation import region_bounds
+
+    luna = load_config(DataConfig, REPO / "configs/data/luna_cpu.yaml")
+    dense = load_config(DataConfig, REPO / "configs/data/heldout_luna_cpu_sub300.yaml")
+    assert dense.eval_only and dense.zones == {"test": 50} and dense.location_square_m == 300.0
+    same = ("world", "world_overrides", "rig", "square_m", "image_px", "orbital_margin_m", "artefacts")
+    assert all(getattr(dense, k) == getattr(luna, k) for k in same)
+    pipe = LunaPipeline.from_config(dense)
+    region = region_bounds(pipe.zone_bounds("test"), 300.0)
+    h = dense.square_m / 2  # every query's 50 m window inside the region, as select_queries asks
+    for k in range(dense.zones["test"]):
+        x, y = pipe.location_pose("test", k)[:2]
+        assert region[0] + h <= x <= region[2] - h and region[1] + h <= y <= region[3] - h
+    cfg = load_config(EvalConfig, REPO / "configs/search/eval_cpu_sub300.yaml")
+    assert cfg.dataset == "data/heldout_luna_cpu_sub300"
+    assert [(r.size_m, r.num_queries) for r in cfg.regions] == [(300.0, 50)]
+    assert per_row_candidates(300.0, cfg) ** 2 == 2_601
+
+
+def per_row_candidates(side_m: float, cfg: EvalConfig) -> int:
+    """Window centres every step_m along one side that keep the whole window in."""
+    return int((side_m - cfg.grid.window_m) / cfg.grid.step_m) + 1
 
 
 def test_the_mined_negatives_ablation_changes_nothing_else():

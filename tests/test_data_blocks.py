@@ -188,3 +188,33 @@ def test_stratified_placement_is_uniform_and_block_major():
     assert np.abs(counts - expected).max() <= 1.0  # stratified: each block its share, to one location
     blocks = [block_of(area, 30.0, *p) for p in xy[:50]]  # the first shard of 50
     assert len(set(blocks)) <= 3
+
+
+@pytest.mark.parametrize("blocks", [None, BLOCKS])  # drawn in the square, or stratified in its blocks
+def test_a_location_square_holds_every_location_and_leaves_the_zone_map_whole(blocks):
+    """location_square_m: a denser set in the zone's centre; the zone and its map are unchanged."""
+    from planet_nn.data.config import identity
+    from planet_nn.data.pipeline import LunaPipeline
+
+    opts = ["zones={val: 40}", "location_margin_m=5.0", "location_square_m=40.0"]
+    pipe = LunaPipeline.from_config(tiny_cfg(*SIX, *opts, *([blocks] if blocks else [])))
+    whole = LunaPipeline.from_config(tiny_cfg(*SIX, *opts[:2]))
+    centre = pipe.world.zones["val"].centre
+    xy = np.array([pipe.location_pose("val", k)[:2] for k in range(40)])
+    assert np.abs(xy - centre).max() <= 15.0  # the 40 m square less the 5 m margin
+    assert np.abs(xy - centre).max() > 10.0  # and the whole of it, not a smaller patch
+    spread = np.array([whole.location_pose("val", k)[:2] for k in range(40)])
+    assert np.abs(spread - centre).max() > 20.0  # unset: the whole 80 m zone less its margin
+    assert pipe.orbital_geo("val") == whole.orbital_geo("val")  # the map covers the whole zone
+    assert identity(pipe.cfg)["location_square_m"] == 40.0 and "location_square_m" not in identity(whole.cfg)
+
+
+def test_a_location_square_must_fit_its_zone():
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="must exceed twice location_margin_m"):
+        tiny_cfg("location_square_m=40.0")  # the 25 m margin leaves nothing of a 40 m square
+    pipe = LunaPipeline.from_config(tiny_cfg("location_margin_m=5.0", "location_square_m=100.0"))
+    with pytest.raises(ConfigError, match="does not fit zone 'val' of 80 m"):
+        pipe.location_pose("val", 0)

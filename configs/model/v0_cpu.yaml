@@ -3,9 +3,10 @@
 # configs/data/luna_cpu.yaml (one world, the thesis's one 30 deg sun), validated on its val zone.
 # Its test zone (1.05 km, 40,401 candidates) is evaluation only: configs/search/eval_cpu.yaml.
 # python train.py --config configs/model/v0_cpu.yaml --out runs/v0_cpu   (a rerun resumes)
-# Shipped as models/v0_cpu: the same with data.train_shards=150 train.threads=2 (the first
-# 7,500 train locations; the rest of the zone was still rendering): val AUC 0.949, Best N
-# 3.3% of the 40,401 candidates at 5 m, 1.7% at 10 m (README "Thesis scale").
+# Shipped as models/v0_cpu: the same with data.train_shards=150 train.threads=2
+# train.steps=12000 (the first 7,500 train locations), exported from last.pt (chosen by the
+# val zone's Best N): Best N 1.84% of the 40,401 test candidates at 5 m, 0.90% at 10 m
+# (README "Thesis scale", "More steps, more of the zone").
 seed: 0
 model:
   name: matchnet

@@ -1,6 +1,7 @@
 # The thesis experiment (4.3.2.2, figs. 4.9 and 4.10) on the CPU-sized thesis zones (issue 11):
-# the 1.05 km test zone of configs/data/luna_cpu.yaml, a 300 m sub-region (2,601 candidates,
-# 50 queries) and the whole zone (40,401 candidates, 300 queries), 50 m windows every 5 m.
+# the 1.05 km test zone of configs/data/luna_cpu.yaml, a 300 m sub-region (2,601 candidates;
+# only 18 of the test locations lie there, eval_cpu_sub300.yaml has the thesis's 50) and the
+# whole zone (40,401 candidates, 300 queries), 50 m windows every 5 m.
 # python evaluate.py --config configs/search/eval_cpu.yaml --onnx models/<model>
 # Evaluation only: the test zone of luna_cpu is never used for training or tuning.
 dataset: data/luna_cpu

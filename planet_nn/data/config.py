@@ -171,6 +171,10 @@ class DataConfig:
     worlds: WorldFamily | None = None  # a family of worlds (a suite of datasets); unset: one world
     # Added with block-wise rover terrain: unset keeps the whole-zone layer (and the hash).
     rover_blocks: RoverBlocks | None = None  # shade the rover terrain per block; null: whole zone
+    # Added with the dense sub-region sets: locations lie in the zone's centred square of this
+    # side (less location_margin_m), so an evaluation set can be denser than its zone while the
+    # zone's orbital map stays whole (the thesis's 300 m sub-region with 50 queries); null: the zone.
+    location_square_m: float | None = None
 
     def __post_init__(self) -> None:
         require(self.shard_size >= 1, f"shard_size must be at least 1, got {self.shard_size}")
@@ -186,6 +190,11 @@ class DataConfig:
         require(self.twin_far_margin_m >= 0, f"twin_far_margin_m must be >= 0, got {self.twin_far_margin_m}")
         require(self.twin_far_res_m > 0, f"twin_far_res_m must be positive, got {self.twin_far_res_m}")
         require(self.twin_batch >= 1, f"twin_batch must be >= 1, got {self.twin_batch}")
+        require(
+            self.location_square_m is None or self.location_square_m > 2 * self.location_margin_m,
+            f"location_square_m ({self.location_square_m}) must exceed twice location_margin_m "
+            f"({self.location_margin_m:g})",
+        )
         require(
             0.5 <= self.orbital_res_scale <= 2.0,
             f"orbital_res_scale must be in [0.5, 2], got {self.orbital_res_scale}",
@@ -206,6 +215,7 @@ LATER_DEFAULTS: dict[str, Any] = {
     "worlds": None,
     "rover_blocks": None,
     "rover_blocks.far_side_m": None,
+    "location_square_m": None,
 }
 
 

@@ -21,7 +21,7 @@ from planet_nn.data.config import DataConfig, identity
 from planet_nn.data.plan import ShardJob, location_pose, rover_sun
 from planet_nn.data.render_api import RenderAPI, RenderSettings, resolve_render_settings
 from planet_nn.data.twin_files import ZONE_FILES, load_twin_products, save_npy_atomic
-from planet_nn.errors import InputError
+from planet_nn.errors import ConfigError, InputError
 from planet_nn.world.config import WorldConfig
 
 
@@ -128,6 +128,21 @@ class LunaPipeline:
 
     def zone_bounds(self, zone: str) -> tuple[float, float, float, float]:
         return tuple(float(v) for v in self.world.zones[zone].bounds)
+
+    def location_bounds(self, zone: str) -> tuple[float, float, float, float]:
+        """(x0, y0, x1, y1) metres of the square the zone's locations are drawn in (less
+        ``location_margin_m``): the zone, or its centred ``location_square_m`` square."""
+        side = self.cfg.location_square_m
+        if side is None:
+            return self.zone_bounds(zone)
+        square = self.world.zones[zone]
+        if side > square.size_m:
+            raise ConfigError(
+                f"location_square_m={side:g} does not fit zone '{zone}' of {square.size_m:g} m; "
+                "lower it or leave it unset for the whole zone"
+            )
+        (cx, cy), h = square.centre, side / 2
+        return (cx - h, cy - h, cx + h, cy + h)
 
     # --------------------------------------------------------------- zone products
 
@@ -248,7 +263,7 @@ class LunaPipeline:
             from planet_nn.base.raster import RasterStack
 
             self._rover_stack.clear()
-            rc, bounds = self.world_cfg.rover, self.zone_bounds(zone)
+            rc, bounds = self.world_cfg.rover, self.location_bounds(zone)
             near = self._layer(bounds, rc.near_half_m, rc.near_res_m, progress=self.progress)
             far = self._layer(bounds, rc.far_half_m, rc.far_res_m)
             self._rover_stack[zone] = RasterStack([near, far])
@@ -350,7 +365,7 @@ class LunaPipeline:
         A place where no rover may stand (``world.keep_out``: a DTM world's pit) is redrawn
         from the location's next stream; a block the keep-out fills hands over to the zone."""
         if self.cfg.rover_blocks is None:
-            cell, margin = self.zone_bounds(zone), None
+            cell, margin = self.location_bounds(zone), None
         else:
             from planet_nn.data.blocks import placement_cell
             from planet_nn.data.plan import zone_bases
@@ -360,16 +375,17 @@ class LunaPipeline:
             cell = placement_cell(area, side, k, self.cfg.zones[zone], self.cfg.rover_blocks.far_group)
             margin = 0.0
         for attempt in range(_REDRAWS):
-            if attempt == _REDRAWS // 2:  # the block is (nearly) all keep-out: draw in the zone
-                cell, margin = self.zone_bounds(zone), None
+            if attempt == _REDRAWS // 2:  # the block is (nearly) all keep-out: draw anywhere
+                cell, margin = self.location_bounds(zone), None
             pose = location_pose(self.cfg, cell, zone, loc_id, margin, attempt)
             if not self.world.keep_out(pose[0], pose[1]):
                 return pose
         raise InputError(f"no place a rover may stand found for location {loc_id} of zone {zone!r}")
 
     def location_area(self, zone: str) -> tuple[float, float, float, float]:
-        """Where the zone's locations lie: the zone less ``location_margin_m`` (the block grid's area)."""
-        x0, y0, x1, y1 = self.zone_bounds(zone)
+        """Where the zone's locations lie: :meth:`location_bounds` less ``location_margin_m``
+        (the block grid's area)."""
+        x0, y0, x1, y1 = self.location_bounds(zone)
         m = self.cfg.location_margin_m
         return (x0 + m, y0 + m, x1 - m, y1 - m)
 
