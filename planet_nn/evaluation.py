@@ -137,8 +137,9 @@ def region_bounds(zone_bounds: tuple[float, float, float, float], size_m: float 
             f"sub-region of {size_m:g} m does not fit the {x1 - x0:.0f} m x {y1 - y0:.0f} m zone; "
             "lower regions[].size_m or use null for the whole zone"
         )
-    cx, cy, h = (x0 + x1) / 2, (y0 + y1) / 2, size_m / 2
-    return (cx - h, cy - h, cx + h, cy + h)
+    from planet_nn.data.blocks import centred_square
+
+    return centred_square(zone_bounds, size_m)
 
 
 def select_queries(xy_m: np.ndarray, bounds, window_m: float, count: int, seed: int) -> np.ndarray:

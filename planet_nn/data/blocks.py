@@ -83,6 +83,12 @@ def clipped(b: Bounds, world: Bounds) -> Bounds:
     return (max(world[0], b[0]), max(world[1], b[1]), min(world[2], b[2]), min(world[3], b[3]))
 
 
+def centred_square(b: Bounds, side_m: float) -> Bounds:
+    """The square of ``side_m`` centred on ``b`` (callers check that it fits)."""
+    cx, cy, h = (b[0] + b[2]) / 2, (b[1] + b[3]) / 2, side_m / 2
+    return (cx - h, cy - h, cx + h, cy + h)
+
+
 def visit_order(keys: list[tuple[int, int]], group: int = 1) -> list[int]:
     """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order);
     with ``group`` > 1, first by square of ``group`` x ``group`` blocks (row-major)."""

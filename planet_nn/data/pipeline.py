@@ -132,17 +132,18 @@ class LunaPipeline:
     def location_bounds(self, zone: str) -> tuple[float, float, float, float]:
         """(x0, y0, x1, y1) metres of the square the zone's locations are drawn in (less
         ``location_margin_m``): the zone, or its centred ``location_square_m`` square."""
-        side = self.cfg.location_square_m
+        side, bounds = self.cfg.location_square_m, self.zone_bounds(zone)
         if side is None:
-            return self.zone_bounds(zone)
-        square = self.world.zones[zone]
-        if side > square.size_m:
+            return bounds
+        from planet_nn.data.blocks import centred_square
+
+        size = self.world.zones[zone].size_m
+        if side > size:
             raise ConfigError(
-                f"location_square_m={side:g} does not fit zone '{zone}' of {square.size_m:g} m; "
+                f"location_square_m={side:g} does not fit zone '{zone}' of {size:g} m; "
                 "lower it or leave it unset for the whole zone"
             )
-        (cx, cy), h = square.centre, side / 2
-        return (cx - h, cy - h, cx + h, cy + h)
+        return centred_square(bounds, side)
 
     # --------------------------------------------------------------- zone products
 

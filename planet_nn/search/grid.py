@@ -120,9 +120,9 @@ def centred_region(geo: MapGeo, size_m: float | None) -> Region:
     """A square region of side ``size_m`` centred on the map (the whole map for None)."""
     if size_m is None:
         return geo.bounds
-    x0, y0, x1, y1 = geo.bounds
-    cx, cy, h = (x0 + x1) / 2, (y0 + y1) / 2, size_m / 2
-    return (cx - h, cy - h, cx + h, cy + h)
+    from planet_nn.data.blocks import centred_square
+
+    return centred_square(geo.bounds, size_m)
 
 
 def window_pixels(grid: CandidateGrid) -> tuple[np.ndarray, np.ndarray, int]:
