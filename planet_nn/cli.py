@@ -1,5 +1,5 @@
 """``planet-nn``: world | generate | merge-shards | train | curves | index | candidates |
-evaluate | export | validate | localise | demo | coregister | realism.
+evaluate | compare | export | validate | localise | demo | coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -34,6 +34,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": (
         "planet_nn.evaluation_sets",
         "Best-N evaluation against baselines (one zone, or sets side by side)",
+    ),
+    "compare": (
+        "planet_nn.comparison",
+        "two evaluations of the same queries, query by query (paired bootstrap of Best N)",
     ),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),

@@ -10,6 +10,7 @@ with a default and a comment on every field. This module turns YAML into them:
 - numbers are read the way a user writes them: ``1e-3`` is a float (YAML 1.1, which PyYAML
   follows, would read it as a string);
 - an item of a list of sections is addressed as ``regions[0].num_queries=5``;
+- ``extends: other.yaml`` starts a file from another one (:func:`read_yaml`);
 - a dataclass may check its own ranges in ``__post_init__`` with :func:`require`;
 - :func:`save_config` writes the resolved config beside an output, atomically.
 
@@ -87,8 +88,16 @@ def load_config(cls: type[T], path: str | os.PathLike | None, overrides: Iterabl
     return from_dict(cls, data, source=source)
 
 
-def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
-    """Read a YAML mapping; a missing file, bad syntax or a non-mapping is a ConfigError."""
+EXTENDS_KEY = "extends"  # a config file's top-level key naming the file it starts from
+
+
+def read_yaml(path: str | os.PathLike, _chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """Read a YAML mapping; a missing file, bad syntax or a non-mapping is a ConfigError.
+
+    ``extends: other.yaml`` at the top starts from that file (cwd-relative, else from the
+    repo root) and lays this file's keys over it: sections merge key by key, lists and
+    values replace. Chains are followed; a cycle is a ConfigError.
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {path} does not exist; check the path")
@@ -103,7 +112,28 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
         return {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping of keys at the top, got {type(data).__name__}")
-    return data
+    parent = data.pop(EXTENDS_KEY, None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str) or not parent:
+        raise ConfigError(f"{path}: {EXTENDS_KEY} must name one config file, got {parent!r}")
+    chain = (*_chain, path.resolve())
+    parent_path = resolve_path(parent, f"{path}: {EXTENDS_KEY}")
+    if parent_path.resolve() in chain:
+        names = " -> ".join(str(p) for p in (*chain, parent_path.resolve()))
+        raise ConfigError(f"{path}: {EXTENDS_KEY} makes a cycle ({names}); break it")
+    return merge_sections(read_yaml(parent_path, chain), data)
+
+
+def merge_sections(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` laid on it: mappings merge recursively, anything else replaces."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_sections(dict(out[key]), value)
+        else:
+            out[key] = value
+    return out
 
 
 def parse_override(item: str) -> tuple[list[str], Any]:

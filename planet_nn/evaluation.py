@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from planet_nn.config import load_config, save_config, to_dict
-from planet_nn.errors import DataError, InputError
+from planet_nn.errors import InputError
 from planet_nn.fileio import check_out_dir, write_json_atomic
 from planet_nn.search.config import EvalConfig, RegionConfig
+from planet_nn.search.grid import select_queries, zone_region
 from planet_nn.search.scorer import SiameseScorer
 
 
@@ -121,12 +122,6 @@ def model_input_px(scorer: SiameseScorer, default: int) -> int:
 # ----------------------------------------------------------------------------- protocol
 
 
-def zone_region(geo: Any, margin_m: float) -> tuple[float, float, float, float]:
-    """The zone proper: the orbital map's bounds less its margin."""
-    x0, y0, x1, y1 = geo.bounds
-    return (x0 + margin_m, y0 + margin_m, x1 - margin_m, y1 - margin_m)
-
-
 def region_bounds(zone_bounds: tuple[float, float, float, float], size_m: float | None):
     """A square of ``size_m`` centred on the zone (the zone itself for None)."""
     if size_m is None:
@@ -140,21 +135,6 @@ def region_bounds(zone_bounds: tuple[float, float, float, float], size_m: float 
     from planet_nn.data.blocks import centred_square
 
     return centred_square(zone_bounds, size_m)
-
-
-def select_queries(xy_m: np.ndarray, bounds, window_m: float, count: int, seed: int) -> np.ndarray:
-    """Up to ``count`` location numbers whose true window lies inside ``bounds``, seeded, sorted."""
-    x0, y0, x1, y1 = bounds
-    h = window_m / 2
-    inside = np.flatnonzero(
-        (xy_m[:, 0] - h >= x0) & (xy_m[:, 0] + h <= x1) & (xy_m[:, 1] - h >= y0) & (xy_m[:, 1] + h <= y1)
-    )
-    if len(inside) == 0:
-        raise DataError(
-            f"no test location's {window_m:g} m window lies in the region {bounds}; use a larger region"
-        )
-    rng = np.random.default_rng(seed)
-    return np.sort(rng.choice(inside, size=min(count, len(inside)), replace=False))
 
 
 def _dataset_margin(cfg: EvalConfig) -> float:

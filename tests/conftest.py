@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from planet_nn.config import to_dict
-from planet_nn.train.checkpoint import save_checkpoint
+from planet_nn.models.checkpoint import save_checkpoint
 
 
 def make_texture(n: int, seed: int, scales: tuple[int, ...] = (4, 16, 64)) -> np.ndarray:

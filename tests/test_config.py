@@ -88,3 +88,46 @@ def test_save_roundtrip_and_hash(tmp_path):
     assert config_hash(again) == config_hash(cfg)
     assert config_hash(load_config(Outer, None, ["seed=8"])) != config_hash(cfg)
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+class TestExtends:
+    def write(self, folder, name, text):
+        path = folder / name
+        path.write_text(text)
+        return path
+
+    def test_sections_merge_and_lists_replace_along_a_chain(self, tmp_path):
+        self.write(tmp_path, "a.yaml", "seed: 1\ndevice: cuda\ninner: {size_m: 5, names: [x, y]}\n")
+        self.write(tmp_path, "b.yaml", f"extends: {tmp_path / 'a.yaml'}\ninner: {{names: [z]}}\n")
+        c = self.write(tmp_path, "c.yaml", f"extends: {tmp_path / 'b.yaml'}\nseed: 2\n")
+        cfg = load_config(Outer, c, ["maybe=0.5"])
+        assert (cfg.seed, cfg.device, cfg.inner.size_m, cfg.inner.names, cfg.maybe) == (
+            2,
+            "cuda",
+            5.0,
+            ("z",),
+            0.5,
+        )
+
+    def test_a_cycle_or_a_missing_parent_is_refused(self, tmp_path):
+        a = self.write(tmp_path, "a.yaml", f"extends: {tmp_path / 'b.yaml'}\n")
+        self.write(tmp_path, "b.yaml", f"extends: {a}\n")
+        with pytest.raises(ConfigError, match="makes a cycle"):
+            load_config(Outer, a)
+        gone = self.write(tmp_path, "d.yaml", "extends: nowhere/e.yaml\n")
+        with pytest.raises(ConfigError, match="does not exist"):
+            load_config(Outer, gone)
+        bad = self.write(tmp_path, "f.yaml", "extends: [a.yaml]\n")
+        with pytest.raises(ConfigError, match="must name one config file"):
+            load_config(Outer, bad)
+
+    def test_the_dense_thesis_set_is_eval_cpu_with_its_own_data_and_region(self):
+        from planet_nn.config import read_yaml
+        from planet_nn.search.config import EvalConfig
+
+        dense = load_config(EvalConfig, "configs/search/eval_cpu_sub300.yaml")
+        whole = load_config(EvalConfig, "configs/search/eval_cpu.yaml")
+        assert "extends" not in read_yaml("configs/search/eval_cpu_sub300.yaml")
+        assert dense.dataset != whole.dataset and [r.name for r in dense.regions] == ["sub300"]
+        same = ("grid", "search", "methods", "distances_m", "seed", "input_px", "zone")
+        assert all(getattr(dense, k) == getattr(whole, k) for k in same)

@@ -898,8 +898,8 @@ def _nan_checkpoint(path: Path) -> None:
     import torch
 
     from planet_nn.config import load_config, to_dict
+    from planet_nn.models.checkpoint import save_checkpoint
     from planet_nn.models.registry import build_model
-    from planet_nn.train.checkpoint import save_checkpoint
     from planet_nn.train.config import RunConfig
 
     cfg = load_config(RunConfig, REPO / RUN)

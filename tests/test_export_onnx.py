@@ -17,11 +17,11 @@ from torch import nn
 from planet_nn.config import to_dict
 from planet_nn.errors import PlanetNNError
 from planet_nn.export.onnx import export_onnx, validate_onnx
+from planet_nn.models.checkpoint import save_checkpoint
 from planet_nn.models.config import ModelConfig, preset
 from planet_nn.models.registry import build_model
 from planet_nn.models.siamese import MatchOffsetNet
 from planet_nn.search.onnx_scorer import OnnxScorer
-from planet_nn.train.checkpoint import save_checkpoint
 
 CASES = [(p, o) for p in ("v0_tiny", "v1_tiny") for o in ("classifier", "contrastive")]
 

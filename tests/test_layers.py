@@ -32,12 +32,13 @@ RANKS: dict[str, int] = {
     "render": 2,  # rover views from a world
     "geometry": 3,  # rover views -> top-down query
     "data": 4,  # datasets of (query, map) pairs
-    "models": 5,  # Siamese networks
-    "train": 6,  # training loop, checkpoints
-    "search": 7,  # numpy core (grid, ranking, index file) + torch searches and scorers
+    "models": 5,  # Siamese networks, their checkpoints
+    "search": 6,  # numpy core (grid, ranking, index file) + torch searches and scorers
+    "train": 7,  # training loop (validating with the search, train/search_val.py)
     "evaluation": 8,  # Best N evaluation of models and baselines
     "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
     "evaluation_v1": 8,  # v1: first pass over pre-rendered candidates, + offset, hybrid search
+    "comparison": 8,  # two evaluations of the same queries, paired query by query
     "export": 8,  # ONNX export
     "analysis": 8,  # co-registration of two rasters, realism report (synthetic vs real maps)
     "runtime": 9,  # the rover's onnxruntime localiser

@@ -10,12 +10,12 @@ import torch
 
 from planet_nn.config import to_dict
 from planet_nn.export.onnx import export_onnx
+from planet_nn.models.checkpoint import save_checkpoint
 from planet_nn.models.config import preset
 from planet_nn.models.modes import eval_mode
 from planet_nn.models.registry import build_model
 from planet_nn.search.adapters import load_model, torch_api
 from planet_nn.search.onnx_scorer import OnnxScorer
-from planet_nn.train.checkpoint import save_checkpoint
 
 
 @pytest.fixture(scope="module")

@@ -11,10 +11,11 @@ from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import from_dict
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import DataError, InputError
-from planet_nn.evaluation import evaluate, region_bounds, select_queries
+from planet_nn.evaluation import evaluate, region_bounds
 from planet_nn.models.config import preset
 from planet_nn.models.registry import build_model
 from planet_nn.search.config import EvalConfig
+from planet_nn.search.grid import select_queries
 
 
 def make_zone(texture, n_loc: int = 8, side_px: int = 64) -> ZoneArrays:
@@ -114,5 +115,5 @@ def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model, tex
         evaluate(config(tmp_path, methods=["ncc"]), zone=zone, progress=False)
     with pytest.raises(InputError, match="does not fit"):
         region_bounds((0.0, 0.0, 100.0, 100.0), 300.0)
-    with pytest.raises(DataError, match="no test location"):
+    with pytest.raises(DataError, match="no location.s 50 m window"):
         select_queries(np.array([[10.0, 10.0]]), (0.0, 0.0, 100.0, 100.0), 50.0, 5, 0)

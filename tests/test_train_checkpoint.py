@@ -12,18 +12,18 @@ import pytest
 import torch
 
 from planet_nn.errors import DataError
-from planet_nn.models.weights import load_state_dict_checked
-from planet_nn.train.checkpoint import (
+from planet_nn.models.checkpoint import (
     check_same_config,
     clean_stale_tmp,
     load_checkpoint,
     save_checkpoint,
 )
+from planet_nn.models.weights import load_state_dict_checked
 
 KILLER = textwrap.dedent(
     """
     import os, signal, sys, torch
-    from planet_nn.train.checkpoint import save_checkpoint
+    from planet_nn.models.checkpoint import save_checkpoint
     path = sys.argv[1]
     save_checkpoint(path, {"config": {"v": 1}, "model": {"w": torch.ones(3)}, "step": 1})
     # the next save dies between writing its bytes and renaming them into place

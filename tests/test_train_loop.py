@@ -11,8 +11,8 @@ import torch
 from planet_nn.config import from_dict
 from planet_nn.data.datasets import PairDataset, make_loader, synthetic_zone
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.models.checkpoint import load_checkpoint, load_checkpoint_model, save_checkpoint
 from planet_nn.models.config import PRESETS
-from planet_nn.train.checkpoint import load_checkpoint, load_checkpoint_model, save_checkpoint
 from planet_nn.train.config import RunConfig
 from planet_nn.train.loop import autocast_context, evaluate, train
 from planet_nn.train.metrics_log import MetricsLog, read_jsonl, roc_auc

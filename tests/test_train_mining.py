@@ -13,11 +13,11 @@ from planet_nn.config import from_dict, to_dict
 from planet_nn.data.datasets import PairDataset, resize_stack, synthetic_zone
 from planet_nn.data.pairs import PairConfig, centre_bounds, orbital_square, sample_pairs
 from planet_nn.errors import ConfigError, DataError
+from planet_nn.models.checkpoint import load_checkpoint
 from planet_nn.models.config import PRESETS
 from planet_nn.models.losses import info_nce_loss
 from planet_nn.models.modes import eval_mode
 from planet_nn.models.registry import build_model
-from planet_nn.train.checkpoint import load_checkpoint
 from planet_nn.train.config import HardNegativeConfig, RunConfig
 from planet_nn.train.loop import train
 from planet_nn.train.metrics_log import read_jsonl

@@ -33,7 +33,14 @@ train:
   val_batch_size: 64
   ckpt_every: 500
   log_every: 10
-  best_metric: auc
+  # best.pt by the evaluation's own measure on the val zone (pair AUC did not pick the model
+  # that searches best): mean Best N within 5 m, % of its 40,401 candidates, 300 queries
+  best_metric: search_best_n_pct
+  search_val:
+    every: 1500
+    distance_m: 5.0
+    step_m: 5.0
+    num_queries: 300
 data:
   root: data/luna_cpu        # bash scripts/generate_luna_cpu.sh data/luna_cpu (background, resumable)
   train_zone: train

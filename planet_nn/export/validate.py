@@ -24,8 +24,8 @@ import numpy as np
 
 from planet_nn.errors import DataError, InputError
 from planet_nn.export.onnx import FILES, validate_onnx
+from planet_nn.models.checkpoint import load_checkpoint_model
 from planet_nn.search.onnx_scorer import check_graph_sha, graph_path, read_model_card, session_options
-from planet_nn.train.checkpoint import load_checkpoint_model
 
 # ONNX vs eager bound of the export tests (tests/test_export_onnx.py): float32 rounding only
 PARITY_ATOL = 1e-4

@@ -24,13 +24,13 @@ from planet_nn.search.scorer import SiameseScorer
 def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
     """The scorer stored at ``path``: an exported model folder (``model_card.json`` and the
     three graphs, run with onnxruntime on ``threads`` threads, 0 = all) or a training
-    checkpoint file (the model in eval mode on the CPU, see ``planet_nn.train.checkpoint``)."""
+    checkpoint file (the model in eval mode on the CPU, see ``planet_nn.models.checkpoint``)."""
     path = Path(path)
     if path.is_dir():
         from planet_nn.search.onnx_scorer import OnnxScorer
 
         return OnnxScorer(path, threads=threads)
-    from planet_nn.train.checkpoint import checkpoint_training_sun, load_checkpoint_model
+    from planet_nn.models.checkpoint import checkpoint_training_sun, load_checkpoint_model
 
     model, ckpt = load_checkpoint_model(path)
     model.training_sun = checkpoint_training_sun(ckpt)  # for sun alignment, as an exported card records it

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
-from planet_nn.errors import InputError
+from planet_nn.errors import DataError, InputError
 
 Region = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max) metres
 
@@ -123,6 +123,29 @@ def centred_region(geo: MapGeo, size_m: float | None) -> Region:
     from planet_nn.data.blocks import centred_square
 
     return centred_square(geo.bounds, size_m)
+
+
+def zone_region(geo: MapGeo, margin_m: float) -> Region:
+    """The zone proper: the orbital map's bounds less its margin."""
+    x0, y0, x1, y1 = geo.bounds
+    return (x0 + margin_m, y0 + margin_m, x1 - margin_m, y1 - margin_m)
+
+
+def select_queries(xy_m: np.ndarray, bounds: Region, window_m: float, count: int, seed: int) -> np.ndarray:
+    """Up to ``count`` location rows of (L, 2) ``xy_m`` whose ``window_m`` window lies inside
+    ``bounds``, drawn with ``seed``, sorted: the queries of an evaluation (and of training's
+    search validation, which must draw the same ones)."""
+    x0, y0, x1, y1 = bounds
+    h = window_m / 2
+    inside = np.flatnonzero(
+        (xy_m[:, 0] - h >= x0) & (xy_m[:, 0] + h <= x1) & (xy_m[:, 1] - h >= y0) & (xy_m[:, 1] + h <= y1)
+    )
+    if len(inside) == 0:
+        raise DataError(
+            f"no location's {window_m:g} m window lies in the region {bounds}; use a larger region"
+        )
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(inside, size=min(count, len(inside)), replace=False))
 
 
 def window_pixels(grid: CandidateGrid) -> tuple[np.ndarray, np.ndarray, int]:

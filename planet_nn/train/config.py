@@ -21,6 +21,36 @@ from planet_nn.models.config import ModelConfig
 
 
 @dataclasses.dataclass
+class SearchValConfig:
+    """The evaluation's Best-N search over each val zone during training (``train.search_val``).
+
+    The whole val zone's map windows on a ``step_m`` grid are the candidates and up to
+    ``num_queries`` of its locations the queries (the ``planet-nn evaluate`` protocol).
+    """
+
+    every: int = 2000  # search every this many steps (a multiple of val_every) and after the last
+    distance_m: float = 5.0  # Best N within this distance of the truth, metres
+    step_m: float = 5.0  # spacing of the candidate windows, metres (the evaluation's grid.step_m)
+    num_queries: int = 300  # val locations searched per zone (drawn as the evaluation draws them)
+    seed: int = 0  # seed of the query draw (the evaluation's seed)
+    zone_margin_m: float | None = None  # map border left out; null = the dataset's orbital_margin_m
+    batch_size: int = 256  # candidate windows per forward while building the index
+
+    def __post_init__(self) -> None:
+        require(self.every >= 1, "train.search_val.every must be >= 1")
+        require(self.step_m > 0, "train.search_val.step_m must be positive")
+        # every truth then has a candidate within distance_m, so Best N is never undefined
+        require(
+            self.distance_m >= self.step_m * 0.7072,
+            f"train.search_val.distance_m ({self.distance_m:g}) must be at least step_m / sqrt(2) "
+            f"({self.step_m * 0.7072:.2f}): a truth between grid points would have no candidate that near",
+        )
+        require(self.num_queries >= 1, "train.search_val.num_queries must be >= 1")
+        require(self.zone_margin_m is None or self.zone_margin_m >= 0, "train.search_val.zone_margin_m >= 0")
+        require(self.batch_size >= 1, "train.search_val.batch_size must be >= 1")
+
+
+@dataclasses.dataclass
 class TrainConfig:
     """Optimisation, precision, validation and checkpointing (the ``train:`` section)."""
 
@@ -45,7 +75,11 @@ class TrainConfig:
     val_batch_size: int = 64  # pairs per validation batch
     ckpt_every: int = 200  # write last.pt every this many steps (and after the last step)
     log_every: int = 10  # write a training record to metrics.jsonl every this many steps
-    best_metric: Literal["auc", "loss", "acc"] = "auc"  # validation metric that selects best.pt
+    # validation metric that selects best.pt; search_best_n_pct needs search_val (lower is better)
+    best_metric: Literal["auc", "loss", "acc", "search_best_n_pct"] = "auc"
+    # a sliding-window search over each val zone every few steps, as planet-nn evaluate runs it
+    # (planet_nn.train.search_val); null = pair metrics only
+    search_val: SearchValConfig | None = None
     progress: bool = True  # show a tqdm progress bar (rank 0)
 
     def __post_init__(self) -> None:
@@ -66,6 +100,14 @@ class TrainConfig:
         require(self.threads >= 0, "train.threads must be >= 0")
         for name in ("val_every", "val_batch_size", "ckpt_every", "log_every"):
             require(getattr(self, name) >= 1, f"train.{name} must be >= 1")
+        require(
+            self.best_metric != "search_best_n_pct" or self.search_val is not None,
+            "train.best_metric: search_best_n_pct needs a train.search_val section (e.g. {every: 2000})",
+        )
+        require(
+            self.search_val is None or self.search_val.every % self.val_every == 0,
+            "train.search_val.every must be a multiple of train.val_every (the search runs at a validation)",
+        )
 
 
 @dataclasses.dataclass

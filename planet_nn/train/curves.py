@@ -5,7 +5,8 @@ loss (light: every logged record; dark: a running mean) with the validation loss
 validation metrics (ROC AUC, accuracy). A run that mines hard negatives
 (``data.hard_negatives``) gets a third: the share of the training zone's map windows that
 outscore each query's own square at every mining round (mean and median, log scale), the
-training zone's Best N. The training loop redraws it at every validation;
+training zone's Best N. A run with ``train.search_val`` gets one more: the val zone's Best N
+from the evaluation's search (mean and median, log scale). The training loop redraws it at every validation;
 ``planet-nn curves RUN [RUN ...]`` redraws it by hand (several runs: one figure each, or
 ``--out FILE`` for all of them overlaid, as in an ablation).
 """
@@ -28,6 +29,7 @@ from planet_nn.train.metrics_log import read_jsonl
 
 CURVES_NAME = "curves.png"
 VAL_METRICS = ("auc", "acc")  # drawn on the right panel when present
+SEARCH_METRIC = "search_best_n_pct"  # train.search_val's record: a panel of its own when present
 
 
 def _series(records: list[dict], split: str, key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -59,9 +61,13 @@ def plot_runs(
         if not records:
             raise DataError(f"{run} holds no metrics.jsonl records; is it a run folder of 'planet-nn train'?")
     mined = any(r.get("split") == "mine" for records in all_records for r in records)
-    fig = Figure(figsize=(15.0 if mined else 10.0, 3.8))
-    axes = fig.subplots(1, 3 if mined else 2)
+    searched = any(r.get(SEARCH_METRIC) is not None for records in all_records for r in records)
+    panels = 2 + mined + searched
+    fig = Figure(figsize=(5.0 * panels, 3.8))
+    axes = fig.subplots(1, panels)
     ax_loss, ax_val = axes[0], axes[1]
+    ax_mine = axes[2] if mined else None
+    ax_search = axes[-1] if searched else None
     single = len(runs) == 1
     for k, (records, label) in enumerate(zip(all_records, labels, strict=True)):
         colour = f"C{k}"
@@ -70,7 +76,13 @@ def plot_runs(
             for key, style, kind in mine_series:
                 s, y = _series(records, "mine", key)
                 if len(s):
-                    axes[2].plot(s, y, style, color=colour, ms=3, label=f"{label} {kind}")
+                    ax_mine.plot(s, y, style, color=colour, ms=3, label=f"{label} {kind}")
+        if searched:
+            search_series = ((SEARCH_METRIC, "o-", "mean"), (SEARCH_METRIC + "_median", "s--", "median"))
+            for key, style, kind in search_series:
+                s, y = _series(records, "val", key)
+                if len(s):
+                    ax_search.plot(s, y, style, color=colour, ms=3, label=f"{label} {kind}")
         s, y = _series(records, "train", "loss")
         if len(s):
             if single:
@@ -94,8 +106,15 @@ def plot_runs(
     ax_loss.set(xlabel="step", ylabel="loss", title="loss")
     ax_val.set(xlabel="step", ylabel="metric", title="validation", ylim=(0.0, 1.0))
     ax_val.axhline(0.5, color="0.6", lw=0.8, ls=":")
+    if searched:
+        ax_search.set(
+            xlabel="step",
+            ylabel="Best N, % of the candidates",
+            title="val zone search (lower is better)",
+            yscale="log",
+        )
     if mined:
-        axes[2].set(
+        ax_mine.set(
             xlabel="step",
             ylabel="% of far windows above the truth",
             title="training zone, at each mining round",

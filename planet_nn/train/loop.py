@@ -2,8 +2,9 @@
 
 One readable loop (nanoGPT style): AdamW, the learning rate from a pure function of the
 step, gradient clipping, autocast passed in as a context, validation every N steps (loss,
-accuracy, ROC AUC), metrics to ``metrics.jsonl``, a tqdm bar, ``last.pt`` and ``best.pt``
-written atomically, ``--resume`` that refuses a changed config, and DDP under ``torchrun``.
+accuracy, ROC AUC; with ``train.search_val`` also the evaluation's Best-N search over the val
+zone, :mod:`planet_nn.train.search_val`), metrics to ``metrics.jsonl``, a tqdm bar, ``last.pt``
+and ``best.pt`` written atomically, ``--resume`` that refuses a changed config, and DDP under ``torchrun``.
 
 Reproducibility: model init is seeded by ``seed``; pair tables, augmentation and data order
 are functions of ``(seed, epoch, index)``; torch's global generator (dropout) is reseeded at
@@ -43,9 +44,9 @@ from planet_nn.data.roots import training_roots
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError, TrainingError
 from planet_nn.fileio import check_out_dir
+from planet_nn.models import checkpoint as ckpt_io
 from planet_nn.models.modes import eval_mode
 from planet_nn.models.weights import load_state_dict_checked
-from planet_nn.train import checkpoint as ckpt_io
 from planet_nn.train.config import RunConfig
 from planet_nn.train.curves import plot_run
 from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
@@ -191,7 +192,33 @@ def _better(metric: str, value: float, best: float | None) -> bool:
         return False
     if best is None:
         return True
-    return value < best if metric == "loss" else value > best
+    return value < best if metric in LOWER_IS_BETTER else value > best
+
+
+LOWER_IS_BETTER = ("loss", "search_best_n_pct")
+
+
+def prepare_search_val(cfg: RunConfig, val_zones: list[ZoneArrays], from_root: bool) -> list | None:
+    """The val zones made ready for ``train.search_val`` (None when it is not set).
+
+    The map border left out is ``zone_margin_m``, else each dataset's ``orbital_margin_m`` (as
+    the evaluation takes it), else 0 for zones given in memory.
+    """
+    sv = cfg.train.search_val
+    if sv is None:
+        return None
+    from planet_nn.train.search_val import prepare
+
+    if sv.zone_margin_m is not None or not from_root:
+        margins = [sv.zone_margin_m or 0.0] * len(val_zones)
+    else:
+        from planet_nn.search.candidates import dataset_margins
+
+        margins = [dataset_margins(f)[0] for f in training_roots(cfg.data.root)]
+    h, w = cfg.model.input_hw
+    if h != w:
+        raise ConfigError(f"train.search_val needs a square model.input_hw, got {[h, w]}")
+    return [prepare(z, m, sv) for z, m in zip(val_zones, margins, strict=True)]
 
 
 # ----------------------------------------------------------------------------- the loop
@@ -326,6 +353,9 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             miner.load_state(state["mined"])
             miner.apply(train_ds)
 
+    from_root = zones is None and not cfg.data.synthetic
+    searches = prepare_search_val(cfg, val_zones, from_root) if info.is_main else None
+
     step = int(state["step"]) if state is not None else 0
     best = dict(state["best"]) if state is not None else {"metric": t.best_metric, "value": None, "step": 0}
     last_val: dict[str, float] = dict(state.get("val", {})) if state is not None else {}
@@ -441,6 +471,10 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             validate = step % t.val_every == 0 or step == t.steps
             if validate and info.is_main:
                 last_val = evaluate(core, val_loader, device, amp_ctx, t.channels_last)
+                if searches is not None and (step % t.search_val.every == 0 or step == t.steps):
+                    from planet_nn.train.search_val import search_best_n
+
+                    last_val.update(search_best_n(core, searches, t.search_val, hw[0]))
                 log.write({"step": step, "split": "val", **last_val})
                 plot_run(out)
                 ok = math.isfinite(last_val.get("loss", 0.0)) and all_finite(core.state_dict())
