@@ -114,3 +114,11 @@ def training_sun(root: str | Sequence[str]) -> dict[str, float] | None:
         "elevation_deg": round(sum(e for e, _ in suns) / len(suns), 3),
         "azimuth_spread_deg": round(spread, 3),
     }
+
+
+def checkpoint_training_sun(ckpt: dict[str, Any]) -> dict[str, float] | None:
+    """The orbital sun of a training checkpoint's data (:func:`training_sun` of its
+    ``config.data.root``): what an exported card records and sun alignment turns maps toward.
+    None when not on disk."""
+    data = ckpt.get("config", {}).get("data")
+    return training_sun(data.get("root")) if isinstance(data, dict) else None

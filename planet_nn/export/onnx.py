@@ -434,7 +434,8 @@ def run(args: argparse.Namespace) -> int:
     held = [name for name in (*FILES, "model_card.json") if (out / name).exists()]
     if held and not args.force:
         raise InputError(f"{out} already holds an exported model ({held[0]}); pass --force to overwrite it")
-    from planet_nn.models.checkpoint import checkpoint_training_sun, load_checkpoint_model
+    from planet_nn.data.roots import checkpoint_training_sun
+    from planet_nn.models.checkpoint import load_checkpoint_model
 
     model, ckpt = load_checkpoint_model(args.checkpoint)
     check_finite_outputs(model, f"checkpoint {args.checkpoint}")

@@ -124,15 +124,6 @@ def load_checkpoint_model(path: str | os.PathLike) -> tuple[torch.nn.Module, dic
     return model.eval(), ckpt
 
 
-def checkpoint_training_sun(ckpt: dict[str, Any]) -> dict[str, float] | None:
-    """The orbital sun of a checkpoint's training data (``data.roots.training_sun``): what an
-    exported card records and sun alignment turns maps toward. None when not on disk."""
-    from planet_nn.data.roots import training_sun
-
-    data = ckpt.get("config", {}).get("data")
-    return training_sun(data.get("root")) if isinstance(data, dict) else None
-
-
 def clean_stale_tmp(folder: str | os.PathLike) -> list[Path]:
     """Remove temporary files a killed writer left in ``folder`` (``.<name>.*.tmp``)."""
     removed = []

@@ -30,7 +30,8 @@ def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
         from planet_nn.search.onnx_scorer import OnnxScorer
 
         return OnnxScorer(path, threads=threads)
-    from planet_nn.models.checkpoint import checkpoint_training_sun, load_checkpoint_model
+    from planet_nn.data.roots import checkpoint_training_sun
+    from planet_nn.models.checkpoint import load_checkpoint_model
 
     model, ckpt = load_checkpoint_model(path)
     model.training_sun = checkpoint_training_sun(ckpt)  # for sun alignment, as an exported card records it
