@@ -115,8 +115,8 @@ def paired_shares(ra: dict, rb: dict, args: argparse.Namespace, label: str) -> d
                 "needs the same dataset, zone, grid, region and seed"
             )
         for d in args.distances:
-            a = _shares(a_reg, args.method, d, f"{label} A")
-            b = _shares(b_reg, method_b, d, f"{label} B")
+            a = _shares(a_reg, args.method, d, f"{label} A".strip())
+            b = _shares(b_reg, method_b, d, f"{label} B".strip())
             both = np.isfinite(a) & np.isfinite(b)
             out[(name, float(d))] = (a[both], b[both], int(a_reg["n_candidates"]))
     return out
