@@ -13,6 +13,7 @@ from planet_nn.data.datasets import synthetic_zone
 from planet_nn.errors import ConfigError
 from planet_nn.evaluation import evaluate
 from planet_nn.models.checkpoint import load_checkpoint
+from planet_nn.models.config import PRESETS
 from planet_nn.models.registry import build_model
 from planet_nn.search.config import EvalConfig
 from planet_nn.train.config import RunConfig, SearchValConfig
@@ -90,6 +91,10 @@ def test_search_best_n_as_best_metric_needs_a_search(zones):
         tiny_cfg(best_metric="search_best_n_pct")
     with pytest.raises(ConfigError, match="multiple of train.val_every"):
         search_cfg(val_every=3)
+    v1 = to_dict(search_cfg())
+    v1["model"] = {**PRESETS["v1_tiny"]}
+    with pytest.raises(ConfigError, match="needs a v0 model"):
+        from_dict(RunConfig, v1)
 
 
 def test_a_distance_below_the_grids_reach_is_refused():

@@ -205,6 +205,12 @@ class RunConfig:
             "data.hard_negatives mines extra InfoNCE negatives: it needs a matchnet with "
             "model.objective: contrastive",
         )
+        require(
+            self.train.search_val is None
+            or (self.mode == "v0" and self.model.input_hw[0] == self.model.input_hw[1]),
+            "train.search_val searches top-down queries over the orbital map: it needs a v0 model "
+            "(matchnet) with a square model.input_hw",
+        )
         want = 1 if self.mode == "v0" else 4
         require(
             self.model.in_channels == want,

@@ -3,8 +3,9 @@
 One readable loop (nanoGPT style): AdamW, the learning rate from a pure function of the
 step, gradient clipping, autocast passed in as a context, validation every N steps (loss,
 accuracy, ROC AUC; with ``train.search_val`` also the evaluation's Best-N search over the val
-zone, :mod:`planet_nn.train.search_val`), metrics to ``metrics.jsonl``, a tqdm bar, ``last.pt``
-and ``best.pt`` written atomically, ``--resume`` that refuses a changed config, and DDP under ``torchrun``.
+zone, :mod:`planet_nn.train.search_val`), metrics to ``metrics.jsonl``, a tqdm bar,
+``last.pt`` and ``best.pt`` written atomically, ``--resume`` that refuses a changed config,
+and DDP under ``torchrun``.
 
 Reproducibility: model init is seeded by ``seed``; pair tables, augmentation and data order
 are functions of ``(seed, epoch, index)``; torch's global generator (dropout) is reseeded at
@@ -187,15 +188,15 @@ def all_finite(state_dict: dict[str, torch.Tensor]) -> bool:
     return all(bool(torch.isfinite(v).all()) for v in state_dict.values() if v.is_floating_point())
 
 
+LOWER_IS_BETTER = ("loss", "search_best_n_pct")  # best_metric values where lower is better
+
+
 def _better(metric: str, value: float, best: float | None) -> bool:
     if value is None or not math.isfinite(value):
         return False
     if best is None:
         return True
     return value < best if metric in LOWER_IS_BETTER else value > best
-
-
-LOWER_IS_BETTER = ("loss", "search_best_n_pct")
 
 
 def prepare_search_val(cfg: RunConfig, val_zones: list[ZoneArrays], from_root: bool) -> list | None:
@@ -215,9 +216,6 @@ def prepare_search_val(cfg: RunConfig, val_zones: list[ZoneArrays], from_root: b
         from planet_nn.search.candidates import dataset_margins
 
         margins = [dataset_margins(f)[0] for f in training_roots(cfg.data.root)]
-    h, w = cfg.model.input_hw
-    if h != w:
-        raise ConfigError(f"train.search_val needs a square model.input_hw, got {[h, w]}")
     return [prepare(z, m, sv) for z, m in zip(val_zones, margins, strict=True)]
 
 
