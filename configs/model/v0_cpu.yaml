@@ -3,10 +3,11 @@
 # configs/data/luna_cpu.yaml (one world, the thesis's one 30 deg sun), validated on its val zone.
 # Its test zone (1.05 km, 40,401 candidates) is evaluation only: configs/search/eval_cpu.yaml.
 # python train.py --config configs/model/v0_cpu.yaml --out runs/v0_cpu   (a rerun resumes)
-# Shipped as models/v0_cpu: the same with data.train_shards=150 train.threads=2
-# train.steps=12000 (the first 7,500 train locations), exported from last.pt (chosen by the
-# val zone's Best N): Best N 1.84% of the 40,401 test candidates at 5 m, 0.90% at 10 m
-# (README "Thesis scale", "More steps, more of the zone").
+# Shipped as models/v0_cpu: the same with data.train_shards=351 train.threads=2
+# train.steps=27000 train.search_val.every=3000 (the first 17,550 train locations, 89.6 min on
+# 2 cores), exported from best.pt (chosen by the val zone's search, here the last step): Best N
+# 0.60% of the 40,401 test candidates at 5 m, 0.32% at 10 m (README "Thesis scale", "More
+# steps, more of the zone").
 seed: 0
 model:
   name: matchnet
