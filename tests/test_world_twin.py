@@ -31,6 +31,29 @@ def test_dem_on_grid_is_exact_on_a_plane():
     np.testing.assert_allclose(up.numpy(), 0.3 * fx - 0.1 * fy + 2.0, atol=1e-4)
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_sample_grid_matches_the_grid_sample_formula_exactly(dtype):
+    """sample_grid builds its normalised grid in place; the numbers are those of the formula."""
+    import torch.nn.functional as F
+
+    from planet_nn.base.raster import sample_grid
+
+    g = torch.Generator().manual_seed(0)
+    geo = MapGeo(x_min_m=-3.7, y_max_m=11.3, res_m=0.37, width_px=23, height_px=17)
+    field = torch.rand(17, 23, generator=g)
+    x = (torch.rand(9, 13, generator=g, dtype=torch.float64) * 10 - 4).to(dtype)
+    y = (torch.rand(9, 13, generator=g, dtype=torch.float64) * 8 + 4).to(dtype)
+    gx = 2.0 * (x - geo.x_min_m) / (geo.width_px * geo.res_m) - 1.0
+    gy = 2.0 * (geo.y_max_m - y) / (geo.height_px * geo.res_m) - 1.0
+    grid = torch.stack([gx, gy], dim=-1).reshape(1, 1, -1, 2).to(field.dtype)
+    want = F.grid_sample(field[None, None], grid, mode="bilinear", padding_mode="border", align_corners=False)
+    assert torch.equal(sample_grid(field, geo, x, y), want.reshape(9, 13))
+    # broadcast views (dem_on_grid's meshgrid) give the same numbers as materialised grids
+    xs, ys = x[0], y[:, 0]
+    yy, xx = torch.meshgrid(ys, xs, indexing="ij")
+    assert torch.equal(sample_grid(field, geo, xx, yy), sample_grid(field, geo, xx.clone(), yy.clone()))
+
+
 def test_texture_to_unit_uses_the_dtype_range():
     assert float(twin.texture_to_unit(np.array([[255]], np.uint8))) == 1.0
     assert float(twin.texture_to_unit(np.array([[4095 * 16]], np.uint16))) == pytest.approx(65520 / 65535)

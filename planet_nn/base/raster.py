@@ -100,10 +100,15 @@ def sample_grid(field: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: torch.Tens
     """
     squeeze = field.dim() == 2
     grid_field = field[None, None] if squeeze else field[None]
-    # Normalised coordinates for align_corners=False: -1 is the outer edge of pixel 0.
-    gx = 2.0 * (x - geo.x_min_m) / (geo.width_px * geo.res_m) - 1.0
-    gy = 2.0 * (geo.y_max_m - y) / (geo.height_px * geo.res_m) - 1.0
-    grid = torch.stack([gx, gy], dim=-1).reshape(1, 1, -1, 2).to(grid_field.dtype)
+    # Normalised coordinates for align_corners=False: -1 is the outer edge of pixel 0, i.e.
+    # gx = 2 (x - x_min) / width - 1 and gy = 2 (y_max - y) / height - 1, computed in place in
+    # the grid's two slots (the same operations in the same order, so the same numbers as on
+    # separate tensors, without their temporaries: GBs for a whole zone's layer)
+    grid = torch.empty((*x.shape, 2), dtype=torch.promote_types(x.dtype, y.dtype))
+    gx, gy = grid[..., 0], grid[..., 1]
+    gx.copy_(x).sub_(geo.x_min_m).mul_(2.0).div_(geo.width_px * geo.res_m).sub_(1.0)
+    gy.copy_(y).neg_().add_(geo.y_max_m).mul_(2.0).div_(geo.height_px * geo.res_m).sub_(1.0)
+    grid = grid.reshape(1, 1, -1, 2).to(grid_field.dtype)
     out = F.grid_sample(grid_field, grid, mode="bilinear", padding_mode="border", align_corners=False)
     out = out.reshape(out.shape[1], *x.shape)
     return out[0] if squeeze else out

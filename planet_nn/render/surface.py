@@ -50,8 +50,10 @@ class ShadedTerrain:
     """Terrain layers (finest first) with their shading fields, ready for many renders.
 
     ``fields[k]``: (5, H, W) float32 on the layer's grid: albedo, normal (x, y, z), lit
-    (1 lit, 0 in cast shadow). Build it with :func:`prepare_terrain` once per terrain and
-    sun, then render any number of locations from it.
+    (1 lit, 0 in cast shadow); with ``shading_baked`` (1, H, W), the albedo only, since the
+    renderer shows a baked texture as it is (a whole twin zone's 5 channels were GBs). Build
+    it with :func:`prepare_terrain` once per terrain and sun, then render any number of
+    locations from it.
     """
 
     layers: list[Raster]
@@ -84,7 +86,7 @@ class ShadedTerrain:
         return self._blend(lambda k: self.layers[k].albedo_at(x, y), x, y)
 
     def fields_at(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """(5, *x.shape): albedo, unit normal (3), lit factor at world points."""
+        """(5, *x.shape): albedo, unit normal (3), lit factor at world points ((1, ...) if baked)."""
         return self._blend(lambda k: sample_grid(self.fields[k], self.layers[k].geo, x, y), x, y)
 
 
@@ -108,10 +110,8 @@ def prepare_terrain(
     fields = []
     for layer in layers:
         albedo = layer.albedo.float()[None]
-        if baked:
-            fields.append(
-                torch.cat([albedo, torch.zeros(3, *albedo.shape[1:], device=device), albedo * 0 + 1])
-            )
+        if baked:  # the texture is the image: albedo only, a view of the layer (no copy)
+            fields.append(albedo)
             continue
         normals = surface_normals(layer.height_m.float(), layer.geo.res_m)  # (3, H, W)
         if cfg.shadows:

@@ -155,8 +155,11 @@ def dem_on_grid(dem: torch.Tensor, dem_geo: MapGeo, geo: MapGeo) -> torch.Tensor
     ii = torch.arange(geo.height_px, dtype=torch.float64)
     x = geo.x_min_m + (jj + 0.5) * geo.res_m
     y = geo.y_max_m - (ii + 0.5) * geo.res_m
-    yy, xx = torch.meshgrid(y, x, indexing="ij")
-    return sample_grid(dem, dem_geo, xx.float(), yy.float()).contiguous()
+    # Centres in float64 on the axes, rounded to float32 there, then broadcast as views: the
+    # same values as a float64 (H, W) grid rounded, without its 16 bytes per pixel (2.2 GB of
+    # temporaries for a 2.05 km zone's 0.22 m layer).
+    yy, xx = torch.meshgrid(y.float(), x.float(), indexing="ij")
+    return sample_grid(dem, dem_geo, xx, yy).contiguous()
 
 
 def twin_from_world(
