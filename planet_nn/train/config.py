@@ -39,7 +39,7 @@ class SearchValConfig:
     def __post_init__(self) -> None:
         require(self.every >= 1, "train.search_val.every must be >= 1")
         require(self.step_m > 0, "train.search_val.step_m must be positive")
-        # every truth then has a candidate within distance_m, so Best N is never undefined
+        # a truth between grid centres then always has a candidate within distance_m
         require(
             self.distance_m >= self.step_m * 0.7072,
             f"train.search_val.distance_m ({self.distance_m:g}) must be at least step_m / sqrt(2) "

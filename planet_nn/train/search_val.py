@@ -45,18 +45,17 @@ def prepare(zone: ZoneArrays, margin_m: float, cfg: SearchValConfig) -> ZoneSear
 def _zone_best_n(core: torch.nn.Module, item: ZoneSearch, cfg: SearchValConfig, input_px: int) -> np.ndarray:
     """(Q,) float64 Best N within ``cfg.distance_m`` of each query (NaN: no candidate that near)."""
     from planet_nn.metrics import best_n_batch
-    from planet_nn.search.sliding import score_all
+    from planet_nn.search.sliding import sliding_search
     from planet_nn.search.torch_index import build_index, orbital_candidates, to_model_input
 
     z, grid = item.zone, item.grid
     candidates = orbital_candidates(z.orbital_map, grid, input_px)
     index = build_index(core, candidates, grid.xy_m, "", batch_size=cfg.batch_size, progress=False)
-    proj = torch.from_numpy(index.proj)
-    rows = []
-    with torch.inference_mode():
-        for q in item.queries:
-            f_query = core.encode_query(to_model_input(z.topdown[q : q + 1], input_px))
-            rows.append(score_all(core, f_query, proj).numpy())
+    # each query searched as the evaluation searches it (planet_nn.evaluation._model_scores)
+    rows = [
+        sliding_search(core, to_model_input(z.topdown[q : q + 1], input_px), index, top_n=1).all_scores
+        for q in item.queries
+    ]
     return best_n_batch(np.stack(rows), grid.xy_m, z.xy_m[item.queries], [cfg.distance_m])[:, 0]
 
 
@@ -76,7 +75,9 @@ def search_best_n(
             best = _zone_best_n(core, item, cfg, input_px)
             shares.append(100.0 * best / len(item.grid))
             firsts.append(best == 1)
-    share = np.concatenate(shares)  # no NaN: every query's truth lies on the grid within step_m
+    # NaN where no candidate lies within distance_m (a truth past the grid's last row or column
+    # by most of a step); left out of the mean and median, as the evaluation does
+    share = np.concatenate(shares)
     return {
         "search_best_n_pct": float(np.nanmean(share)),
         "search_best_n_pct_median": float(np.nanmedian(share)),
