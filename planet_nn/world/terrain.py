@@ -266,12 +266,18 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
     bucket = np.ceil(np.sqrt(2.0) ** np.ceil(2 * np.log2(np.maximum(half_px, 1)))).astype(np.int64)
     ic_all = np.floor((geo.y_max_m - cy) / res).astype(np.int64)
     jc_all = np.floor((cx - geo.x_min_m) / res).astype(np.int64)
-    h_flat, b_flat = height.view(-1), bright.view(-1)
+    # Flat copies with one spare element at index H * W: patch pixels outside the window are
+    # added there and dropped, instead of being masked out (boolean selection costs 5x the
+    # additions). The window's pixels receive the same additions in the same order.
+    trash = H * W
+    h_flat = torch.cat([height.reshape(-1), height.new_zeros(1)])
+    b_flat = torch.cat([bright.reshape(-1), bright.new_zeros(1)])
+    h_win, b_win = h_flat[:trash].view(H, W), b_flat[:trash].view(H, W)
     for hp in np.unique(bucket):
         sel_all = np.nonzero(bucket == hp)[0]
         P = int(2 * hp + 1)
         if P > _BIG_PATCH_PX:
-            _stamp_boxes(height, bright, geo, cx, cy, reach_m, radius_m, profile, sel_all)
+            _stamp_boxes(h_win, b_win, geo, cx, cy, reach_m, radius_m, profile, sel_all)
             continue
         step = max(1, _STAMP_CHUNK // (P * P))
         off = torch.arange(-hp, hp + 1, dtype=torch.int64)
@@ -286,10 +292,12 @@ def _stamp(height, bright, geo: MapGeo, cx, cy, reach_m, profile, radius_m) -> N
             dx, dy = dx.to(torch.float32) * inv_r, dy.to(torch.float32) * inv_r
             xn = torch.sqrt(dx * dx + dy * dy)  # (n, P, P)
             dh, da = profile(xn, sel)
-            valid = (ii >= 0) & (ii < H) & (jj >= 0) & (jj < W)  # (n, P, P)
-            flat = (ii * W + jj).expand_as(valid)[valid]
-            h_flat.index_add_(0, flat, dh.expand_as(valid)[valid])
-            b_flat.index_add_(0, flat, da.expand_as(valid)[valid])
+            valid = ((ii >= 0) & (ii < H)) & ((jj >= 0) & (jj < W))  # (n, P, P)
+            flat = torch.where(valid, ii * W + jj, trash).reshape(-1)
+            h_flat.index_add_(0, flat, dh.expand_as(valid).reshape(-1))
+            b_flat.index_add_(0, flat, da.expand_as(valid).reshape(-1))
+    height.copy_(h_win)
+    bright.copy_(b_win)
 
 
 def _stamp_boxes(
