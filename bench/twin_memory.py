@@ -35,15 +35,16 @@ def measure(dataset: str, zone: str) -> dict:
     t0 = time.perf_counter()
     stack = twin_raster(products)
     seconds = time.perf_counter() - t0
+    peak = peak_gb()  # before hashing: the hash reads the layers in place, but keep it out
     h = hashlib.sha256()
     for layer in stack.layers:
-        h.update(layer.height_m.numpy().tobytes())
-        h.update(layer.albedo.numpy().tobytes())
+        h.update(layer.height_m.contiguous().numpy())  # the buffer itself, no bytes copy
+        h.update(layer.albedo.contiguous().numpy())
     return {
         "zone": zone,
         "near_layer_px": list(products.near_texture.shape),
         "rss_after_files_gb": round(files_gb, 3),
-        "peak_rss_gb": round(peak_gb(), 3),
+        "peak_rss_gb": round(peak, 3),
         "twin_raster_s": round(seconds, 2),
         "layers_sha256": h.hexdigest()[:16],
     }

@@ -93,7 +93,9 @@ def texture_to_unit(image: np.ndarray, full_scale: float | None = None) -> torch
     if not np.issubdtype(image.dtype, np.integer):
         raise InputError(f"orbital texture must be an integer image, got {image.dtype}")
     scale = float(full_scale) if full_scale else float(np.iinfo(image.dtype).max)
-    return torch.from_numpy(np.clip(image.astype(np.float32) / scale, 0.0, 1.0))
+    unit = image.astype(np.float32)
+    unit /= scale  # in place: one float32 copy of a zone-sized image, not three
+    return torch.from_numpy(np.clip(unit, 0.0, 1.0, out=unit))
 
 
 def build_twin_products(
@@ -127,6 +129,9 @@ def build_twin_products(
     return TwinProducts(dem_m, dem_geo, np.asarray(near_texture), near_geo, far_texture, far_geo)
 
 
+_DEM_BAND_ROWS = 512  # rows of a resampled DEM per sampling call (memory bound)
+
+
 def twin_raster(products: TwinProducts, device: str | torch.device = "cpu") -> RasterStack:
     """The twin world as a near + far RasterStack with ``shading_baked=True``."""
     dem = torch.from_numpy(np.ascontiguousarray(products.dem_m, dtype=np.float32))
@@ -157,9 +162,15 @@ def dem_on_grid(dem: torch.Tensor, dem_geo: MapGeo, geo: MapGeo) -> torch.Tensor
     y = geo.y_max_m - (ii + 0.5) * geo.res_m
     # Centres in float64 on the axes, rounded to float32 there, then broadcast as views: the
     # same values as a float64 (H, W) grid rounded, without its 16 bytes per pixel (2.2 GB of
-    # temporaries for a 2.05 km zone's 0.22 m layer).
-    yy, xx = torch.meshgrid(y.float(), x.float(), indexing="ij")
-    return sample_grid(dem, dem_geo, xx, yy).contiguous()
+    # temporaries for a 2.05 km zone's 0.22 m layer). Sampled in bands of rows: each pixel
+    # depends on its own centre only, so the bands give the bytes of one call without its
+    # 8-byte-per-pixel sampling grid (0.74 GB for that layer).
+    x32, y32 = x.float(), y.float()
+    out = torch.empty(geo.height_px, geo.width_px, dtype=torch.float32)
+    for i in range(0, geo.height_px, _DEM_BAND_ROWS):
+        yy, xx = torch.meshgrid(y32[i : i + _DEM_BAND_ROWS], x32, indexing="ij")
+        out[i : i + len(yy)] = sample_grid(dem, dem_geo, xx, yy)
+    return out
 
 
 def twin_from_world(
