@@ -14,6 +14,7 @@ from planet_nn.base.photometry import (
     lunar_lambert,
     mcewen_L,
     reflectance,
+    shadow_anchor,
     surface_normals,
 )
 from planet_nn.base.raster import Raster
@@ -118,3 +119,20 @@ def test_batched_shadow_equals_single():
     batched = cast_shadow(hs, 0.5, sun)
     for k in range(3):
         assert torch.allclose(batched[k], cast_shadow(hs[k], 0.5, sun))
+
+
+@pytest.mark.parametrize("az", [90.0, 135.0, 200.0])
+def test_shading_in_bands_equals_one_pass(monkeypatch, az):
+    """Normals and cast shadows computed in bands of rows: the bytes of one pass."""
+    from planet_nn.base import photometry
+
+    g = torch.Generator().manual_seed(4)
+    h = torch.cumsum(torch.randn(61, 47, generator=g), 0) * 0.2 + torch.randn(61, 47, generator=g) * 0.1
+    sun = SunConfig(elevation_deg=20.0, azimuth_deg=az)
+    anchor = shadow_anchor(80, 60, sun)
+    one = (surface_normals(h, 0.5), cast_shadow(h, 0.5, sun), cast_shadow(h, 0.5, sun, anchor=anchor))
+    monkeypatch.setattr(photometry, "_BAND_ELEMENTS", 100)  # a band of 1-2 rows
+    banded = (surface_normals(h, 0.5), cast_shadow(h, 0.5, sun), cast_shadow(h, 0.5, sun, anchor=anchor))
+    for a, b in zip(one, banded, strict=True):
+        assert torch.equal(a, b)
+    assert 0.05 < float(one[1].mean()) < 0.95  # some shadow, some light

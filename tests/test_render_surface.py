@@ -184,6 +184,25 @@ def test_batch_equals_single_renders_and_heading():
     assert torch.allclose(a["image"][0, 1], b["image"][0, 0], atol=1e-4)
 
 
+def test_chunking_does_not_change_a_pixel():
+    """Locations rendered together or apart give the same bytes (twin views rely on it)."""
+    import dataclasses
+
+    ras = flat_raster(pattern=True, baked=True, res_m=0.5)
+    g = torch.Generator().manual_seed(2)
+    ras = Raster(torch.rand(ras.height_m.shape, generator=g) * 0.8, ras.albedo, ras.geo, shading_baked=True)
+    pos = torch.tensor([[0.0, 0.0], [12.0, -7.0], [-20.0, 5.0], [3.0, 30.0], [-9.0, -40.0]])
+    heads = torch.tensor([0.0, 1.0, 2.0, -1.0, 0.5])
+    images = [
+        render_views(ras, pos, RIG, SUN, dataclasses.replace(FLAT_CFG, chunk_locations=c), heading_rad=heads)[
+            "image"
+        ]
+        for c in (1, 4, 16)
+    ]
+    assert torch.equal(images[0], images[1]) and torch.equal(images[0], images[2])
+    assert float(images[0].std()) > 0.01  # textured, not blank
+
+
 def test_prepared_terrain_is_reused():
     ras = flat_raster(pattern=True, res_m=0.5)
     shaded = prepare_terrain(ras, SUN, FLAT_CFG)

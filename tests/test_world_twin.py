@@ -31,6 +31,17 @@ def test_dem_on_grid_is_exact_on_a_plane():
     np.testing.assert_allclose(up.numpy(), 0.3 * fx - 0.1 * fy + 2.0, atol=1e-4)
 
 
+def test_dem_on_grid_in_bands_equals_one_pass(monkeypatch):
+    g = torch.Generator().manual_seed(5)
+    dem = torch.randn(60, 70, generator=g)
+    dem_geo = MapGeo(0.0, 60.0, 1.0, 70, 60)
+    fine = MapGeo(3.3, 57.1, 0.22, 250, 230)
+    one = twin.dem_on_grid(dem, dem_geo, fine)
+    monkeypatch.setattr(twin, "_DEM_BAND_ROWS", 7)
+    banded = twin.dem_on_grid(dem, dem_geo, fine)
+    assert banded.shape == (230, 250) and torch.equal(one, banded)
+
+
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_sample_grid_matches_the_grid_sample_formula_exactly(dtype):
     """sample_grid builds its normalised grid in place; the numbers are those of the formula."""

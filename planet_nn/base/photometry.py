@@ -89,6 +89,9 @@ def reflectance(
     return cfg.gain * lunar_lambert(cos_i, cos_e, phase_rad, L)
 
 
+_BAND_ELEMENTS = 1 << 20  # grid or canvas elements per band of rows (surface_normals, cast_shadow)
+
+
 def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
     """Unit normals of a north-up height grid.
 
@@ -102,20 +105,28 @@ def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
     lead = height_m.shape[:-2]
     h = height_m.reshape(-1, 1, *height_m.shape[-2:])
     hp = F.pad(h, (1, 1, 1, 1), mode="replicate")
-    # Replicate padding makes the border difference one-sided with half the span; rescale.
-    dzdx = (hp[..., 1:-1, 2:] - hp[..., 1:-1, :-2]) / (2.0 * res_m)
-    dzdy = (hp[..., :-2, 1:-1] - hp[..., 2:, 1:-1]) / (2.0 * res_m)  # north is row - 1
-    W = h.shape[-1]
-    Hh = h.shape[-2]
-    if W > 1:
-        dzdx[..., 0] *= 2.0
-        dzdx[..., -1] *= 2.0
-    if Hh > 1:
-        dzdy[..., 0, :] *= 2.0
-        dzdy[..., -1, :] *= 2.0
-    n = torch.cat([-dzdx, -dzdy, torch.ones_like(dzdx)], dim=1)  # (N, 3, H, W)
-    n = n / n.norm(dim=1, keepdim=True)
-    return n.reshape(*lead, 3, *height_m.shape[-2:])
+    N, _, Hh, W = h.shape
+    out = torch.empty(N, 3, Hh, W, device=h.device, dtype=h.dtype)
+    # In bands of rows (each normal depends on its 3 x 3 neighbourhood only): the same numbers
+    # as one pass, without its ~50 bytes per pixel of temporaries.
+    step = max(1, _BAND_ELEMENTS // max(W, 1))
+    for i0 in range(0, Hh, step):
+        i1 = min(Hh, i0 + step)
+        band = hp[..., i0 : i1 + 2, :]  # padded rows i0 - 1 .. i1
+        # Replicate padding makes the border difference one-sided with half the span; rescale.
+        dzdx = (band[..., 1:-1, 2:] - band[..., 1:-1, :-2]) / (2.0 * res_m)
+        dzdy = (band[..., :-2, 1:-1] - band[..., 2:, 1:-1]) / (2.0 * res_m)  # north is row - 1
+        if W > 1:
+            dzdx[..., 0] *= 2.0
+            dzdx[..., -1] *= 2.0
+        if Hh > 1:
+            if i0 == 0:
+                dzdy[..., 0, :] *= 2.0
+            if i1 == Hh:
+                dzdy[..., -1, :] *= 2.0
+        n = torch.cat([-dzdx, -dzdy, torch.ones_like(dzdx)], dim=1)  # (N, 3, rows, W)
+        out[:, :, i0:i1] = n / n.norm(dim=1, keepdim=True)
+    return out.reshape(*lead, 3, *height_m.shape[-2:])
 
 
 def _light_axes(sun: SunConfig) -> tuple[float, float, float, float]:
@@ -205,32 +216,43 @@ def cast_shadow(
         n_rows = int(math.ceil(max(vs) + 1.0 - v0)) + 1
     su = torch.arange(n_cols, device=dev, dtype=dt) / k + u0  # (n_cols,) px along u from the centre
     sv = torch.arange(n_rows, device=dev, dtype=dt) + v0  # (n_rows,) px along v
-    jj = cj + su[None, :] * u_j + sv[:, None] * v_j  # (n_rows, n_cols) grid column of each sample
-    ii = ci + su[None, :] * u_i + sv[:, None] * v_i
-    grid = torch.stack([(2 * jj + 1) / W - 1, (2 * ii + 1) / H - 1], dim=-1)[None].expand(B, -1, -1, -1)
-    rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)[:, 0]
-    inside = (jj >= -0.5) & (jj <= W - 0.5) & (ii >= -0.5) & (ii <= H - 0.5)
     slope = res_m * tan_el  # metres the sun ray drops per pixel travelled
-    g = torch.where(inside[None], rot + su * slope, torch.full_like(rot, -torch.inf))
-    ray_top = torch.cummax(g, dim=-1).values  # (B, n_v, k n_u) highest sun ray so far
-    ray_top = torch.where(torch.isfinite(ray_top), ray_top, torch.full_like(ray_top, -1e30))
+    # Canvas rows (and later grid rows) are independent, so both passes run in bands of rows:
+    # the same numbers as one pass, without its ~100 bytes per pixel of temporaries.
+    ray_top = torch.empty(B, n_rows, n_cols, device=dev, dtype=dt)
+    step = max(1, _BAND_ELEMENTS // n_cols)
+    for r0 in range(0, n_rows, step):
+        svb = sv[r0 : r0 + step]
+        jj = cj + su[None, :] * u_j + svb[:, None] * v_j  # (rows, n_cols) grid column of each sample
+        ii = ci + su[None, :] * u_i + svb[:, None] * v_i
+        grid = torch.stack([(2 * jj + 1) / W - 1, (2 * ii + 1) / H - 1], dim=-1)[None].expand(B, -1, -1, -1)
+        rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)[
+            :, 0
+        ]
+        inside = (jj >= -0.5) & (jj <= W - 0.5) & (ii >= -0.5) & (ii <= H - 0.5)
+        g = torch.where(inside[None], rot + su * slope, torch.full_like(rot, -torch.inf))
+        top = torch.cummax(g, dim=-1).values  # (B, rows, k n_u) highest sun ray so far
+        ray_top[:, r0 : r0 + len(svb)] = torch.where(torch.isfinite(top), top, torch.full_like(top, -1e30))
     # Each grid pixel: the running maximum at its canvas position (monotone along u, so it
     # interpolates well) against its own exact g.
+    lit = torch.empty(B, H, W, device=dev, dtype=dt)
     gj = torch.arange(W, device=dev, dtype=dt)[None, :] - cj
-    gi = torch.arange(H, device=dev, dtype=dt)[:, None] - ci
-    pu = gj * u_j + gi * u_i  # (H, W) pixels along u
-    pv = gj * v_j + gi * v_i
-    cu = (pu - u0) * k  # canvas column index
-    cv = pv - v0
-    back = torch.stack([(2 * cu + 1) / n_cols - 1, (2 * cv + 1) / n_rows - 1], dim=-1)
-    top = F.grid_sample(
-        ray_top[:, None],
-        back[None].expand(B, -1, -1, -1),
-        mode="bilinear",
-        padding_mode="border",
-        align_corners=False,
-    )[:, 0]
-    depth = top - (h + pu * slope)  # (B, H, W) metres below the highest sun ray
-    # Behind an edge the depth falls by `slope` per pixel: a half-pixel soft edge.
-    lit = (1.0 - 2.0 * depth / max(slope, 1e-12)).clamp(0.0, 1.0)
+    step = max(1, _BAND_ELEMENTS // W)
+    for i0 in range(0, H, step):
+        gi = torch.arange(i0, min(H, i0 + step), device=dev, dtype=dt)[:, None] - ci
+        pu = gj * u_j + gi * u_i  # (rows, W) pixels along u
+        pv = gj * v_j + gi * v_i
+        cu = (pu - u0) * k  # canvas column index
+        cv = pv - v0
+        back = torch.stack([(2 * cu + 1) / n_cols - 1, (2 * cv + 1) / n_rows - 1], dim=-1)
+        top = F.grid_sample(
+            ray_top[:, None],
+            back[None].expand(B, -1, -1, -1),
+            mode="bilinear",
+            padding_mode="border",
+            align_corners=False,
+        )[:, 0]
+        depth = top - (h[:, i0 : i0 + len(gi)] + pu * slope)  # (B, rows, W) metres below the highest ray
+        # Behind an edge the depth falls by `slope` per pixel: a half-pixel soft edge.
+        lit[:, i0 : i0 + len(gi)] = (1.0 - 2.0 * depth / max(slope, 1e-12)).clamp(0.0, 1.0)
     return lit[0] if squeeze else lit

@@ -17,6 +17,8 @@ from planet_nn.errors import ConfigError
 from planet_nn.geometry.config import ReprojectConfig
 from planet_nn.render.config import ArtefactConfig, SurfaceRenderConfig
 
+TWIN_CHUNK = 4  # twin-world locations rendered at once (memory bound; the bytes do not depend on it)
+
 
 @dataclasses.dataclass(frozen=True)
 class RenderSettings:
@@ -37,7 +39,10 @@ def resolve_render_settings(cfg: DataConfig) -> RenderSettings:
     render = {**cfg.render, "device": cfg.device, "artefacts": cfg.artefacts}
     # rover views get the camera artefacts; twin views are clean renders of orbital products
     rover = from_dict(SurfaceRenderConfig, render, src, "render.")
-    twin = dataclasses.replace(rover, artefacts=ArtefactConfig())
+    # A twin view's pixels do not depend on which locations share its batch, so twin views
+    # render TWIN_CHUNK at a time: a batch of 16 held 0.4 GB of sweep arrays and ran slower.
+    chunk = min(rover.chunk_locations, TWIN_CHUNK)
+    twin = dataclasses.replace(rover, artefacts=ArtefactConfig(), chunk_locations=chunk)
     for key in ("square_m", "out_px"):
         if key in cfg.reproject:
             raise ConfigError(f"reproject.{key} is set by the data config's square_m / image_px; remove it")
