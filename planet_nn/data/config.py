@@ -158,7 +158,8 @@ class DataConfig:
     twin_supersample: int = 2  # the world is sampled this many times finer, then block-averaged
     twin_far_margin_m: float = 300.0  # twin world extends this far beyond the orbital map (far field)
     twin_far_res_m: float = 1.0  # pixel of the twin's far-field texture, metres
-    twin_batch: int = 16  # twin-world locations rendered per batch
+    # twin-world locations per render call, drawn render_api.TWIN_CHUNK at a time (no byte depends on it)
+    twin_batch: int = 16
     render: dict[str, Any] = dataclasses.field(default_factory=dict)  # surface-render config keys
     artefacts: dict[str, Any] = dataclasses.field(default_factory=dict)  # camera artefacts (rover views)
     reproject: dict[str, Any] = dataclasses.field(default_factory=dict)  # reprojection config keys
