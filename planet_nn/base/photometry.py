@@ -226,9 +226,8 @@ def cast_shadow(
         jj = cj + su[None, :] * u_j + svb[:, None] * v_j  # (rows, n_cols) grid column of each sample
         ii = ci + su[None, :] * u_i + svb[:, None] * v_i
         grid = torch.stack([(2 * jj + 1) / W - 1, (2 * ii + 1) / H - 1], dim=-1)[None].expand(B, -1, -1, -1)
-        rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)[
-            :, 0
-        ]
+        rot = F.grid_sample(h[:, None], grid, mode="bilinear", padding_mode="border", align_corners=False)
+        rot = rot[:, 0]  # (B, rows, n_cols) heights along the light
         inside = (jj >= -0.5) & (jj <= W - 0.5) & (ii >= -0.5) & (ii <= H - 0.5)
         g = torch.where(inside[None], rot + su * slope, torch.full_like(rot, -torch.inf))
         top = torch.cummax(g, dim=-1).values  # (B, rows, k n_u) highest sun ray so far
