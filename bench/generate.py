@@ -15,6 +15,7 @@ is reset), one JSON object per line and a summary:
     python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
     python bench/generate.py --config configs/data/luna_cpu.yaml --zone-sizes 120,500,1050 \
         --locations 100 --modes blocks --block-side 100 --far-side 400 --per-block 50  # luna_cpu
+    ... --zone-sizes 120,500,1050,2050 --twin-overlap 100  # twin views from a window per block
 
 Repair cost: the val zone in 4 shards rendered fresh, one shard truncated, the rerun timed
 (it re-renders that shard alone), per mode; the repaired shard must be byte-identical:
@@ -55,6 +56,9 @@ def main() -> int:
     ap.add_argument("--block-side", type=float, default=50.0, help="sweep: rover_blocks.side_m")
     ap.add_argument(
         "--far-side", type=float, default=None, help="sweep: rover_blocks.far_side_m (default none)"
+    )
+    ap.add_argument(
+        "--twin-overlap", type=float, default=None, help="sweep: rover_blocks.twin_overlap_m (default none)"
     )
     ap.add_argument("--per-block", type=int, default=20, help="sweep: locations per block to project to")
     ap.add_argument("--repair", action="store_true", help="instead: time fresh vs one-shard repair")
@@ -103,7 +107,8 @@ def main() -> int:
 def block_override(args: argparse.Namespace) -> str:
     """The ``rover_blocks`` override of ``--block-side`` and ``--far-side``."""
     far = "null" if args.far_side is None else args.far_side
-    return f"rover_blocks={{side_m: {args.block_side}, far_side_m: {far}}}"
+    twin = "null" if getattr(args, "twin_overlap", None) is None else args.twin_overlap
+    return f"rover_blocks={{side_m: {args.block_side}, far_side_m: {far}, twin_overlap_m: {twin}}}"
 
 
 def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
@@ -125,14 +130,29 @@ def sized_config(args: argparse.Namespace, side_m: float) -> DataConfig:
     return load_config(DataConfig, args.config, overrides)
 
 
+def make_val_zone_files(cfg: DataConfig, root: Path):
+    """The val zone's files and manifest in ``root``, as generate writes them before any shard;
+    returns the pipeline that made them."""
+    from planet_nn.data import shards
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import prepare_root
+
+    pipe = LunaPipeline.from_config(cfg)
+    prepare_root(root, pipe.config_hash(), pipe.save_configs)
+    manifest = shards.new_manifest(pipe.config_hash())
+    pipe.ensure_zone_files(root, "val", pipe.config_hash(), manifest)
+    manifest["files"].update(shards.zone_file_hashes(root, "val"))
+    shards.write_json_atomic(root / shards.MANIFEST_NAME, manifest)
+    return pipe
+
+
 def one_size(args: argparse.Namespace) -> int:
     """One zone size and mode in this process: zone files, then the render phase's peak RSS."""
     import gc
     import time
 
-    from planet_nn.data import shards
     from planet_nn.data.pipeline import LunaPipeline
-    from planet_nn.data.plan import all_jobs, prepare_root
+    from planet_nn.data.plan import all_jobs
     from planet_nn.data.world_dataset import render_and_write
 
     torch.set_num_threads(1)  # as a generate worker
@@ -140,12 +160,7 @@ def one_size(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp) / "data"
         t0 = time.perf_counter()
-        pipe = LunaPipeline.from_config(cfg)
-        prepare_root(root, pipe.config_hash(), pipe.save_configs)
-        manifest = shards.new_manifest(pipe.config_hash())  # as generate writes it before any shard
-        pipe.ensure_zone_files(root, "val", pipe.config_hash(), manifest)
-        manifest["files"].update(shards.zone_file_hashes(root, "val"))
-        shards.write_json_atomic(root / shards.MANIFEST_NAME, manifest)
+        pipe = make_val_zone_files(cfg, root)
         zone_s = time.perf_counter() - t0
         del pipe
         gc.collect()
@@ -163,6 +178,7 @@ def one_size(args: argparse.Namespace) -> int:
         "zone_m": args.one_size,
         "mode": args.mode,
         "block_side_m": args.block_side if args.mode == "blocks" else None,
+        "twin_overlap_m": args.twin_overlap if args.mode == "blocks" else None,
         "locations": n,
         "locations_per_s": round(n / render_s, 3),
         "render_seconds": round(render_s, 1),
@@ -204,6 +220,7 @@ def sweep(args: argparse.Namespace) -> int:
             cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
             cmd += ["--per-block", str(args.per_block)]
             cmd += [] if args.far_side is None else ["--far-side", str(args.far_side)]
+            cmd += [] if args.twin_overlap is None else ["--twin-overlap", str(args.twin_overlap)]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 sys.exit(f"zone {side:g} m, {mode}: the child failed:\n{proc.stderr[-2000:]}")
@@ -213,6 +230,9 @@ def sweep(args: argparse.Namespace) -> int:
     for mode in args.modes.split(","):
         peaks = [r["peak_rss_gb"] for r in rows if r["mode"] == mode]
         summary[f"{mode}_peak_rss_ratio_max_over_min"] = round(max(peaks) / min(peaks), 2)
+        summary[f"{mode}_peak_rss_gb_by_zone_m"] = {
+            r["zone_m"]: r["peak_rss_gb"] for r in rows if r["mode"] == mode
+        }
     print(json.dumps(summary))
     return 0
 

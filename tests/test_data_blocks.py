@@ -28,7 +28,7 @@ def test_block_plan_is_a_function_of_the_position():
     assert block_of(zone, 20.0, 409.99, 139.99) == (3, 3)
     assert block_of(zone, 20.0, 410.0, 140.0) == (3, 3)  # the far edge belongs to the last block
     assert block_bounds(zone, 30.0, (2, 0)) == (390.0, 60.0, 410.0, 90.0)  # the last column is narrower
-    assert visit_order([(1, 0), (0, 1), (0, 0), (1, 0)]) == [2, 0, 3, 1]
+    assert visit_order([(1, 0), (0, 1), (0, 0), (1, 0)]) == [0, 3, 1, 2]  # blocks as they first come
     # a sun in the east (90 deg) casts shadows westwards: the casters lie east of the block
     grown = towards_sun((0.0, 0.0, 10.0, 10.0), 5.0, 90.0)
     np.testing.assert_allclose(grown, (0.0, 0.0, 15.0, 10.0), atol=1e-9)
@@ -167,7 +167,7 @@ def test_grouped_placement_keeps_each_far_square_together():
     assert len(runs) == len(set(squares)) == 6  # each 2 x 2 square once, in one run
     steps = np.abs(np.diff(grouped[:, :2], axis=0)).sum(axis=1)
     assert (steps[[k for k in range(len(steps)) if squares[k] == squares[k + 1]]] == 20.0).all()
-    assert visit_order([(3, 0), (0, 1), (1, 0), (2, 1)], group=2) == [2, 1, 0, 3]
+    assert visit_order([(3, 0), (0, 1), (1, 0), (2, 1)], group=2) == [0, 3, 1, 2]
 
 
 def test_stratified_placement_is_uniform_and_block_major():
@@ -218,3 +218,95 @@ def test_a_location_square_must_fit_its_zone():
     pipe = LunaPipeline.from_config(tiny_cfg("location_margin_m=5.0", "location_square_m=100.0"))
     with pytest.raises(ConfigError, match="does not fit zone 'val' of 80 m"):
         pipe.location_pose("val", 0)
+
+
+# ----------------------------------------------------------------------------- twin windows
+
+
+def _twin_views(pipe, twin, xy, yaw):
+    return pipe.render_api.twin(twin, np.asarray(xy), np.asarray(yaw), pipe.world_cfg.sun).astype(int)
+
+
+def test_a_twin_window_lies_on_the_twin_layer_lattice(whole):
+    from planet_nn.data.twin_files import load_twin_products
+    from planet_nn.world.twin import twin_near_layer
+
+    root, _, _ = whole
+    products = load_twin_products(root, "val")
+    full = twin_near_layer(products)
+    window = twin_near_layer(products, (340.3, 70.0, 371.1, 96.6))
+    g, w = full.geo, window.geo
+    i0, j0 = round((g.y_max_m - w.y_max_m) / g.res_m), round((w.x_min_m - g.x_min_m) / g.res_m)
+    assert w.res_m == g.res_m and w.x_min_m >= 340.3 and w.x_min_m - g.res_m < 340.3
+    rows, cols = slice(i0, i0 + w.height_px), slice(j0, j0 + w.width_px)
+    torch.testing.assert_close(window.albedo, full.albedo[rows, cols], rtol=0, atol=0)
+    torch.testing.assert_close(window.height_m, full.height_m[rows, cols], rtol=0, atol=1e-5)
+    assert twin_near_layer(products, (-1e4, -1e4, 1e4, 1e4)).geo == g  # clipped to the layer
+
+
+def test_twin_windows_render_the_whole_twin_views_when_the_overlap_covers_its_layer(whole):
+    root, pipe, arrays = whole
+    blocks, _ = rendered(tiny_cfg(*SIX, "rover_blocks={side_m: 20, twin_overlap_m: 300}"), root)
+    area = blocks.location_area("val")
+    for k, ((x, y), yaw) in enumerate(zip(arrays["xy_m"], arrays["yaw_rad"], strict=True)):
+        twin = blocks.twin_for_block(root, "val", block_of(area, 20.0, x, y))
+        assert twin.layers[0].geo == blocks.twin_for_block(root, "val", None).layers[0].geo
+        diff = np.abs(_twin_views(blocks, twin, [[x, y]], [yaw])[0] - arrays["twin_views"][k])
+        assert diff.max() <= 1 and (diff > 0).mean() < 1e-3
+
+
+def test_a_twin_window_shows_the_whole_twin_within_its_overlap(whole):
+    """Points inside the window render as from the whole twin; beyond it the 1 m far layer
+    takes over (a coarser texture near the horizon only)."""
+    from planet_nn.render.surface import render_views
+
+    root, pipe, _ = whole
+    cfg = tiny_cfg(*SIX, "rover_blocks={side_m: 20, twin_overlap_m: 10}")
+    blocks, arrays = rendered(cfg, root)
+    api, area = pipe.render_api, blocks.location_area("val")
+    shares = []
+    for k, ((x, y), yaw) in enumerate(zip(arrays["xy_m"], arrays["yaw_rad"], strict=True)):
+        window = blocks.twin_for_block(root, "val", block_of(area, 20.0, x, y))
+        pos = torch.tensor([[x, y]], dtype=torch.float64)
+        whole_out = render_views(
+            blocks.twin_for_block(root, "val", None),
+            pos,
+            api.rig,
+            pipe.world_cfg.sun,
+            api.twin_cfg,
+            heading_rad=torch.tensor([yaw]),
+        )
+        seen = whole_out["xyz_m"][0]  # (V, 3, H, W)
+        x0, y0, x1, y1 = window.layers[0].geo.bounds
+        inside = (seen[:, 0] > x0 + 0.5) & (seen[:, 0] < x1 - 0.5) & (seen[:, 1] > y0 + 0.5)
+        inside &= (seen[:, 1] < y1 - 0.5) & ~whole_out["sky"][0]
+        ref = (whole_out["image"][0].clamp(0, 1) * 255).round().numpy().astype(int)
+        diff = np.abs(arrays["twin_views"][k].astype(int) - ref)  # the shard's own twin views
+        inside = inside.numpy()
+        # measured: at most 2 grey levels, on 1 pixel in 50,000 (depths interpolated across the edge)
+        assert diff[inside].max() <= 2 and (diff[inside] > 1).mean() < 1e-4
+        shares.append(float(inside.mean()))
+    assert min(shares) > 0.3  # the window holds much of every view (10 m + the block here)
+
+
+def test_a_shard_holds_one_rover_block_and_one_twin_window(whole):
+    from planet_nn.data.config import identity
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import all_jobs
+
+    root, _, _ = whole
+    cfg = tiny_cfg(*SIX, "rover_blocks={side_m: 20, cache: 4, twin_overlap_m: 10}")
+    pipe = LunaPipeline.from_config(cfg)
+    area, seen = pipe.location_area("val"), set()
+    for job in all_jobs(cfg):
+        pipe.render_shard(root, job)
+        assert len(pipe._rover_shaded) == 1 and pipe._twin_whole is None  # the block it ended in
+        last = block_of(area, 20.0, *pipe.location_pose("val", job.first_id + job.count - 1)[:2])
+        assert next(iter(pipe._rover_shaded))[3] == last  # where the next shard starts
+        seen |= {
+            block_of(area, 20.0, *pipe.location_pose("val", i)[:2])
+            for i in range(job.first_id, job.first_id + job.count)
+        }
+    assert pipe.blocks_prepared == len(seen) > 1  # a block two shards share is prepared once
+    assert identity(cfg)["rover_blocks"]["twin_overlap_m"] == 10.0
+    assert "twin_overlap_m" not in identity(tiny_cfg(*SIX, BLOCKS))["rover_blocks"]  # older hashes kept

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -186,7 +187,6 @@ def test_batch_equals_single_renders_and_heading():
 
 def test_chunking_does_not_change_a_pixel():
     """Locations rendered together or apart give the same bytes (twin views rely on it)."""
-    import dataclasses
 
     ras = flat_raster(pattern=True, baked=True, res_m=0.5)
     g = torch.Generator().manual_seed(2)
@@ -209,6 +209,27 @@ def test_prepared_terrain_is_reused():
     a = render_views(shaded, torch.tensor([[1.0, 2.0]]), RIG, SUN, FLAT_CFG)
     b = render_views(ras, torch.tensor([[1.0, 2.0]]), RIG, SUN, FLAT_CFG)
     assert torch.equal(a["image"], b["image"])
+
+
+@pytest.mark.parametrize("shadows", [True, False])
+def test_prepared_fields_are_albedo_normals_and_light_in_one_tensor(shadows):
+    """prepare_terrain writes each channel in place: the numbers of the three functions, and the
+    layer's albedo is channel 0 itself (no second copy)."""
+    from planet_nn.base.photometry import cast_shadow, surface_normals
+
+    g = torch.Generator().manual_seed(3)
+    base = flat_raster(size_m=40.0, res_m=0.5, pattern=True)
+    heights = torch.cumsum(torch.randn(80, 80, generator=g), 0) * 0.3
+    ras = Raster(heights, base.albedo, base.geo)
+    cfg = dataclasses.replace(FLAT_CFG, shadows=shadows)
+    shaded = prepare_terrain(ras, SUN, cfg)
+    lit = cast_shadow(heights, 0.5, SUN)[None] if shadows else torch.ones(1, 80, 80)
+    expected = torch.cat([base.albedo[None], surface_normals(heights, 0.5), lit])
+    assert torch.equal(shaded.fields[0], expected)
+    assert shaded.layers[0].albedo.data_ptr() == shaded.fields[0].data_ptr()
+    assert torch.equal(ras.albedo, base.albedo)  # the caller's raster is left as it was
+    if shadows:
+        assert 0.05 < float(lit.mean()) < 0.95  # some shadow, some light
 
 
 def test_bad_positions_are_input_errors():

@@ -92,12 +92,12 @@ def reflectance(
 _BAND_ELEMENTS = 1 << 20  # grid or canvas elements per band of rows (surface_normals, cast_shadow)
 
 
-def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
+def surface_normals(height_m: torch.Tensor, res_m: float, out: torch.Tensor | None = None) -> torch.Tensor:
     """Unit normals of a north-up height grid.
 
     ``height_m``: (..., H, W) metres, row i grows south, column j east.
     Returns (..., 3, H, W) in world axes (x east, y north, z up); central differences inside,
-    one-sided at the borders.
+    one-sided at the borders. ``out``: a contiguous (..., 3, H, W) tensor to write them into.
     """
     import torch
     import torch.nn.functional as F
@@ -106,7 +106,7 @@ def surface_normals(height_m: torch.Tensor, res_m: float) -> torch.Tensor:
     h = height_m.reshape(-1, 1, *height_m.shape[-2:])
     hp = F.pad(h, (1, 1, 1, 1), mode="replicate")
     N, _, Hh, W = h.shape
-    out = torch.empty(N, 3, Hh, W, device=h.device, dtype=h.dtype)
+    out = torch.empty(N, 3, Hh, W, device=h.device, dtype=h.dtype) if out is None else out.view(N, 3, Hh, W)
     # In bands of rows (each normal depends on its 3 x 3 neighbourhood only): the same numbers
     # as one pass, without its ~50 bytes per pixel of temporaries.
     step = max(1, _BAND_ELEMENTS // max(W, 1))
@@ -167,10 +167,12 @@ def cast_shadow(
     sun: SunConfig,
     oversample: int = 2,
     anchor: tuple[float, float, float, float] | None = None,
+    out: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Cast-shadow factor of a height grid under a distant sun: 1 lit, 0 in shadow.
 
-    ``height_m``: (H, W) or (B, H, W) metres. Returns the same shape, float in [0, 1].
+    ``height_m``: (H, W) or (B, H, W) metres. Returns the same shape, float in [0, 1]
+    (written into ``out``, a contiguous float32 tensor of that shape, when given).
     ``oversample``: canvas samples per grid pixel along the light, so the ridge that casts a
     shadow is found within 1/oversample pixel of the bilinear surface's true ridge.
 
@@ -234,7 +236,7 @@ def cast_shadow(
         ray_top[:, r0 : r0 + len(svb)] = torch.where(torch.isfinite(top), top, torch.full_like(top, -1e30))
     # Each grid pixel: the running maximum at its canvas position (monotone along u, so it
     # interpolates well) against its own exact g.
-    lit = torch.empty(B, H, W, device=dev, dtype=dt)
+    lit = torch.empty(B, H, W, device=dev, dtype=dt) if out is None else out.view(B, H, W)
     gj = torch.arange(W, device=dev, dtype=dt)[None, :] - cj
     step = max(1, _BAND_ELEMENTS // W)
     for i0 in range(0, H, step):

@@ -90,12 +90,22 @@ def centred_square(b: Bounds, side_m: float) -> Bounds:
 
 
 def visit_order(keys: list[tuple[int, int]], group: int = 1) -> list[int]:
-    """Indices of ``keys`` grouped block by block (blocks row-major, locations in input order);
-    with ``group`` > 1, first by square of ``group`` x ``group`` blocks (row-major)."""
+    """Indices of ``keys`` grouped block by block, each block once, in the order the blocks
+    first appear (locations in input order within a block); with ``group`` > 1, first by
+    square of ``group`` x ``group`` blocks, also in order of first appearance.
 
-    def key(k: int) -> tuple[int, ...]:
+    Stratified ids (see the module docstring) come block by block already, so a shard ends in
+    the block its last id lies in: the block the next shard starts in.
+    """
+    first_block: dict[tuple[int, int], int] = {}
+    first_square: dict[tuple[int, int], int] = {}
+    for k, (bx, by) in enumerate(keys):
+        first_block.setdefault((bx, by), k)
+        first_square.setdefault((bx // group, by // group), k)
+
+    def key(k: int) -> tuple[int, int, int]:
         bx, by = keys[k]
-        return (by // group, bx // group, by, bx, k)
+        return first_square[(bx // group, by // group)], first_block[(bx, by)], k
 
     return sorted(range(len(keys)), key=key)
 

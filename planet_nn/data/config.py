@@ -108,12 +108,16 @@ class RoverBlocks:
     """
 
     side_m: float = 50.0  # block side, metres
-    cache: int = 2  # prepared blocks a worker keeps (LRU)
+    cache: int = 2  # prepared blocks kept (LRU); a shard keeps only the block it is in
     shadow_cap_m: float = 48.0  # longest cast shadow the halo holds, metres
     overlap_m: float | None = None  # fine layer beyond the block; unset: rover.near_half_m
     # shade the far layer once per square of this side (a whole number of blocks) and share
     # it between its blocks; unset: one far layer per block (the bytes of older datasets)
     far_side_m: float | None = None
+    # twin views from a window of the twin's orbital-resolution layer over the block plus this
+    # margin (the 1 m far layer beyond it), so a worker never holds the zone's whole twin;
+    # unset: the whole zone's twin (the bytes of older datasets)
+    twin_overlap_m: float | None = None
 
     def __post_init__(self) -> None:
         require(self.side_m > 0, f"rover_blocks.side_m must be positive, got {self.side_m}")
@@ -129,6 +133,10 @@ class RoverBlocks:
         require(
             self.overlap_m is None or self.overlap_m >= 0,
             f"rover_blocks.overlap_m must be >= 0 or null, got {self.overlap_m}",
+        )
+        require(
+            self.twin_overlap_m is None or self.twin_overlap_m >= 0,
+            f"rover_blocks.twin_overlap_m must be >= 0 or null, got {self.twin_overlap_m}",
         )
 
     @property
@@ -216,6 +224,7 @@ LATER_DEFAULTS: dict[str, Any] = {
     "worlds": None,
     "rover_blocks": None,
     "rover_blocks.far_side_m": None,
+    "rover_blocks.twin_overlap_m": None,
     "location_square_m": None,
 }
 

@@ -78,6 +78,9 @@ class LunaPipeline:
         self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
         self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
         self._far_shaded: tuple | None = None  # (key, ShadedTerrain) of rover_blocks.far_side_m
+        self._twin_whole: tuple | None = None  # (zone, RasterStack): the zone's whole twin
+        self._twin_far: tuple | None = None  # (zone, Raster): the twin's far layer (twin_overlap_m)
+        self._twin_window: tuple | None = None  # ((zone, block), RasterStack) of twin_overlap_m
         self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
         self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
         self.terrain_seconds = 0.0  # time spent preparing rover terrain (zone layer or blocks)
@@ -327,8 +330,8 @@ class LunaPipeline:
         rows = slice(i0, i0 + near_geo.height_px)
         cols = slice(j0, j0 + near_geo.width_px)
         wide = shaded.layers[0]
-        near = Raster(wide.height_m[rows, cols].clone(), wide.albedo[rows, cols].clone(), near_geo)
         fields = [shaded.fields[0][:, rows, cols].clone(), shaded.fields[1]]
+        near = Raster(wide.height_m[rows, cols].clone(), fields[0][0], near_geo)  # albedo: channel 0
         layers = [near, shaded.layers[1]]
         self._rover_shaded[key] = ShadedTerrain(layers=layers, fields=fields, shading_baked=False)
         self.blocks_prepared += 1
@@ -390,27 +393,62 @@ class LunaPipeline:
         m = self.cfg.location_margin_m
         return (x0 + m, y0 + m, x1 - m, y1 - m)
 
-    def _visit_order(self, zone: str, poses: list) -> list[int]:
-        """Indices of ``poses`` in the order they render: block by block when blocks are on."""
+    def _visit_order(self, blocks_of: list) -> list[int]:
+        """Indices of the locations in the order they render: block by block when blocks are on
+        (``blocks_of``: each location's block, from :meth:`_blocks_of`)."""
         if self.cfg.rover_blocks is None:
-            return list(range(len(poses)))
-        from planet_nn.data.blocks import block_of, visit_order
+            return list(range(len(blocks_of)))
+        from planet_nn.data.blocks import visit_order
 
-        side, area = self.cfg.rover_blocks.side_m, self.location_area(zone)
-        return visit_order([block_of(area, side, p[0], p[1]) for p in poses], self.cfg.rover_blocks.far_group)
+        return visit_order(blocks_of, self.cfg.rover_blocks.far_group)
 
     def zone_products(self, root: Path, zone: str):
-        """(orbital map, its MapGeo, twin RasterStack) of a zone, from the zone files."""
+        """The zone's TwinProducts from the zone files (orbital map, DEM, far texture); one
+        zone at a time, as its shards come one after another."""
         if zone not in self._zone_cache:
-            from planet_nn.world.twin import twin_raster
-
-            products = load_twin_products(root, zone)
-            self._zone_cache[zone] = (
-                products.near_texture,
-                products.near_geo,
-                twin_raster(products, self.device),
-            )
+            self._zone_cache.clear()
+            self._twin_whole = self._twin_far = self._twin_window = None
+            self._zone_cache[zone] = load_twin_products(root, zone)
         return self._zone_cache[zone]
+
+    def twin_for_block(self, root: Path, zone: str, block: tuple[int, int] | None):
+        """The twin world that renders the locations of ``block`` (a RasterStack, baked).
+
+        ``rover_blocks.twin_overlap_m`` unset (or no block): the zone's whole twin, built once.
+        Set: the window of the orbital-resolution layer over the block plus that margin, on the
+        layer's own lattice, over the zone's far layer (built once); one window at a time.
+        """
+        from planet_nn.world import twin as tw
+
+        products = self.zone_products(root, zone)
+        overlap = None if self.cfg.rover_blocks is None else self.cfg.rover_blocks.twin_overlap_m
+        if overlap is None or block is None:
+            if self._twin_whole is None:
+                self._twin_whole = (zone, tw.twin_raster(products, self.device))
+            return self._twin_whole[1]
+        from planet_nn.base.raster import RasterStack
+        from planet_nn.data import blocks
+
+        key = (zone, block)
+        if self._twin_window is None or self._twin_window[0] != key:
+            self._twin_window = None  # free the last window before making the next
+            if self._twin_far is None:
+                self._twin_far = (zone, tw.twin_far_layer(products).to(self.device))
+            cell = blocks.block_bounds(self.location_area(zone), self.cfg.rover_blocks.side_m, block)
+            near = tw.twin_near_layer(products, blocks.grown(cell, overlap)).to(self.device)
+            self._twin_window = (key, RasterStack([near, self._twin_far[1]]))
+        return self._twin_window[1]
+
+    def _free_blocks_but(self, zone: str, sun: Any, block: tuple[int, int]) -> None:
+        """Free the prepared rover blocks other than ``block`` of (zone, sun).
+
+        A shard visits its blocks one after another, each once, so a block it has left is
+        done with; the next shard starts in the block this one ended in, or in a new one.
+        Keeping only the block being entered holds one block's fields at a time.
+        """
+        keep = (zone, sun.elevation_deg, sun.azimuth_deg, block)
+        for key in [k for k in self._rover_shaded if k != keep]:
+            del self._rover_shaded[key]
 
     # --------------------------------------------------------------- locations
 
@@ -418,7 +456,8 @@ class LunaPipeline:
         """Every array of one shard (see ZoneArrays), rendered location by location."""
         import cv2
 
-        orbital_map, geo, twin = self.zone_products(root, job.zone)
+        products = self.zone_products(root, job.zone)
+        orbital_map, geo = products.near_texture, products.near_geo
         zone = self.world.zones[job.zone]
         ids = np.arange(job.first_id, job.first_id + job.count, dtype=np.int64)
         poses = [self.location_pose(job.zone, int(i)) for i in ids]
@@ -429,9 +468,13 @@ class LunaPipeline:
             # zones never leak: a location (and its whole square) lies inside its zone
             if not bool(zone.contains(x, y)):  # not an `assert`: it must hold under python -O too
                 raise AssertionError(f"location {job.zone} ({x:.2f}, {y:.2f}) m lies outside its zone")
+        blocks_of = self._blocks_of(job.zone, poses)
+        order = self._visit_order(blocks_of)
         rover = [None] * len(poses)
-        for k in self._visit_order(job.zone, poses):  # block by block: each block prepared once
+        for k in order:  # block by block: each block prepared once
             x, y, yaw, art_seed = poses[k]
+            if blocks_of[k] is not None:
+                self._free_blocks_but(job.zone, sun, blocks_of[k])
             terrain = self.rover_terrain(job.zone, sun, (x, y))
             rover[k] = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
         for (x, y, _, _), (views, topdown, z) in zip(poses, rover, strict=True):
@@ -442,11 +485,6 @@ class LunaPipeline:
             out["orbital"].append(cv2.getRectSubPix(orbital_map, (S, S), (float(j), float(i))))
         xy = np.array([(p[0], p[1]) for p in poses], dtype=np.float64)
         yaw = np.array([p[2] for p in poses], dtype=np.float64)
-        twin_views = []
-        for s in range(0, len(ids), self.cfg.twin_batch):
-            sl = slice(s, s + self.cfg.twin_batch)
-            # the twin's texture is the orbital map: it is lit (baked) by the orbital sun
-            twin_views.append(self.render_api.twin(twin, xy[sl], yaw[sl], self.world_cfg.sun))
         return {
             "index": ids,
             "xy_m": xy,
@@ -455,11 +493,45 @@ class LunaPipeline:
             "views": np.stack(out["views"]),
             "topdown": np.stack(out["topdown"]),
             "orbital": np.stack(out["orbital"]),
-            "twin_views": np.concatenate(twin_views),
+            "twin_views": self._twin_views(root, job.zone, xy, yaw, blocks_of, order),
             "sun_rad": np.tile(
                 [math.radians(sun.elevation_deg), math.radians(sun.azimuth_deg)], (len(ids), 1)
             ),
         }
+
+    def _blocks_of(self, zone: str, poses: list) -> list[tuple[int, int] | None]:
+        """The rover block of each pose (None for each when ``rover_blocks`` is unset)."""
+        if self.cfg.rover_blocks is None:
+            return [None] * len(poses)
+        from planet_nn.data.blocks import block_of
+
+        area, side = self.location_area(zone), self.cfg.rover_blocks.side_m
+        return [block_of(area, side, p[0], p[1]) for p in poses]
+
+    def _twin_views(self, root: Path, zone: str, xy: np.ndarray, yaw: np.ndarray, blocks_of, order):
+        """Twin-world views (L, V, H, W) uint8 of the locations ``xy`` (L, 2), in their order.
+
+        Rendered ``twin_batch`` at a time from the twin of each location's block (the whole
+        twin unless ``rover_blocks.twin_overlap_m`` is set); a view's pixels do not depend on
+        which locations share its batch.
+        """
+        per_block = self.cfg.rover_blocks is not None and self.cfg.rover_blocks.twin_overlap_m is not None
+        groups: list[tuple[Any, list[int]]] = []
+        for k in order if per_block else range(len(xy)):
+            block = blocks_of[k] if per_block else None
+            if not groups or groups[-1][0] != block:
+                groups.append((block, []))
+            groups[-1][1].append(k)
+        views: list = [None] * len(xy)
+        for block, members in groups:
+            twin = self.twin_for_block(root, zone, block)
+            for s in range(0, len(members), self.cfg.twin_batch):
+                idx = members[s : s + self.cfg.twin_batch]
+                # the twin's texture is the orbital map: it is lit (baked) by the orbital sun
+                batch = self.render_api.twin(twin, xy[idx], yaw[idx], self.world_cfg.sun)
+                for k, v in zip(idx, batch, strict=True):
+                    views[k] = v
+        return np.stack(views)
 
 
 def _sensor_geo(geo: Any, scale: float):

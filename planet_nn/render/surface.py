@@ -108,17 +108,22 @@ def prepare_terrain(
     layers = [layer.to(device) for layer in layers]
     baked = bool(terrain.shading_baked)
     fields = []
-    for layer in layers:
-        albedo = layer.albedo.float()[None]
+    for k, layer in enumerate(layers):
         if baked:  # the texture is the image: albedo only, a view of the layer (no copy)
-            fields.append(albedo)
+            fields.append(layer.albedo.float()[None])
             continue
-        normals = surface_normals(layer.height_m.float(), layer.geo.res_m)  # (3, H, W)
+        # Each channel written in place, and the layer's albedo a view of channel 0: 24 bytes
+        # per pixel held and 36 at the peak, instead of 28 and 44 for a concatenation.
+        height = layer.height_m.float()
+        field = torch.empty(5, *height.shape, dtype=torch.float32, device=height.device)
+        field[0] = layer.albedo
+        surface_normals(height, layer.geo.res_m, out=field[1:4])
         if cfg.shadows:
-            lit = cast_shadow(layer.height_m.float(), layer.geo.res_m, sun)[None]
+            cast_shadow(height, layer.geo.res_m, sun, out=field[4])
         else:
-            lit = torch.ones_like(albedo)
-        fields.append(torch.cat([albedo, normals, lit]))
+            field[4] = 1.0
+        layers[k] = dataclasses.replace(layer, albedo=field[0])
+        fields.append(field)
     return ShadedTerrain(layers=layers, fields=fields, shading_baked=baked)
 
 

@@ -134,22 +134,57 @@ _DEM_BAND_ROWS = 512  # rows of a resampled DEM per sampling call (memory bound)
 
 def twin_raster(products: TwinProducts, device: str | torch.device = "cpu") -> RasterStack:
     """The twin world as a near + far RasterStack with ``shading_baked=True``."""
-    dem = torch.from_numpy(np.ascontiguousarray(products.dem_m, dtype=np.float32))
-    layers = []
-    for tex, geo in ((products.near_texture, products.near_geo), (products.far_texture, products.far_geo)):
-        if tex.shape != (geo.height_px, geo.width_px):
-            raise DataError(
-                f"twin texture is {tex.shape}, its georeference says {(geo.height_px, geo.width_px)}"
-            )
-        layers.append(
-            Raster(
-                height_m=dem_on_grid(dem, products.dem_geo, geo),
-                albedo=texture_to_unit(tex, products.texture_full_scale),
-                geo=geo,
-                shading_baked=True,
-            ).to(device)
+    return RasterStack([twin_near_layer(products).to(device), twin_far_layer(products).to(device)])
+
+
+def twin_near_layer(
+    products: TwinProducts, bounds: tuple[float, float, float, float] | None = None
+) -> Raster:
+    """The twin's orbital-resolution layer, or its window of the pixels inside ``bounds``.
+
+    A window lies on the layer's own lattice: its texture is the orbital image's pixels as
+    they are and its heights the DEM sampled at the same pixel centres, so a view that samples
+    only inside the window sees what it sees in the whole layer (to float rounding).
+    """
+    geo = products.near_geo
+    if bounds is not None:
+        geo = _window(geo, bounds)
+    i0 = round((products.near_geo.y_max_m - geo.y_max_m) / geo.res_m)
+    j0 = round((geo.x_min_m - products.near_geo.x_min_m) / geo.res_m)
+    texture = products.near_texture[i0 : i0 + geo.height_px, j0 : j0 + geo.width_px]
+    return _baked_layer(products, texture, geo)
+
+
+def twin_far_layer(products: TwinProducts) -> Raster:
+    """The twin's far layer: the far texture on its grid, heights from the DEM."""
+    return _baked_layer(products, products.far_texture, products.far_geo)
+
+
+def _baked_layer(products: TwinProducts, texture: np.ndarray, geo: MapGeo) -> Raster:
+    if texture.shape != (geo.height_px, geo.width_px):
+        raise DataError(
+            f"twin texture is {texture.shape}, its georeference says {(geo.height_px, geo.width_px)}"
         )
-    return RasterStack(layers)
+    dem = torch.from_numpy(np.ascontiguousarray(products.dem_m, dtype=np.float32))
+    return Raster(
+        height_m=dem_on_grid(dem, products.dem_geo, geo),
+        albedo=texture_to_unit(texture, products.texture_full_scale),
+        geo=geo,
+        shading_baked=True,
+    )
+
+
+def _window(geo: MapGeo, bounds: tuple[float, float, float, float]) -> MapGeo:
+    """The sub-grid of ``geo`` whose pixels lie inside ``bounds`` (clipped to ``geo``)."""
+    x0, y0, x1, y1 = bounds
+    r = geo.res_m
+    j0 = max(0, math.ceil((x0 - geo.x_min_m) / r - 1e-9))
+    j1 = min(geo.width_px, math.floor((x1 - geo.x_min_m) / r + 1e-9))
+    i0 = max(0, math.ceil((geo.y_max_m - y1) / r - 1e-9))
+    i1 = min(geo.height_px, math.floor((geo.y_max_m - y0) / r + 1e-9))
+    if j1 <= j0 or i1 <= i0:
+        raise InputError(f"bounds {bounds} hold no pixel of the twin layer {geo.bounds}")
+    return geo.sub(i0, j0, i1 - i0, j1 - j0)
 
 
 def dem_on_grid(dem: torch.Tensor, dem_geo: MapGeo, geo: MapGeo) -> torch.Tensor:
