@@ -28,6 +28,21 @@ def test_luna_cpu_has_the_thesis_zones_in_bounded_memory():
     assert not data.eval_only
 
 
+def test_thesis_size_luna_renders_in_blocks_of_bounded_size():
+    """luna.yaml's 2.05 km train zone at 0.05 m would be a 1.7 Gpx layer; per block it is not."""
+    data = load_config(DataConfig, REPO / "configs/data/luna.yaml")
+    world = load_config(WorldConfig, resolve_path(data.world, "world"), data.world_overrides)
+    blocks, rover = data.rover_blocks, world.rover
+    assert blocks is not None and blocks.twin_overlap_m is not None  # no zone-sized layer at all
+    # the shading window at most: the block, the near reach on every side, the shadow cap
+    shade_side = blocks.side_m + 2 * rover.near_half_m + blocks.shadow_cap_m
+    assert (shade_side / rover.near_res_m) ** 2 < 20e6  # bench/block_cost.py: 1.04 GB peak on a CPU
+    far_side = blocks.far_side_m + 2 * rover.far_half_m
+    assert (far_side / rover.far_res_m) ** 2 < 8e6
+    whole = (world.zones.train_m + 2 * rover.near_half_m) / rover.near_res_m
+    assert whole**2 > 1e9  # what the blocks avoid
+
+
 def test_the_thesis_experiment_config_searches_the_whole_test_zone():
     cfg = load_config(EvalConfig, REPO / "configs/search/eval_cpu.yaml")
     assert cfg.dataset == "data/luna_cpu" and cfg.zone == "test"

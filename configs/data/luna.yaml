@@ -31,4 +31,9 @@ artefacts:
   blur: {probability: 0.3}
   exposure: {probability: 0.5}
 reproject: {}
+# Rover terrain per 100 m block, a far layer per 400 m square, twin views from a 100 m window
+# per block (docs/design.md "Generation memory", "Twin windows"): the whole-zone 0.05 m layer of
+# the 2.05 km train zone would be 1.7 Gpx (~50 GB of fields); one block is 10.8 Mpx plus a
+# 5.8 Mpx far square: 1.04 GB peak on a CPU, 13.9 s on 2 cores (bench/block_cost.py).
+rover_blocks: {side_m: 100, far_side_m: 400, twin_overlap_m: 100}
 device: cuda
