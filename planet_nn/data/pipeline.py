@@ -78,8 +78,8 @@ class LunaPipeline:
         self._rover_stack: dict[str, Any] = {}  # zone -> its rover RasterStack (one zone at a time)
         self._rover_shaded: dict[tuple, Any] = {}  # (zone, sun) -> ShadedTerrain (one at a time)
         self._far_shaded: tuple | None = None  # (key, ShadedTerrain) of rover_blocks.far_side_m
-        self._twin_whole: tuple | None = None  # (zone, RasterStack): the zone's whole twin
-        self._twin_far: tuple | None = None  # (zone, Raster): the twin's far layer (twin_overlap_m)
+        self._twin_whole: Any = None  # RasterStack: the cached zone's whole twin
+        self._twin_far: Any = None  # Raster: the cached zone's twin far layer (twin_overlap_m)
         self._twin_window: tuple | None = None  # ((zone, block), RasterStack) of twin_overlap_m
         self.progress = progress  # the terrain-tile bars of rover_terrain (generate --quiet: none)
         self.blocks_prepared = 0  # rover blocks shaded by this process (rover_blocks set)
@@ -424,8 +424,8 @@ class LunaPipeline:
         overlap = None if self.cfg.rover_blocks is None else self.cfg.rover_blocks.twin_overlap_m
         if overlap is None or block is None:
             if self._twin_whole is None:
-                self._twin_whole = (zone, tw.twin_raster(products, self.device))
-            return self._twin_whole[1]
+                self._twin_whole = tw.twin_raster(products, self.device)
+            return self._twin_whole
         from planet_nn.base.raster import RasterStack
         from planet_nn.data import blocks
 
@@ -433,10 +433,10 @@ class LunaPipeline:
         if self._twin_window is None or self._twin_window[0] != key:
             self._twin_window = None  # free the last window before making the next
             if self._twin_far is None:
-                self._twin_far = (zone, tw.twin_far_layer(products).to(self.device))
+                self._twin_far = tw.twin_far_layer(products).to(self.device)
             cell = blocks.block_bounds(self.location_area(zone), self.cfg.rover_blocks.side_m, block)
             near = tw.twin_near_layer(products, blocks.grown(cell, overlap)).to(self.device)
-            self._twin_window = (key, RasterStack([near, self._twin_far[1]]))
+            self._twin_window = (key, RasterStack([near, self._twin_far]))
         return self._twin_window[1]
 
     def _free_blocks_but(self, zone: str, sun: Any, block: tuple[int, int]) -> None:
@@ -517,7 +517,7 @@ class LunaPipeline:
         """
         per_block = self.cfg.rover_blocks is not None and self.cfg.rover_blocks.twin_overlap_m is not None
         groups: list[tuple[Any, list[int]]] = []
-        for k in order if per_block else range(len(xy)):
+        for k in order:
             block = blocks_of[k] if per_block else None
             if not groups or groups[-1][0] != block:
                 groups.append((block, []))

@@ -146,11 +146,7 @@ def twin_near_layer(
     they are and its heights the DEM sampled at the same pixel centres, so a view that samples
     only inside the window sees what it sees in the whole layer (to float rounding).
     """
-    geo = products.near_geo
-    if bounds is not None:
-        geo = _window(geo, bounds)
-    i0 = round((products.near_geo.y_max_m - geo.y_max_m) / geo.res_m)
-    j0 = round((geo.x_min_m - products.near_geo.x_min_m) / geo.res_m)
+    i0, j0, geo = (0, 0, products.near_geo) if bounds is None else _window(products.near_geo, bounds)
     texture = products.near_texture[i0 : i0 + geo.height_px, j0 : j0 + geo.width_px]
     return _baked_layer(products, texture, geo)
 
@@ -174,8 +170,8 @@ def _baked_layer(products: TwinProducts, texture: np.ndarray, geo: MapGeo) -> Ra
     )
 
 
-def _window(geo: MapGeo, bounds: tuple[float, float, float, float]) -> MapGeo:
-    """The sub-grid of ``geo`` whose pixels lie inside ``bounds`` (clipped to ``geo``)."""
+def _window(geo: MapGeo, bounds: tuple[float, float, float, float]) -> tuple[int, int, MapGeo]:
+    """(first row, first column, sub-grid) of the pixels of ``geo`` inside ``bounds`` (clipped)."""
     x0, y0, x1, y1 = bounds
     r = geo.res_m
     j0 = max(0, math.ceil((x0 - geo.x_min_m) / r - 1e-9))
@@ -184,7 +180,7 @@ def _window(geo: MapGeo, bounds: tuple[float, float, float, float]) -> MapGeo:
     i1 = min(geo.height_px, math.floor((geo.y_max_m - y0) / r + 1e-9))
     if j1 <= j0 or i1 <= i0:
         raise InputError(f"bounds {bounds} hold no pixel of the twin layer {geo.bounds}")
-    return geo.sub(i0, j0, i1 - i0, j1 - j0)
+    return i0, j0, geo.sub(i0, j0, i1 - i0, j1 - j0)
 
 
 def dem_on_grid(dem: torch.Tensor, dem_geo: MapGeo, geo: MapGeo) -> torch.Tensor:
