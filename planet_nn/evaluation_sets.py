@@ -41,9 +41,11 @@ class EvalSetConfig:
     name: str = "in-distribution"  # row label (the first set is the in-distribution reference)
     dataset: str = "DATA"  # dataset folder or suite folder
     zone: str = "test"  # zone of each member to evaluate on
+    members: list[str] | None = None  # a suite's members to evaluate, e.g. [w000, w001]; null = all
 
     def __post_init__(self) -> None:
         require(bool(self.name.strip()), "sets[].name must not be empty")
+        require(self.members is None or len(self.members) >= 1, "sets[].members must name at least one")
 
 
 @dataclasses.dataclass
@@ -123,12 +125,28 @@ def _member_config(base: Any, s: EvalSetConfig, member: Path, n_queries: int, ou
     )
 
 
+def set_members(s: EvalSetConfig) -> list[Path]:
+    """The dataset folders of set ``s``: its suite's members (those of ``s.members`` only, in
+    the suite's order), or the dataset folder itself."""
+    from planet_nn.data.suite import member_roots
+
+    members = member_roots(s.dataset)
+    if s.members is None:
+        return members
+    unknown = sorted(set(s.members) - {m.name for m in members})
+    if unknown:
+        raise InputError(
+            f"set {s.name!r}: {s.dataset} has no member {', '.join(unknown)} "
+            f"(it has {', '.join(m.name for m in members)})"
+        )
+    return [m for m in members if m.name in s.members]
+
+
 # ----------------------------------------------------------------------------- protocol
 
 
 def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True) -> dict:
     """Evaluate every set, pool each suite's members, write and print the tables."""
-    from planet_nn.data.suite import member_roots
     from planet_nn.evaluation import evaluate
     from planet_nn.search.config import EvalConfig
 
@@ -141,7 +159,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
     save_config(cfg, out / "config.yaml")
     pooled: dict[str, dict[str, Any]] = {}
     for s in cfg.sets:
-        members = member_roots(s.dataset)
+        members = set_members(s)
         k = len(members)
         shares = [cfg.num_queries // k + (i < cfg.num_queries % k) for i in range(k)]
         per_method: dict[str, dict[str, list]] = {}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planet_nn.errors import ConfigError
+from planet_nn.errors import ConfigError, InputError
 from planet_nn.evaluation_sets import (
     EvalSetConfig,
     EvalSetsConfig,
@@ -13,6 +13,7 @@ from planet_nn.evaluation_sets import (
     _sun_slice,
     _targets,
     format_tables,
+    set_members,
 )
 
 D = [0.0, 5.0, 10.0]
@@ -67,6 +68,22 @@ def test_config_checks():
         EvalSetsConfig(sets=[EvalSetConfig("a"), EvalSetConfig("a")])
     with pytest.raises(ConfigError):
         EvalSetsConfig(sets=[EvalSetConfig("a")], sun_bins_deg=[20.0, 10.0])
+
+
+def test_a_set_takes_some_members_of_a_suite_in_its_order(tmp_path):
+    from dataset_files import write_dataset, write_suite
+
+    write_suite(tmp_path / "fam", {"w000": 1, "w001": 2, "w002": 3}, locations=2, zones=("val",))
+    names = [m.name for m in set_members(EvalSetConfig("a", str(tmp_path / "fam"), "val", ["w002", "w000"]))]
+    assert names == ["w000", "w002"]
+    assert len(set_members(EvalSetConfig("a", str(tmp_path / "fam"), "val"))) == 3
+    with pytest.raises(InputError, match="no member w009"):
+        set_members(EvalSetConfig("a", str(tmp_path / "fam"), "val", ["w000", "w009"]))
+    write_dataset(tmp_path / "one", seed=1, locations=2, zones=("val",))
+    with pytest.raises(InputError, match="no member w000"):  # a plain dataset is its own one member
+        set_members(EvalSetConfig("a", str(tmp_path / "one"), "val", ["w000"]))
+    with pytest.raises(ConfigError):
+        EvalSetConfig("a", members=[])
 
 
 @pytest.mark.slow

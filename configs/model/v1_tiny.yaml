@@ -43,7 +43,16 @@ train:
   log_every: 10
   best_metric: auc
 data:
-  root: data/luna_worlds_onesun_tiny   # 8 worlds, 400 training locations each, one sun (issue 10)
+  root:                      # the family's first 8 worlds (generate: README "Many worlds"); the
+                            # suite itself may hold more, this recipe trains on these
+    - data/luna_worlds_onesun_tiny/w000
+    - data/luna_worlds_onesun_tiny/w001
+    - data/luna_worlds_onesun_tiny/w002
+    - data/luna_worlds_onesun_tiny/w003
+    - data/luna_worlds_onesun_tiny/w004
+    - data/luna_worlds_onesun_tiny/w005
+    - data/luna_worlds_onesun_tiny/w006
+    - data/luna_worlds_onesun_tiny/w007
   train_zone: train
   val_zone: val
   world_batches: true        # every batch from one world: its negatives share its sun
