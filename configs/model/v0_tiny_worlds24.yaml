@@ -29,7 +29,7 @@ train:
   amp: none                  # bf16 + channels_last is faster on this CPU; see the bench
   channels_last: false
   device: cpu
-  threads: 2                 # 6.2 steps/s alone on the 2-core EPYC (5.5 with 1 thread, two runs side by side)
+  threads: 2                 # 6.6 steps/s alone on the 2-core EPYC (5.1-5.3 each with 1 thread, two runs side by side)
   val_every: 500
   val_batch_size: 64
   ckpt_every: 500
