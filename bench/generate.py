@@ -107,7 +107,7 @@ def main() -> int:
 def block_override(args: argparse.Namespace) -> str:
     """The ``rover_blocks`` override of ``--block-side`` and ``--far-side``."""
     far = "null" if args.far_side is None else args.far_side
-    twin = "null" if getattr(args, "twin_overlap", None) is None else args.twin_overlap
+    twin = "null" if args.twin_overlap is None else args.twin_overlap
     return f"rover_blocks={{side_m: {args.block_side}, far_side_m: {far}, twin_overlap_m: {twin}}}"
 
 

@@ -291,7 +291,7 @@ class LunaPipeline:
         over tan(elevation), at most ``rover_blocks.shadow_cap_m``) and cropped back. Far
         layer: the block plus ``rover.far_half_m``, as the whole-zone far layer is for the zone.
         """
-        key = (zone, sun.elevation_deg, sun.azimuth_deg, block)
+        key = _piece_key(zone, sun, block)
         if key in self._rover_shaded:
             self._rover_shaded[key] = self._rover_shaded.pop(key)  # most recently used last
             return self._rover_shaded[key]
@@ -346,7 +346,7 @@ class LunaPipeline:
     def _far_block(self, zone: str, sun: Any, far_cell: tuple[int, int]):
         """The shaded far layer of square ``far_cell`` (side ``rover_blocks.far_side_m``) of
         ``zone`` grown by ``rover.far_half_m``: one for all the blocks inside it, one square at a time."""
-        key = (zone, sun.elevation_deg, sun.azimuth_deg, far_cell)
+        key = _piece_key(zone, sun, far_cell)
         if self._far_shaded is None or self._far_shaded[0] != key:
             from planet_nn.data import blocks
             from planet_nn.render.surface import prepare_terrain
@@ -446,7 +446,7 @@ class LunaPipeline:
         done with; the next shard starts in the block this one ended in, or in a new one.
         Keeping only the block being entered holds one block's fields at a time.
         """
-        keep = (zone, sun.elevation_deg, sun.azimuth_deg, block)
+        keep = _piece_key(zone, sun, block)
         for key in [k for k in self._rover_shaded if k != keep]:
             del self._rover_shaded[key]
 
@@ -532,6 +532,12 @@ class LunaPipeline:
                 for k, v in zip(idx, batch, strict=True):
                     views[k] = v
         return np.stack(views)
+
+
+def _piece_key(zone: str, sun: Any, cell: tuple[int, int]) -> tuple:
+    """The cache key of a rover block or far square ``cell`` of ``zone`` shaded under ``sun``:
+    (zone, sun elevation, sun azimuth in degrees, cell)."""
+    return zone, sun.elevation_deg, sun.azimuth_deg, cell
 
 
 def _sensor_geo(geo: Any, scale: float):
