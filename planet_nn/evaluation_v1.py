@@ -253,13 +253,14 @@ def _v1_region(cfg, region, zone, picked, scorer, index, renderer, hw, progress:
         with torch.inference_mode():
             f_q = scorer.encode_query(query)
             scores = scorer.score_projected(f_q, proj).float().numpy()
-            offsets = scorer.offset_projected(f_q, proj).double().numpy()
+            top = int(np.argmax(scores))
+            top_offset = scorer.offset_projected(f_q, proj[top : top + 1]).double().numpy()[0]
         seconds = time.perf_counter() - t0
-        if not np.isfinite(scores).all() or not np.isfinite(offsets).all():
+        if not np.isfinite(scores).all() or not np.isfinite(top_offset).all():
             raise DataError("the v1 model gives non-finite scores or offsets; it is broken (a diverged run?)")
-        top = int(np.argmax(scores))
-        for name, xy in (("v1_first", sub.xy_m), ("v1_offset", sub.xy_m + offsets)):
-            found[name].append((xy[top], best_n(scores, xy, truth[k], [5.0])[0], seconds))
+        found["v1_first"].append((sub.xy_m[top], best_n(scores, sub.xy_m, truth[k], [5.0])[0], seconds))
+        corrected = offset_best_n(scorer, f_q, proj, scores, sub.xy_m, truth[k], 5.0)
+        found["v1_offset"].append((sub.xy_m[top] + top_offset, corrected, seconds))
         if k < n_hybrid:
             hybrid.append(hybrid_search(scorer, query, renderer, cfg.v1.hybrid, index=sub))
     rows, per_query = {}, {}
@@ -292,6 +293,38 @@ def _v1_region(cfg, region, zone, picked, scorer, index, renderer, hw, progress:
         "per_query": per_query,
         "hybrid": [_hybrid_json(h) for h in hybrid],
     }
+
+
+def offset_best_n(
+    scorer,
+    f_q,
+    proj,
+    scores: np.ndarray,
+    xy_m: np.ndarray,
+    truth_xy_m: np.ndarray,
+    radius_m: float,
+    chunk: int = 64,
+) -> float:
+    """Best N within ``radius_m`` of the offset-corrected candidates (candidate + its offset),
+    ranked by score; NaN if none. The same number as ``best_n`` over every corrected candidate,
+    but the offsets are computed best-scored first, ``chunk`` at a time, until one lands
+    within the radius: a correlation offset head costs milliseconds per candidate."""
+    import torch
+
+    from planet_nn.metrics import ranks_of
+
+    ranks = ranks_of(scores)
+    order = np.argsort(-scores, kind="stable")
+    for i in range(0, len(order), chunk):
+        rows = order[i : i + chunk]
+        with torch.inference_mode():
+            off = scorer.offset_projected(f_q, proj[torch.from_numpy(rows)]).double().numpy()
+        if not np.isfinite(off).all():
+            raise DataError("the v1 model gives non-finite offsets; it is broken (a diverged run?)")
+        near = np.hypot(*(xy_m[rows] + off - truth_xy_m).T) <= radius_m + 1e-9
+        if near.any():
+            return float(ranks[rows[near]].min())
+    return math.nan
 
 
 def _index_in(index, area, name: str):

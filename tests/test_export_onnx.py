@@ -52,17 +52,20 @@ def test_exported_graphs_match_eager(tmp_path, preset_name, objective):
 
 def v1_variants() -> list[dict]:
     """Every v1 architecture the model config offers: each combination of its choice fields
-    (objective, view layout, offset head: whichever exist) that the config accepts."""
+    (objective, view layout, offset head: whichever exist) that the config accepts, at the
+    default feature stage or, for a head that needs a finer one, at stage 1."""
     hints = typing.get_type_hints(ModelConfig)
     axes = {k: typing.get_args(hints[k]) for k in ("objective", "view_layout", "offset_head") if k in hints}
     variants = []
     for combo in itertools.product(*axes.values()):
-        kw = dict(zip(axes, combo, strict=True))
-        try:
-            preset("v1_tiny", **kw)
-        except PlanetNNError:
-            continue
-        variants.append(kw)
+        for stage in ({}, {"corr_stage": 1}):
+            kw = dict(zip(axes, combo, strict=True)) | stage
+            try:
+                preset("v1_tiny", **kw)
+            except PlanetNNError:
+                continue
+            variants.append(kw)
+            break
     return variants
 
 

@@ -285,16 +285,27 @@ def test_strip_layout_is_refused_for_v0():
         tiny_config("matchnet", view_layout="strip")
 
 
-@pytest.mark.parametrize(("objective", "stage"), [("classifier", 4), ("contrastive", 4), ("contrastive", 2)])
-def test_correlation_offset_head_factorises_over_stored_features(objective, stage):
+@pytest.mark.parametrize(
+    ("objective", "stage", "head"),
+    [
+        ("classifier", 4, "correlation"),
+        ("contrastive", 4, "correlation"),
+        ("contrastive", 2, "correlation"),
+        ("contrastive", 1, "disparity"),
+        ("classifier", 2, "disparity"),
+    ],
+)
+def test_correlation_offset_head_factorises_over_stored_features(objective, stage, head):
     cfg = tiny_config(
         "matchoffsetnet",
         objective,
         view_layout="strip",
         strip_cols=2,
-        offset_head="correlation",
+        offset_head=head,
         corr_cols=1,
         corr_stage=stage,
+        disp_grid=(2, 3) if stage == 1 else (1, 3),  # an 8 x 12 (stage 1) or 4 x 6 map per view
+        disp_cols=2,
     )
     model = build_model(cfg)
     batch = tiny_batch(cfg)
@@ -312,6 +323,45 @@ def test_correlation_offset_head_factorises_over_stored_features(objective, stag
         full = model(batch["query"][:1].expand_as(batch["map"]), batch["map"])
         assert torch.allclose(model.offset_projected(f_q, p), full["offset"], atol=1e-5)
         assert torch.allclose(model.score_projected(f_q, p), model.match_score(full), atol=1e-4)
+
+
+def _disparity_model(**kw):
+    kw = {"corr_stage": 1, "disp_grid": (2, 3), "disp_cols": 3, "disp_rows": 1, **kw}
+    cfg = tiny_config(
+        "matchoffsetnet", "contrastive", view_layout="strip", strip_cols=2, offset_head="disparity", **kw
+    )
+    return build_model(cfg).eval()
+
+
+@pytest.mark.parametrize("shift", [-2, 1, 2])
+def test_disparity_head_reads_a_known_shift_of_every_view(shift):
+    """Map features that are the query's moved ``shift`` columns right in each view: every
+    cell's expected horizontal shift is ``shift`` (in units of disp_cols), the vertical 0."""
+    model = _disparity_model()
+    head = model.offset_corr
+    c, h, v, w = head.chs, head.rows, head.views, head.cols
+    g = torch.Generator().manual_seed(1)
+    q = torch.randn(1, c, h, v, w, generator=g)
+    m = torch.roll(q, shifts=shift, dims=4)  # m[..., j] = q[..., j - shift] within each view
+    with torch.no_grad():
+        head.log_temperature.fill_(-6.0)  # a near-hard argmax
+        cells = head.cell_shifts(q.flatten(1), m.flatten(1))[0]  # (3, bands, V, blocks)
+    assert cells.shape == (3, head.bands, v, head.blocks)
+    # a cell whose every column sees the moved features (not the columns rolled round)
+    inner = cells[:, :, :, 1]
+    torch.testing.assert_close(inner[0], torch.full_like(inner[0], shift / head.dc), atol=0.05, rtol=0)
+    torch.testing.assert_close(inner[1], torch.zeros_like(inner[1]), atol=0.05, rtol=0)
+    assert bool((inner[2] > 0.5).all())
+
+
+def test_disparity_grid_must_divide_the_view_feature_map():
+    with pytest.raises(ConfigError, match="disp_grid"):
+        _disparity_model(disp_grid=(3, 4))  # 8 x 12 per view at stage 1
+
+
+def test_disparity_head_needs_a_fine_stage():
+    with pytest.raises(ConfigError, match="corr_stage"):
+        tiny_config("matchoffsetnet", view_layout="strip", offset_head="disparity", corr_stage=4)
 
 
 def test_strip_must_divide_the_feature_map():

@@ -115,3 +115,21 @@ def test_describe_roots_gives_the_drawn_ranges(tmp_path):
     d = describe_roots([str(suite), str(single)])
     assert d[0]["worlds"] == 2 and d[0]["ranges"]["seed"] == [1.0, 5.0]
     assert d[1] == {"root": str(single)}
+
+
+def test_describe_roots_groups_members_named_one_by_one_with_their_own_ranges(tmp_path):
+    """A recipe that names some members of a suite (configs/model/v1_tiny.yaml) gets one card
+    entry for them, with the ranges of those members only."""
+    from planet_nn.data.roots import describe_roots
+
+    suite = write_suite(tmp_path / "family", {"w000": 1, "w001": 5, "w002": 9})
+    single = write_dataset(tmp_path / "one", seed=3)
+    d = describe_roots([str(suite / "w000"), str(single), str(suite / "w001")])
+    assert d[0] == {
+        "root": str(suite),
+        "worlds": 2,
+        "members": ["w000", "w001"],
+        "ranges": {"seed": [1.0, 5.0]},
+    }
+    assert d[1] == {"root": str(single)}
+    assert len(d) == 2

@@ -5,7 +5,9 @@
 # rover does. The first run renders twin views at offsets from every location once
 # (data.twin_offsets, DATA/cache/twin_offsets/, about 2.5 min per 400 locations per core).
 # What the choices below did (README "v1: what was measured"): the views as a strip instead
-# of stacked channels, InfoNCE within one world, twin renders at offsets as the pairs.
+# of stacked channels, InfoNCE within one world, twin renders at offsets as the pairs, and
+# the disparity offset head (each view's shift per cell of stage-1 features), the first
+# offset head that learned the offset.
 seed: 0
 model:
   name: matchoffsetnet
@@ -20,13 +22,16 @@ model:
   head_dim: 256
   dropout: 0.1
   objective: contrastive     # InfoNCE over the batch (one world's locations) and the 10-30 m near misses
-  offset_head: correlation   # offset from a local correlation of the two panoramas
-  corr_stage: 4
-  offset_hidden: 128
+  offset_head: disparity     # offset from each view's shift between the two sides, per cell
+  corr_stage: 1              # compared on stage-1 features (stride 4: 18 x 32 per view)
+  disp_rows: 1               # shifts of up to 1 row (4 px) up or down
+  disp_cols: 6               # and 6 columns (24 px, 17 deg) left or right
+  disp_grid: [3, 4]          # cells per view (row bands x column blocks) of a soft-argmax each
+  offset_hidden: 256
   offset_loss_weight: 10.0
   match_radius_m: 5.0
 train:
-  steps: 1500
+  steps: 3000
   batch_size: 32
   lr: 2.0e-3
   min_lr: 1.0e-5

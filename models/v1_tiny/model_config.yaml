@@ -24,10 +24,15 @@ stem_out_channels: 3
 view_layout: strip
 strip_rows: 3
 strip_cols: 4
-offset_hidden: 128
-offset_head: correlation
+offset_hidden: 256
+offset_head: disparity
 corr_rows: 1
 corr_cols: 2
-corr_stage: 4
+corr_stage: 1
+disp_rows: 1
+disp_cols: 6
+disp_grid:
+- 3
+- 4
 freeze_backbone: false
 pretrained: null

@@ -62,19 +62,44 @@ def describe_roots(root: str | Sequence[str]) -> list[dict[str, Any]]:
     (nested ones, such as ``orbital_sun.elevation_deg``, by dotted name).
     """
     roots = [root] if isinstance(root, (str, Path)) else list(root)
-    out = []
+    out: list[dict[str, Any]] = []
+    by_suite: dict[str, dict[str, Any]] = {}  # members named one by one, grouped per suite
     for r in roots:
-        entry: dict[str, Any] = {"root": str(r)}
-        suite = suite_files.read_suite(r) if suite_files.is_suite(r) else None
-        if suite is not None:
-            entry["worlds"] = len(suite["members"])
-            values: dict[str, list[float]] = {}
-            for world in suite.get("worlds", []):
-                for key, v in _flatten(world):
-                    values.setdefault(key, []).append(v)
-            entry["ranges"] = {k: [min(v), max(v)] for k, v in sorted(values.items())}
-        out.append(entry)
-    return out
+        if suite_files.is_suite(r):
+            suite = suite_files.read_suite(r)
+            out.append(_suite_entry(str(r), suite.get("worlds", []), len(suite["members"])))
+            continue
+        parent = Path(r).parent
+        member = Path(r).name
+        suite = suite_files.read_suite(parent) if suite_files.is_suite(parent) else None
+        if suite is None or member not in suite["members"]:
+            out.append({"root": str(r)})
+            continue
+        group = by_suite.get(str(parent))
+        if group is None:
+            group = by_suite[str(parent)] = {"root": str(parent), "members": [], "worlds": []}
+            out.append(group)
+        group["members"].append(member)
+        group["worlds"] += [w for w in suite.get("worlds", []) if w.get("name") == member]
+    return [
+        _suite_entry(e["root"], e["worlds"], len(e["members"]), e["members"]) if "members" in e else e
+        for e in out
+    ]
+
+
+def _suite_entry(
+    root: str, worlds: list[dict[str, Any]], count: int, members: list[str] | None = None
+) -> dict[str, Any]:
+    """A model card's entry for worlds of one suite: how many, which, and each drawn range."""
+    values: dict[str, list[float]] = {}
+    for world in worlds:
+        for key, v in _flatten(world):
+            values.setdefault(key, []).append(v)
+    entry: dict[str, Any] = {"root": root, "worlds": count}
+    if members is not None:
+        entry["members"] = members
+    entry["ranges"] = {k: [min(v), max(v)] for k, v in sorted(values.items())}
+    return entry
 
 
 def _flatten(d: dict[str, Any], prefix: str = ""):

@@ -216,8 +216,15 @@ def describe(model: nn.Module) -> str:
     if getattr(cfg, "view_layout", "stacked") == "strip":
         rows, cols = getattr(cfg, "strip_rows", 1), getattr(cfg, "strip_cols", 1)
         stem = f", each view on its own (a batch of 4), pooled to {rows} x {cols} per view in azimuth order"
-    if getattr(cfg, "offset_head", "mlp") == "correlation":
+    head_kind = getattr(cfg, "offset_head", "mlp")
+    if head_kind == "correlation":
         offset = ", + (dx, dy) offset from the correlation of the two feature panoramas"
+    elif head_kind == "disparity":
+        offset = (
+            f", + (dx, dy) offset from each view's shift between the two sides (stage-{cfg.corr_stage} "
+            f"features, {cfg.disp_grid[0]} x {cfg.disp_grid[1]} cells per view, soft-argmax over shifts "
+            f"of up to {cfg.disp_rows} x {cfg.disp_cols}) and an MLP"
+        )
     return (
         f"{type(model).__name__}: pre-activation ResNet-{cfg.depth} (width x{cfg.width}){stem}, "
         f"{towers}; head {head}{offset}"
@@ -329,7 +336,9 @@ def _training_lines(data: list[dict[str, Any]] | None) -> list[str]:
     for entry in data or []:
         if "worlds" not in entry:
             continue
-        lines.append(f"  - {entry['root']}: {entry['worlds']} worlds drawn from")
+        members = entry.get("members")
+        which = f" ({', '.join(members)})" if members else ""
+        lines.append(f"  - {entry['root']}: {entry['worlds']} worlds{which} drawn from")
         for key, (lo, hi) in entry["ranges"].items():
             lines.append(f"    - {key}: {lo:g}" + (f" to {hi:g}" if hi != lo else ""))
     return lines

@@ -48,14 +48,20 @@ class ModelConfig:
     strip_rows: int = 1  # v1 strip: feature rows kept per view (1 = pooled over elevation)
     strip_cols: int = 4  # v1 strip: feature columns kept per view (azimuth sectors)
     offset_hidden: int = 0  # v1: a second hidden layer of this size before the offset output (0 = none)
-    # v1 offset head: "mlp" on the head's hidden layer (W_q f_q + W_m f_m), or "correlation" of
-    # the two feature panoramas over shifts of up to corr_rows x corr_cols (strip layout only)
-    offset_head: Literal["mlp", "correlation"] = "mlp"
+    # v1 offset head: "mlp" on the head's hidden layer (W_q f_q + W_m f_m), "correlation" of
+    # the two feature panoramas over shifts of up to corr_rows x corr_cols, or "disparity": each
+    # view's shift between the two sides, per cell of a grid, by a soft-argmax over shifts of up
+    # to disp_rows x disp_cols, then an MLP (strip layout only, both)
+    offset_head: Literal["mlp", "correlation", "disparity"] = "mlp"
     corr_rows: int = 1
     corr_cols: int = 2
     # which backbone stage's map the correlation compares: 4 = the final one (stride 32, the
-    # strip), 2 or 3 = a finer one (stride 8 / 16) at full resolution, appended to the features
+    # strip), 1, 2 or 3 = a finer one (stride 4 / 8 / 16) at full resolution, appended to the
+    # features (the disparity head needs a finer one)
     corr_stage: int = 4
+    disp_rows: int = 1  # disparity head: vertical shifts of up to this many feature rows each way
+    disp_cols: int = 6  # disparity head: horizontal shifts (6 columns of stride 4 = 24 px)
+    disp_grid: tuple[int, int] = (3, 4)  # disparity head: cells per view (row bands, column blocks)
     freeze_backbone: bool = False  # keep the backbone fixed (eval mode, no gradient), as the thesis
     pretrained: str | None = None  # local weight file for the backbone(s) (.safetensors/.pt) or null
 
@@ -82,10 +88,18 @@ class ModelConfig:
         )
         require(self.offset_hidden >= 0, "model.offset_hidden must be >= 0")
         require(self.corr_rows >= 0 and self.corr_cols >= 0, "model.corr_rows / corr_cols must be >= 0")
-        require(self.corr_stage in (2, 3, 4), f"model.corr_stage must be 2, 3 or 4, got {self.corr_stage}")
+        require(self.corr_stage in (1, 2, 3, 4), f"model.corr_stage must be 1-4, got {self.corr_stage}")
         require(
             self.offset_head == "mlp" or self.view_layout == "strip",
-            "model.offset_head 'correlation' compares feature panoramas: set model.view_layout: strip",
+            f"model.offset_head {self.offset_head!r} compares feature panoramas: set model.view_layout strip",
+        )
+        require(
+            self.offset_head != "disparity" or self.corr_stage < 4,
+            "model.offset_head 'disparity' compares fine feature maps: set model.corr_stage to 1, 2 or 3",
+        )
+        require(
+            self.disp_rows >= 0 and self.disp_cols >= 1 and min(self.disp_grid) >= 1,
+            "model.disp_rows must be >= 0, disp_cols >= 1 and both disp_grid cells >= 1",
         )
         require(
             self.view_layout == "stacked" or self.name == "matchoffsetnet",

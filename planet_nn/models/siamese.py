@@ -32,6 +32,7 @@ from planet_nn.models.resnet_v2 import ResNetV2
 from planet_nn.models.weights import freeze_backbone
 
 SCORE_CHUNK_ROWS = 2048  # rows per chunk in score_projected: keeps temporaries in cache
+OFFSET_CHUNK_FLOATS = 2**21  # offset_projected: at most this many map floats a chunk (wide rows)
 
 
 class ViewStem(nn.Module):
@@ -173,7 +174,8 @@ class SiameseMatcher(nn.Module):
         # for a fine-stage correlation offset head, whose panorama follows it in f)
         self.offset_start = 0 if self.query_tower.corr_stage == 4 else self.match_dim
         self.contrastive = cfg.objective == "contrastive"
-        self.corr_offset = self.has_offset and cfg.offset_head == "correlation"
+        # both correlation heads compare the towers' feature maps, stored in the map index
+        self.corr_offset = self.has_offset and cfg.offset_head in ("correlation", "disparity")
         need_hidden = (not self.contrastive) or (self.has_offset and not self.corr_offset)
         if need_hidden:
             self.fc1 = nn.Linear(2 * self.match_dim, cfg.head_dim)
@@ -184,7 +186,8 @@ class SiameseMatcher(nn.Module):
             self.embed_query = nn.Linear(self.match_dim, cfg.embed_dim)
             self.embed_map = nn.Linear(self.match_dim, cfg.embed_dim)
         if self.corr_offset:
-            self.offset_corr = CorrelationOffset(self.query_tower, cfg)
+            head = DisparityOffset if cfg.offset_head == "disparity" else CorrelationOffset
+            self.offset_corr = head(self.query_tower, cfg)
         elif self.has_offset:
             self.fc_offset = (
                 nn.Sequential(
@@ -389,8 +392,11 @@ class SiameseMatcher(nn.Module):
         if not self.has_offset:
             raise InputError(f"{type(self).__name__} predicts no offset; use a matchoffsetnet model")
         out = torch.empty(p_map.shape[0], 2, dtype=p_map.dtype, device=p_map.device)
-        for i in range(0, p_map.shape[0], SCORE_CHUNK_ROWS):
-            out[i : i + SCORE_CHUNK_ROWS] = self.offset_rows(f_query, p_map[i : i + SCORE_CHUNK_ROWS])
+        # a correlation head makes a (rows, C, h, w) product per shift: 2**21 floats measured
+        # 2.5x faster than 2,048 rows for the disparity head's 37k-float rows
+        rows = max(1, min(SCORE_CHUNK_ROWS, OFFSET_CHUNK_FLOATS // p_map.shape[1]))
+        for i in range(0, p_map.shape[0], rows):
+            out[i : i + rows] = self.offset_rows(f_query, p_map[i : i + rows])
         return out
 
     def offset_rows(self, f_query: torch.Tensor, p_map: torch.Tensor) -> torch.Tensor:
@@ -462,6 +468,75 @@ class CorrelationOffset(nn.Module):
         if self.conv is not None:
             volume = F.avg_pool2d(self.conv(volume), self.pool)
         return self.mlp(volume.flatten(1))
+
+
+class DisparityOffset(nn.Module):
+    """v1 offset from each view's shift between the two sides, measured per cell, then an MLP.
+
+    The fine feature maps of the rover's views and of the twin render (stage ``corr_stage``,
+    the panorama (C, h, V, w) of the tower) are normalised per position and compared at
+    every shift of up to ``disp_rows`` rows and ``disp_cols`` columns within each view (zero
+    beyond its edges). The correlation is averaged over a ``disp_grid`` of cells per view,
+    and a soft-argmax over the shifts (learned temperature) gives each cell's expected shift
+    (u, v), with its peak correlation; an MLP turns those 3 x cells x V numbers into (dx, dy)
+    in units of the match radius. Why: a 2-5 m offset moves what a view sees sideways by an
+    amount that falls with distance (down the rows) and grows towards the view's edges, so
+    each cell's shift is a number the MLP only has to combine. An MLP on the whole cost
+    volume (``CorrelationOffset``) never learned the offset (README, "v1: what was measured").
+    Query (1, D) against map (N, D) broadcasts, so the search runs it on stored features.
+    """
+
+    def __init__(self, tower: Tower, cfg: ModelConfig) -> None:
+        super().__init__()
+        if not tower.strip or tower.corr_stage == 4:
+            raise ValueError("the disparity offset head needs model.view_layout: strip and corr_stage < 4")
+        self.views = cfg.in_channels
+        self.chs, self.rows, panorama_cols = tower.offset_shape
+        self.cols = panorama_cols // self.views
+        self.dr, self.dc = min(cfg.disp_rows, self.rows - 1), min(cfg.disp_cols, self.cols - 1)
+        self.bands, self.blocks = cfg.disp_grid
+        if self.rows % self.bands or self.cols % self.blocks:
+            raise ConfigError(
+                f"model.disp_grid {list(cfg.disp_grid)} must divide each view's {self.rows} x {self.cols} "
+                f"feature map at corr_stage {cfg.corr_stage}"
+            )
+        dv, du = torch.meshgrid(
+            torch.arange(-self.dr, self.dr + 1.0), torch.arange(-self.dc, self.dc + 1.0), indexing="ij"
+        )
+        # (shifts, 1, 1, 1) shift of each cost-volume slice, in units of the largest shift
+        self.register_buffer("shift_u", (du / self.dc).reshape(-1, 1, 1, 1), persistent=False)
+        self.register_buffer("shift_v", (dv / max(self.dr, 1)).reshape(-1, 1, 1, 1), persistent=False)
+        self.log_temperature = nn.Parameter(torch.tensor(-2.3))  # softmax temperature 0.1 at the start
+        hidden = cfg.offset_hidden or 256
+        self.mlp = nn.Sequential(
+            nn.Linear(3 * self.bands * self.blocks * self.views, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, 2),
+        )
+
+    def cell_shifts(self, f_q: torch.Tensor, f_m: torch.Tensor) -> torch.Tensor:
+        """(B or 1, D_off), (B, D_off) -> (B, 3, bands, V, blocks): expected u, v (units of the
+        largest shift) and the peak correlation of every cell of every view."""
+        c, h, v, w, dr, dc = self.chs, self.rows, self.views, self.cols, self.dr, self.dc
+        bands, blocks = self.bands, self.blocks
+        q = F.normalize(f_q.reshape(-1, c, h, v, w), dim=1)
+        m = F.pad(F.normalize(f_m.reshape(-1, c, h, v, w), dim=1), (dc, dc, 0, 0, dr, dr))
+        cells = []
+        for i in range(2 * dr + 1):
+            for j in range(2 * dc + 1):
+                corr = (q * m[:, :, i : i + h, :, j : j + w]).sum(dim=1)  # (B, h, V, w)
+                cells.append(corr.reshape(-1, bands, h // bands, v, blocks, w // blocks).mean(dim=(2, 5)))
+        volume = torch.stack(cells, dim=1)  # (B, shifts, bands, V, blocks)
+        p = torch.softmax(volume / self.log_temperature.exp(), dim=1)
+        u = (p * self.shift_u).sum(dim=1)
+        vv = (p * self.shift_v).sum(dim=1)
+        return torch.stack([u, vv, volume.amax(dim=1)], dim=1)
+
+    def forward(self, f_q: torch.Tensor, f_m: torch.Tensor) -> torch.Tensor:
+        """(B or 1, D_off), (B, D_off) fine panoramas -> (B, 2) offset / match radius."""
+        return self.mlp(self.cell_shifts(f_q, f_m).flatten(1))
 
 
 class MatchNet(SiameseMatcher):

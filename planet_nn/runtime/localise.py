@@ -143,8 +143,10 @@ def rank(
     """Encode the query, score every candidate, the top N (with offsets for v1 models)."""
     t0 = time.perf_counter()
     f_q = scorer.encode_query(query)
-    scores = scorer.score_projected(f_q, proj)
-    offsets = scorer.offset_projected(f_q, proj) if scorer.has_offset else None
+    if scorer.has_offset:
+        scores, offsets = scorer.score_and_offset(f_q, proj)
+    else:
+        scores, offsets = scorer.score_projected(f_q, proj), None
     t_query = time.perf_counter() - t0
     if not np.isfinite(scores).all() or (offsets is not None and not np.isfinite(offsets).all()):
         raise DataError(f"the model gives non-finite scores (NaN or inf) for this query; {NONFINITE_HINT}")

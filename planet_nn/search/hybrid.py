@@ -99,12 +99,18 @@ class _Evaluator:
         self.scorer, self.f_query, self.render, self.input_shape = scorer, f_query, render, input_shape
         self.n_rendered = self.n_scored = 0
 
-    def projected(self, proj: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    def scores(self, proj: torch.Tensor) -> np.ndarray:
         with torch.inference_mode():
             scores = self.scorer.score_projected(self.f_query, proj).float().numpy()
-            offsets = self.scorer.offset_projected(self.f_query, proj).double().numpy()
         self.n_scored += len(proj)
-        return scores, offsets
+        return scores
+
+    def offsets(self, proj: torch.Tensor) -> np.ndarray:
+        with torch.inference_mode():
+            return self.scorer.offset_projected(self.f_query, proj).double().numpy()
+
+    def projected(self, proj: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+        return self.scores(proj), self.offsets(proj)
 
     def at(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         images = self.render(np.asarray(xy_m, np.float64))
@@ -193,12 +199,17 @@ def hybrid_search(
     ev = _Evaluator(scorer, f_query, render_candidates, tuple(query.shape[1:]))
     if index is not None:
         xy = index.xy_m
-        scores, offsets = ev.projected(torch.from_numpy(index.proj))
+        proj = torch.from_numpy(index.proj)
+        scores = ev.scores(proj)
+        order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)  # n distinct places with NMS
+        # offsets of the starts only: a correlation offset head costs ms per candidate
+        start_offsets = ev.offsets(proj[np.asarray(order, np.int64)])
     else:
         xy = uniform_candidates(region, cfg.density_step_m)
         scores, offsets = ev.at(xy)
-    order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)  # n distinct places with NMS
-    tracks = [refine(ev, xy[k], scores[k], offsets[k], cfg) for k in order]
+        order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)
+        start_offsets = offsets[np.asarray(order, np.int64)]
+    tracks = [refine(ev, xy[k], scores[k], start_offsets[i], cfg) for i, k in enumerate(order)]
     tracks.sort(key=lambda t: -t.score)
     best = tracks[0]
     estimate = best.estimate_xy_m

@@ -24,6 +24,7 @@ from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import sha256_file
 
 SCORE_CHUNK_ROWS = 2048  # rows per head.onnx call: keeps temporaries in cache (docs/design.md)
+CHUNK_FLOATS = 2**21  # and at most this many input floats per call (wide rows: v1 feature maps)
 GRAPHS = ("query_tower", "map_tower", "head")
 
 
@@ -141,11 +142,10 @@ class OnnxScorer:
                 f"head inputs {f_q.shape}, {p.shape} do not fit the model "
                 f"(expects (1, {self.query_dim}) and (N, {self.projected_dim})); rebuild the index"
             )
+        rows = max(1, min(SCORE_CHUNK_ROWS, CHUNK_FLOATS // p.shape[1]))
         chunks = [
-            self.sessions["head"].run(
-                None, {"f_query": f_q, "p_map": np.ascontiguousarray(p[i : i + SCORE_CHUNK_ROWS])}
-            )
-            for i in range(0, len(p), SCORE_CHUNK_ROWS)
+            self.sessions["head"].run(None, {"f_query": f_q, "p_map": np.ascontiguousarray(p[i : i + rows])})
+            for i in range(0, len(p), rows)
         ]
         if not chunks:
             return [np.zeros(0, np.float32), np.zeros((0, 2), np.float32)]
@@ -157,6 +157,12 @@ class OnnxScorer:
 
     def offset_projected(self, f_query: Any, p_map: Any) -> np.ndarray:
         """(1, Dq), (N, P) -> (N, 2) offsets (dx east, dy north) in metres, candidate -> rover."""
+        return self.score_and_offset(f_query, p_map)[1]
+
+    def score_and_offset(self, f_query: Any, p_map: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(1, Dq), (N, P) -> (N,) scores and (N, 2) offsets in metres from one pass of the head
+        (head.onnx computes both: asking for them apart runs it twice)."""
         if not self.has_offset:
             raise InputError(f"model {self.name} predicts no offset; use a matchoffsetnet export")
-        return self._head(f_query, p_map)[1]
+        scores, offsets = self._head(f_query, p_map)
+        return scores, offsets

@@ -50,7 +50,7 @@ from planet_nn.models.modes import eval_mode
 from planet_nn.models.weights import load_state_dict_checked
 from planet_nn.train.config import RunConfig
 from planet_nn.train.curves import plot_run
-from planet_nn.train.distributed import DistInfo, init_distributed, mean_over_ranks, shutdown
+from planet_nn.train.distributed import DistInfo, barrier, init_distributed, mean_over_ranks, shutdown
 from planet_nn.train.metrics_log import MetricsLog, accuracy, roc_auc
 from planet_nn.train.schedule import lr_at
 
@@ -242,7 +242,12 @@ def train(
     try:
         if cfg.train.threads:
             torch.set_num_threads(cfg.train.threads)
-        return _train(cfg, Path(out_dir), resume, zones, stop_at_step, info)
+        best = _train(cfg, Path(out_dir), resume, zones, stop_at_step, info)
+        # every rank done before the group is torn down: a rank that left while gloo still
+        # sent to it aborted at exit (SIGABRT, once in 4 CI runs); on an error no barrier,
+        # which could wait for a rank that died
+        barrier(info)
+        return best
     finally:
         torch.set_num_threads(threads)
         shutdown(info)
