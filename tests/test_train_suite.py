@@ -125,6 +125,8 @@ def test_describe_roots_groups_members_named_one_by_one_with_their_own_ranges(tm
     suite = write_suite(tmp_path / "family", {"w000": 1, "w001": 5, "w002": 9})
     single = write_dataset(tmp_path / "one", seed=3)
     d = describe_roots([str(suite / "w000"), str(single), str(suite / "w001")])
+    stray = describe_roots([str(suite / "not_a_member")])
+    assert stray == [{"root": str(suite / "not_a_member")}]
     assert d[0] == {
         "root": str(suite),
         "worlds": 2,

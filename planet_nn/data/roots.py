@@ -59,32 +59,34 @@ def describe_roots(root: str | Sequence[str]) -> list[dict[str, Any]]:
     """What a ``data.root`` held, for a model card: per root its folder, worlds and ranges.
 
     For a suite, every numeric parameter its worlds were drawn with becomes ``[min, max]``
-    (nested ones, such as ``orbital_sun.elevation_deg``, by dotted name).
+    (nested ones, such as ``orbital_sun.elevation_deg``, by dotted name). Members of a suite
+    named one by one (``configs/model/v1_tiny.yaml``) make one entry for that suite, with
+    the ranges of those members only.
     """
     roots = [root] if isinstance(root, (str, Path)) else list(root)
-    out: list[dict[str, Any]] = []
-    by_suite: dict[str, dict[str, Any]] = {}  # members named one by one, grouped per suite
+    out: list[dict[str, Any] | str] = []  # an entry, or the suite whose named members go there
+    groups: dict[str, tuple[dict[str, Any], list[str]]] = {}  # suite -> (its suite.json, members named)
     for r in roots:
         if suite_files.is_suite(r):
             suite = suite_files.read_suite(r)
             out.append(_suite_entry(str(r), suite.get("worlds", []), len(suite["members"])))
             continue
-        parent = Path(r).parent
-        member = Path(r).name
-        suite = suite_files.read_suite(parent) if suite_files.is_suite(parent) else None
-        if suite is None or member not in suite["members"]:
+        parent, member = str(Path(r).parent), Path(r).name
+        if parent not in groups and suite_files.is_suite(parent):
+            groups[parent] = (suite_files.read_suite(parent), [])  # read once per suite
+        if parent not in groups or member not in groups[parent][0]["members"]:
             out.append({"root": str(r)})
             continue
-        group = by_suite.get(str(parent))
-        if group is None:
-            group = by_suite[str(parent)] = {"root": str(parent), "members": [], "worlds": []}
-            out.append(group)
-        group["members"].append(member)
-        group["worlds"] += [w for w in suite.get("worlds", []) if w.get("name") == member]
-    return [
-        _suite_entry(e["root"], e["worlds"], len(e["members"]), e["members"]) if "members" in e else e
-        for e in out
-    ]
+        if not groups[parent][1]:  # the suite's entry goes where its first member was named
+            out.append(parent)
+        groups[parent][1].append(member)
+    return [e if isinstance(e, dict) else _member_entry(e, *groups[e]) for e in out]
+
+
+def _member_entry(root: str, suite: dict[str, Any], members: list[str]) -> dict[str, Any]:
+    """The entry of the members of suite ``root`` that a data.root names one by one."""
+    worlds = [w for name in members for w in suite.get("worlds", []) if w.get("name") == name]
+    return _suite_entry(root, worlds, len(members), members)
 
 
 def _suite_entry(
