@@ -8,8 +8,9 @@ dataset and timed separately.
 
 Zone-size sweep: the val zone resized to each side (the world grown to hold it), rendered by
 one worker in its own process, whole-zone and/or block-wise rover terrain; per size and mode
-the render phase's locations/s and peak RSS (the zone files are made first, then the peak
-is reset), one JSON object per line and a summary:
+the render phase's locations/s and peak RSS (the zone files are made first, then rendered
+from in a fresh process, as a spawned ``--workers`` process renders them), one JSON object
+per line and a summary:
 
     python bench/generate.py --zone-sizes 120,250 --locations 8 [--modes blocks,whole]
     python bench/generate.py --zone-sizes 500,1050 --locations 200 --modes blocks  # thesis scale
@@ -64,9 +65,12 @@ def main() -> int:
     ap.add_argument("--repair", action="store_true", help="instead: time fresh vs one-shard repair")
     ap.add_argument("--one-size", type=float, default=None, help=argparse.SUPPRESS)  # a sweep's child
     ap.add_argument("--mode", default="blocks", help=argparse.SUPPRESS)
+    ap.add_argument("--render-root", default=None, help=argparse.SUPPRESS)  # its render phase
     args = ap.parse_args()
     if args.sheets:
         return sheets(Path(args.sheets), args.sheet_data)
+    if args.render_root is not None:
+        return render_phase(args)
     if args.one_size is not None:
         return one_size(args)
     if args.repair:
@@ -147,8 +151,34 @@ def make_val_zone_files(cfg: DataConfig, root: Path):
 
 
 def one_size(args: argparse.Namespace) -> int:
-    """One zone size and mode in this process: zone files, then the render phase's peak RSS."""
-    import gc
+    """One zone size and mode: the zone files in this process, then the render phase in a child."""
+    import subprocess
+    import time
+
+    cfg = sized_config(args, args.one_size)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp) / "data"
+        t0 = time.perf_counter()
+        make_val_zone_files(cfg, root)
+        zone_s = time.perf_counter() - t0
+        # A fresh process, as a generate worker is spawned: its peak starts from a worker's heap,
+        # not from the one making the zone files left (freed, not all returned to the system).
+        proc = subprocess.run(
+            [*_child_command(args, args.one_size, args.mode), "--render-root", str(root)],
+            capture_output=True,
+            text=True,
+        )
+        if proc.returncode != 0:
+            sys.exit(f"zone {args.one_size:g} m, render phase: the child failed:\n{proc.stderr[-2000:]}")
+    row = json.loads(proc.stdout.strip().splitlines()[-1])
+    row["zone_files_seconds"] = round(zone_s, 1)
+    print(json.dumps(row), flush=True)
+    return 0
+
+
+def render_phase(args: argparse.Namespace) -> int:
+    """The render phase of one zone size and mode over the zone files in ``--render-root``:
+    locations/s and peak RSS of this process, one JSON row."""
     import time
 
     from planet_nn.data.pipeline import LunaPipeline
@@ -157,21 +187,14 @@ def one_size(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)  # as a generate worker
     cfg = sized_config(args, args.one_size)
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp) / "data"
-        t0 = time.perf_counter()
-        pipe = make_val_zone_files(cfg, root)
-        zone_s = time.perf_counter() - t0
-        del pipe
-        gc.collect()
-        Path("/proc/self/clear_refs").write_text("5")  # reset the peak: from here, the render phase
-        t0 = time.perf_counter()
-        pipe = LunaPipeline.from_config(cfg)  # as a worker: the shards of the zone, one by one
-        pipe.progress = False
-        for job in all_jobs(cfg):
-            render_and_write(pipe, root, job)
-        render_s = time.perf_counter() - t0
-        peak_kb = _status_kb("VmHWM")
+    root = Path(args.render_root)
+    t0 = time.perf_counter()
+    pipe = LunaPipeline.from_config(cfg)  # as a worker: the shards of the zone, one by one
+    pipe.progress = False
+    for job in all_jobs(cfg):
+        render_and_write(pipe, root, job)
+    render_s = time.perf_counter() - t0
+    peak_kb = _status_kb("VmHWM")
     n = args.locations
     per_loc = (render_s - pipe.terrain_seconds) / n
     row = {
@@ -185,7 +208,6 @@ def one_size(args: argparse.Namespace) -> int:
         "terrain_seconds": round(pipe.terrain_seconds, 1),
         "blocks_prepared": pipe.blocks_prepared,
         "seconds_per_location_less_terrain": round(per_loc, 2),
-        "zone_files_seconds": round(zone_s, 1),
         "peak_rss_gb": round(peak_kb / 2**20, 2),
     }
     if pipe.blocks_prepared:  # what a dataset with --per-block locations per block would reach
@@ -194,6 +216,16 @@ def one_size(args: argparse.Namespace) -> int:
         row[key] = round(1.0 / (per_loc + per_block / args.per_block), 3)
     print(json.dumps(row), flush=True)
     return 0
+
+
+def _child_command(args: argparse.Namespace, side: float, mode: str) -> list[str]:
+    """This script's command line for one zone size and mode (a sweep's child)."""
+    cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
+    cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
+    cmd += ["--per-block", str(args.per_block)]
+    cmd += [] if args.far_side is None else ["--far-side", str(args.far_side)]
+    cmd += [] if args.twin_overlap is None else ["--twin-overlap", str(args.twin_overlap)]
+    return cmd
 
 
 def load_world_zone_side(cfg: DataConfig) -> float:
@@ -216,12 +248,7 @@ def sweep(args: argparse.Namespace) -> int:
     rows = []
     for side in [float(v) for v in args.zone_sizes.split(",")]:
         for mode in args.modes.split(","):
-            cmd = [sys.executable, __file__, "--config", args.config, "--locations", str(args.locations)]
-            cmd += ["--block-side", str(args.block_side), "--one-size", str(side), "--mode", mode]
-            cmd += ["--per-block", str(args.per_block)]
-            cmd += [] if args.far_side is None else ["--far-side", str(args.far_side)]
-            cmd += [] if args.twin_overlap is None else ["--twin-overlap", str(args.twin_overlap)]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
+            proc = subprocess.run(_child_command(args, side, mode), capture_output=True, text=True)
             if proc.returncode != 0:
                 sys.exit(f"zone {side:g} m, {mode}: the child failed:\n{proc.stderr[-2000:]}")
             rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))

@@ -310,3 +310,42 @@ def test_a_shard_holds_one_rover_block_and_one_twin_window(whole):
     assert pipe.blocks_prepared == len(seen) > 1  # a block two shards share is prepared once
     assert identity(cfg)["rover_blocks"]["twin_overlap_m"] == 10.0
     assert "twin_overlap_m" not in identity(tiny_cfg(*SIX, BLOCKS))["rover_blocks"]  # older hashes kept
+
+
+def test_the_last_block_and_far_square_are_freed_before_the_next_is_prepared(whole, monkeypatch):
+    """Peak memory holds one block and one far square: when a piece of terrain is shaded, nothing
+    but the pipeline's own caches keeps the blocks and far squares handed out before."""
+    import weakref
+
+    import planet_nn.render.surface as surface
+    from planet_nn.data.pipeline import LunaPipeline
+    from planet_nn.data.plan import all_jobs
+
+    root, _, _ = whole
+    cfg = tiny_cfg(*SIX, "rover_blocks={side_m: 20, far_side_m: 20}")  # a far square per block
+    pipe = LunaPipeline.from_config(cfg)
+    handed_out: list[weakref.ref] = []  # each block's terrain and far field given to the renderer
+    shade, prepare = surface.prepare_terrain, pipe.rover_block
+
+    def shade_watched(*args, **kwargs):
+        cached = list(pipe._rover_shaded.values())
+        held = {id(t) for t in cached} | {id(t.fields[1]) for t in cached}
+        if pipe._far_shaded is not None:
+            held.add(id(pipe._far_shaded[1].fields[0]))
+        alive = {id(r()) for r in handed_out if r() is not None} - held
+        assert not alive, f"{len(alive)} pieces of terrain already left are alive"
+        return shade(*args, **kwargs)
+
+    def handed(zone, sun, block):
+        terrain = prepare(zone, sun, block)
+        handed_out.extend([weakref.ref(terrain), weakref.ref(terrain.fields[1])])
+        return terrain
+
+    monkeypatch.setattr(surface, "prepare_terrain", shade_watched)
+    pipe.rover_block = handed
+    most_in_one_shard = 0
+    for job in all_jobs(cfg):
+        before = pipe.blocks_prepared
+        pipe.render_shard(root, job)
+        most_in_one_shard = max(most_in_one_shard, pipe.blocks_prepared - before)
+    assert most_in_one_shard >= 2  # a shard moved from one block to the next

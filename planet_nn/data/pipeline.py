@@ -475,8 +475,11 @@ class LunaPipeline:
             x, y, yaw, art_seed = poses[k]
             if blocks_of[k] is not None:
                 self._free_blocks_but(job.zone, sun, blocks_of[k])
-            terrain = self.rover_terrain(job.zone, sun, (x, y))
-            rover[k] = self.render_api.rover(terrain, x, y, yaw, art_seed, sun)
+            # no local name holds the terrain: the last block (and, entering a new far square,
+            # the last square's ~0.1 GB) is freed before the next one is prepared
+            rover[k] = self.render_api.rover(
+                self.rover_terrain(job.zone, sun, (x, y)), x, y, yaw, art_seed, sun
+            )
         for (x, y, _, _), (views, topdown, z) in zip(poses, rover, strict=True):
             out["views"].append(views)
             out["topdown"].append(topdown)
