@@ -1,5 +1,5 @@
 """``planet-nn``: world | generate | merge-shards | train | curves | index | candidates |
-evaluate | compare | export | validate | localise | demo | coregister | realism.
+evaluate | compare | trend | export | card | validate | localise | demo | coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -39,7 +39,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "planet_nn.comparison",
         "two evaluations of the same queries, query by query (paired bootstrap of Best N)",
     ),
+    "trend": (
+        "planet_nn.trend",
+        "several evaluations of the same sets in one figure (an ablation: R@1 and Best N against x)",
+    ),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
+    "card": ("planet_nn.export.card_heldout", "write a held-out evaluation into an exported model's card"),
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),
     "demo": ("planet_nn.demo", "from nothing to a localised rover with the shipped model"),

@@ -95,6 +95,11 @@ def test_train_cli_on_a_suite_and_a_list_and_refuses_held_out(tmp_path, one_line
     proc = run_cli("curves", str(out))
     assert proc.returncode == 0, proc.stderr
     assert png.is_file() and Path(proc.stdout.strip()) == png
+    overlay = tmp_path / "overlay.png"
+    for _ in range(2):  # an overlay is redrawn over the one a README command made before
+        proc = run_cli("curves", str(out), str(out), "--out", str(overlay), "--labels", "a", "b")
+        assert proc.returncode == 0, proc.stderr
+    assert overlay.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     for root in (str(held), f"[{extra}, {held}]"):
         err = one_line_error(

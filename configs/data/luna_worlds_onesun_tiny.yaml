@@ -1,11 +1,11 @@
-# The one-sun training family (issue 10): 24 small worlds drawn from the ranges of
-# luna_worlds_big_tiny.yaml (other worlds: seeds 1200-1223, family seed 2), lit
+# The one-sun training family (issue 10): 48 small worlds drawn from the ranges of
+# luna_worlds_big_tiny.yaml (other worlds: seeds 1200-1247, family seed 2), lit
 # by ONE sun for the orbital map and the rover alike (30 deg from azimuth 90 deg, the
 # thesis setting of luna_tiny). It separates what terrain variety teaches from what a
 # second sun takes away. Larger zones than the big family (160 m train: a 120 m zone was
 # learnt by heart; an 80 m val zone gives its locations a 30 m box, not 10 m). It had 8
-# worlds first; those stay byte for byte (a suite only grows), and the models trained on
-# them (v0_tiny_worlds.yaml, v1_tiny.yaml) name them member by member.
+# worlds first, then 24; those stay byte for byte (a suite only grows), and the models trained
+# on them (v0_tiny_worlds.yaml, v1_tiny.yaml, v0_tiny_worlds24.yaml) name them member by member.
 # Held-out sets (never train on them): configs/data/heldout_*_tiny.yaml.
 seed: 2                            # the family's draws; member i's data seed is its world seed
 world: configs/world/tiny.yaml
@@ -39,8 +39,8 @@ reproject: {}
 device: cpu
 eval_only: false
 worlds:
-  count: 24                        # raise it to add worlds to a made suite (members stay)
-  seed_start: 1200                 # world seeds 1200..1223 (held-out worlds use 9000+)
+  count: 48                        # raise it to add worlds to a made suite (members stay)
+  seed_start: 1200                 # world seeds 1200..1247 (held-out worlds use 9000+)
   crater_density: [0.5, 4.0]       # x the tiny world's K = 10^-1.1 (mare equilibrium)
   fresh_fraction: [0.05, 0.3]
   rock_k: [0.005, 0.03]

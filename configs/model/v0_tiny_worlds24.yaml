@@ -1,6 +1,6 @@
 # v0 MatchNet, tiny, trained on the one-sun family's 24 worlds (issue 10): the recipe of
 # v0_tiny_worlds.yaml (every batch from one world) for 12,000 steps on
-# configs/data/luna_worlds_onesun_tiny.yaml's 24 worlds, best.pt chosen by the search over their
+# configs/data/luna_worlds_onesun_tiny.yaml's first 24 worlds, best.pt chosen by the search over their
 # val zones. Shipped as models/v0_tiny_worlds24.
 # python train.py --config configs/model/v0_tiny_worlds24.yaml --out runs/v0_worlds24
 # Measured (README "More worlds, longer training"): better than models/v0_tiny_worlds on every
@@ -38,7 +38,32 @@ train:
   search_val:
     every: 1500              # the search over every val zone of the family (36 candidates each)
 data:
-  root: data/luna_worlds_onesun_tiny  # the whole suite: `planet-nn generate --config configs/data/luna_worlds_onesun_tiny.yaml --out ... --workers 2`
+  root:                      # the family's first 24 worlds (generate: README "Many worlds"); the
+                            # suite itself may hold more, this recipe trains on these
+    - data/luna_worlds_onesun_tiny/w000
+    - data/luna_worlds_onesun_tiny/w001
+    - data/luna_worlds_onesun_tiny/w002
+    - data/luna_worlds_onesun_tiny/w003
+    - data/luna_worlds_onesun_tiny/w004
+    - data/luna_worlds_onesun_tiny/w005
+    - data/luna_worlds_onesun_tiny/w006
+    - data/luna_worlds_onesun_tiny/w007
+    - data/luna_worlds_onesun_tiny/w008
+    - data/luna_worlds_onesun_tiny/w009
+    - data/luna_worlds_onesun_tiny/w010
+    - data/luna_worlds_onesun_tiny/w011
+    - data/luna_worlds_onesun_tiny/w012
+    - data/luna_worlds_onesun_tiny/w013
+    - data/luna_worlds_onesun_tiny/w014
+    - data/luna_worlds_onesun_tiny/w015
+    - data/luna_worlds_onesun_tiny/w016
+    - data/luna_worlds_onesun_tiny/w017
+    - data/luna_worlds_onesun_tiny/w018
+    - data/luna_worlds_onesun_tiny/w019
+    - data/luna_worlds_onesun_tiny/w020
+    - data/luna_worlds_onesun_tiny/w021
+    - data/luna_worlds_onesun_tiny/w022
+    - data/luna_worlds_onesun_tiny/w023
   train_zone: train
   val_zone: val
   max_val_pairs: null        # every val pair of every world

@@ -306,6 +306,11 @@ def card_markdown(card: dict[str, Any]) -> str:
         lines += ["## Limits", "", *[f"- {x}" for x in card["limits"]], ""]
     if card.get("notes"):
         lines += ["## Notes", "", card["notes"], ""]
+    heldout = card.get("heldout") or {}
+    if "table_md" in heldout:  # written by `planet-nn card MODEL --heldout EVAL`
+        summary = f" {heldout['summary']}" if heldout.get("summary") else ""
+        lines += ["## Held-out worlds and suns (issue 10)", "", f"`{heldout['command']}`{summary}"]
+        lines += ["", heldout["table_md"], ""]
     return "\n".join(lines)
 
 

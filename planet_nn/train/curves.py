@@ -28,6 +28,7 @@ from planet_nn.fileio import write_bytes_atomic
 from planet_nn.train.metrics_log import read_jsonl
 
 CURVES_NAME = "curves.png"
+OUT_IS_FILE = True  # --out names the overlay PNG (redrawn in place; the CLI checks its folder)
 VAL_METRICS = ("auc", "acc")  # drawn on the right panel when present
 SEARCH_METRIC = "search_best_n_pct"  # train.search_val's record: a panel of its own when present
 

@@ -1,0 +1,71 @@
+"""``planet-nn card MODEL --heldout EVAL``: a held-out evaluation written into an exported card."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+TABLE = "| set | method | R@1 5 m |\n|---|---|---|\n| unseen world | model | 0.42 |"
+
+
+def evaluation_folder(tmp_path: Path) -> Path:
+    """A sets evaluation as evaluate.py writes it: results.json and table.md."""
+    folder = tmp_path / "eval"
+    folder.mkdir(parents=True)
+    results = {
+        "config": {"base_overrides": ["sun_align=true"], "sets": []},
+        "sets": {"unseen world": {"dataset": "d", "methods": {"model": {"recall@1_5m": 0.42}}}},
+        "targets": {"unseen world": {"all_ok": False, "recall_ratio": 0.7}},
+    }
+    (folder / "results.json").write_text(json.dumps(results))
+    (folder / "table.md").write_text(TABLE + "\n")
+    return folder
+
+
+def card_command(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "planet_nn.cli", "card", *args], capture_output=True, text=True
+    )
+
+
+def test_card_takes_the_heldout_table_and_leaves_the_graphs_as_they_were(tmp_path):
+    from planet_nn.search.onnx_scorer import OnnxScorer
+
+    model = tmp_path / "model"
+    shutil.copytree(REPO / "models" / "v0_tiny", model)
+    graphs = {p.name: p.read_bytes() for p in model.glob("*.onnx")}
+    command = "python evaluate.py --config configs/search/eval_heldout_tiny.yaml --onnx MODEL"
+    proc = card_command(str(model), "--heldout", str(evaluation_folder(tmp_path)), "--command", command,
+                        "--summary", "Seen by no training config.")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    card = json.loads((model / "model_card.json").read_text())
+    held = card["heldout"]
+    assert held["sets"]["unseen world"]["model"]["recall@1_5m"] == 0.42
+    assert held["targets"]["unseen world"]["recall_ratio"] == 0.7
+    assert held["sun_align"] is True and held["command"] == command
+    md = (model / "model_card.md").read_text()
+    assert (
+        md.count("## Held-out worlds and suns") == 1 and TABLE in md and "Seen by no training config." in md
+    )
+    assert md.startswith("# Model card:") and "## Notes" in md  # the rest of the card redrawn too
+    assert {p.name: p.read_bytes() for p in model.glob("*.onnx")} == graphs
+    OnnxScorer(model)  # the graphs still match the card's sha256
+    again = card_command(
+        str(model), "--heldout", str(evaluation_folder(tmp_path / "x")), "--command", command
+    )
+    assert again.returncode == 0
+    assert (model / "model_card.md").read_text().count("## Held-out worlds and suns") == 1  # replaced
+
+
+def test_card_without_an_evaluation_is_one_line_exit_2(tmp_path):
+    model = tmp_path / "model"
+    shutil.copytree(REPO / "models" / "v0_tiny", model)
+    before = (model / "model_card.json").read_bytes()
+    proc = card_command(str(model), "--heldout", str(tmp_path / "nothing"), "--command", "c")
+    assert proc.returncode == 2 and "no readable results.json" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert (model / "model_card.json").read_bytes() == before  # nothing written
