@@ -12,10 +12,10 @@ the last run that scored them. The plotted numbers go beside the PNG (``--out`` 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
+from planet_nn.comparison import load_results
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 
@@ -39,14 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def load_sets(run: str | Path) -> dict[str, Any]:
     """The ``results.json`` of a sets evaluation: {"config": ..., "sets": {name: {...}}}."""
-    path = Path(run)
-    path = path / "results.json" if path.is_dir() else path
-    try:
-        results = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise DataError(f"{path}: not a readable results.json ({exc})") from None
+    folder, results = load_results(run)
     if not isinstance(results.get("sets"), dict):
-        raise DataError(f"{path} is not a sets evaluation (no 'sets'): run evaluate with a sets config")
+        raise DataError(f"{folder} is not a sets evaluation (no 'sets'): run evaluate with a sets config")
     return results
 
 

@@ -198,17 +198,15 @@ def hybrid_search(
         f_query = scorer.encode_query(query)
     ev = _Evaluator(scorer, f_query, render_candidates, tuple(query.shape[1:]))
     if index is not None:
-        xy = index.xy_m
-        proj = torch.from_numpy(index.proj)
-        scores = ev.scores(proj)
-        order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)  # n distinct places with NMS
-        # offsets of the starts only: a correlation offset head costs ms per candidate
-        start_offsets = ev.offsets(proj[np.asarray(order, np.int64)])
+        xy, proj = index.xy_m, torch.from_numpy(index.proj)
+        scores, offsets = ev.scores(proj), None
     else:
         xy = uniform_candidates(region, cfg.density_step_m)
         scores, offsets = ev.at(xy)
-        order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)
-        start_offsets = offsets[np.asarray(order, np.int64)]
+    order = top_places(scores, xy, cfg.top_n, cfg.start_nms_m)  # n distinct places with NMS
+    starts = np.asarray(order, np.int64)
+    # over an index, offsets of the starts only: a correlation offset head costs ms per candidate
+    start_offsets = ev.offsets(proj[starts]) if offsets is None else offsets[starts]
     tracks = [refine(ev, xy[k], scores[k], start_offsets[i], cfg) for i, k in enumerate(order)]
     tracks.sort(key=lambda t: -t.score)
     best = tracks[0]
