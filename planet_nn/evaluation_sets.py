@@ -9,14 +9,16 @@ is welcome here, it is what it is for. Writes::
     OUT/config.yaml            the resolved EvalSetsConfig
     OUT/results.json           per set and method: the pooled summary (planet_nn.metrics),
                                Best N as % of candidates, the targets, the sun slice
-    OUT/table.md               the two tables below, in Markdown
+    OUT/table.md               the tables below, in Markdown
     OUT/<set>/<member>/        each member's own evaluation folder (results, figures)
 
 Table 1, one row per set and method: Best N @ 5 m and @ 10 m (mean rank, and as % of the
 candidates), R@1 within 5 m, median top-1 error, and for the model whether it meets the
 held-out targets (R@1 at least ``target_recall_ratio`` x the in-distribution set's, Best N @
 10 m at most ``target_best_n_10m_pct`` % of candidates, better than NCC and random).
-Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``).
+Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``); table 3,
+for a set of several worlds, gives the model's result on each beside its orbital sun and
+crater density (from ``suite.json``), so a world's difficulty and its light can be told apart.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.config import load_config, read_yaml, require, save_config, to_dict
-from planet_nn.errors import InputError
+from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_results
 
 
@@ -42,10 +44,12 @@ class EvalSetConfig:
     dataset: str = "DATA"  # dataset folder or suite folder
     zone: str = "test"  # zone of each member to evaluate on
     members: list[str] | None = None  # a suite's members to evaluate, e.g. [w000, w001]; null = all
+    num_queries: int | None = None  # this set's test locations; null = the config's num_queries
 
     def __post_init__(self) -> None:
         require(bool(self.name.strip()), "sets[].name must not be empty")
         require(self.members is None or len(self.members) >= 1, "sets[].members must name at least one")
+        require(self.num_queries is None or self.num_queries >= 1, "sets[].num_queries must be >= 1")
 
 
 @dataclasses.dataclass
@@ -160,14 +164,16 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
     pooled: dict[str, dict[str, Any]] = {}
     for s in cfg.sets:
         members = set_members(s)
-        k = len(members)
-        shares = [cfg.num_queries // k + (i < cfg.num_queries % k) for i in range(k)]
+        k, n_set = len(members), s.num_queries or cfg.num_queries
+        shares = [n_set // k + (i < n_set % k) for i in range(k)]
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
         turns: list[int] = []
+        evaluated: list[str] = []
         for member, n in zip(members, shares, strict=True):
             if n == 0:
                 continue
+            evaluated.append(member.name)
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
             member_result = evaluate(mcfg, scorer=scorer, progress=progress)
             region = member_result["regions"]["zone"]
@@ -191,6 +197,8 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
         }
         if turns:
             pooled[s.name]["sun_quarter_turns"] = turns
+        if len(evaluated) > 1 and "model" in per_method:
+            pooled[s.name]["per_world"] = _per_world(s.dataset, evaluated, per_method["model"], distances)
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
     write_results(out, results, format_tables(results))
     print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
@@ -223,6 +231,28 @@ def _sun_slice(model: dict | None, sun_deg: np.ndarray, edges: list[float], dist
     for lo, hi in zip(edges, edges[1:], strict=False):
         sel = (sun_deg >= lo) & (sun_deg < hi)
         rows.append({"sun_elevation_deg": [lo, hi], **_pool(best[sel], frac[sel], err[sel], distances)})
+    return rows
+
+
+def _per_world(dataset: str, names: list[str], model: dict, distances: list[float]) -> list[dict]:
+    """The model's summary on each member of a suite, beside what the member was drawn with."""
+    from planet_nn.data.suite import read_suite
+
+    try:
+        drawn = {w["name"]: w for w in read_suite(Path(dataset))["worlds"]}
+    except (DataError, KeyError, TypeError):  # a plain folder or an older suite: no draws to show
+        drawn = {}
+    rows = []
+    for j, name in enumerate(names):
+        w = drawn.get(name, {})
+        rows.append(
+            {
+                "member": name,
+                "orbital_sun": w.get("orbital_sun"),
+                "crater_density_x": w.get("crater_density_x"),
+                **_pool(model["best_n"][j], model["frac"][j], model["err"][j], distances),
+            }
+        )
     return rows
 
 
@@ -289,6 +319,24 @@ def format_tables(results: dict) -> str:
             lines.append(
                 f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
                 f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
+            )
+    per_world = [(name, row) for name, s in results["sets"].items() for row in s.get("per_world", [])]
+    if per_world:
+        lines += [
+            "",
+            "| set | world | orbital sun | crater density | queries | R@1 5 m | Best N @10 m % cand. "
+            "| median top-1 error |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for name, row in per_world:
+            sun = row["orbital_sun"]
+            sun_txt = "-" if not sun else f"{sun['elevation_deg']:.1f} deg from {sun['azimuth_deg']:.0f} deg"
+            density = row["crater_density_x"]
+            lines.append(
+                f"| {name} | {row['member']} | {sun_txt} | "
+                f"{'-' if density is None else format(density, '.2f') + 'x K'} | {row['n_queries']} | "
+                f"{_num(row['recall@1_5m'], '.2f')} | {_num(row['best_n_10m_pct'], '.1f')} | "
+                f"{_num(row['top1_error_median_m'], '.1f')} m |"
             )
     turned = {name: s["sun_quarter_turns"] for name, s in results["sets"].items() if "sun_quarter_turns" in s}
     if turned:

@@ -131,3 +131,22 @@ class TestExtends:
         assert dense.dataset != whole.dataset and [r.name for r in dense.regions] == ["sub300"]
         same = ("grid", "search", "methods", "distances_m", "seed", "input_px", "zone")
         assert all(getattr(dense, k) == getattr(whole, k) for k in same)
+
+
+@pytest.mark.parametrize("kind", ["model", "search"])
+def test_every_shipped_config_loads(kind):
+    """A key misspelt in a shipped recipe or evaluation fails here, not an hour into a run."""
+    from pathlib import Path
+
+    from planet_nn.evaluation_sets import EvalSetsConfig, is_sets_config
+    from planet_nn.search.config import EvalConfig
+    from planet_nn.train.config import RunConfig
+
+    paths = sorted((Path(__file__).resolve().parents[1] / "configs" / kind).glob("*.yaml"))
+    assert len(paths) >= 8
+    for path in paths:
+        if kind == "model":
+            cls = RunConfig
+        else:
+            cls = EvalSetsConfig if is_sets_config(str(path)) else EvalConfig
+        assert load_config(cls, path) is not None, path

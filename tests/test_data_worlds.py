@@ -257,6 +257,35 @@ def _worlds(cfg: DataConfig) -> list[tuple[int, float]]:
     return [(s, k) for s in cfg.worlds.seeds() for k in (world.craters.K * lo, world.craters.K * hi)]
 
 
+def _lowest_sun_deg(cfg: DataConfig) -> float:
+    """The lowest sun elevation a config can light its maps or its rover with, degrees."""
+    orbital = _world(cfg).sun.elevation_deg
+    if cfg.worlds is not None and cfg.worlds.orbital_sun is not None:
+        orbital = cfg.worlds.orbital_sun.elevation_deg[0]
+    rover = orbital if cfg.rover_sun is None else cfg.rover_sun.lowest_elevation_deg(orbital)
+    return min(orbital, rover)
+
+
+def test_relative_rover_sun_is_drawn_around_each_worlds_orbital_sun():
+    from planet_nn.data.plan import rover_sun
+    from planet_nn.data.suite import plan_members
+
+    cfg = load_config(DataConfig, CONFIGS / "luna_worlds_twosun_tiny.yaml")
+    assert cfg.rover_sun.relative and cfg.rover_sun.lowest_elevation_deg(25.0) == 21.0
+    for member in plan_members(cfg)[:6]:
+        orbital = _world(member.cfg).sun
+        assert 25.0 <= orbital.elevation_deg <= 50.0 and 45.0 <= orbital.azimuth_deg <= 135.0
+        drawn = [rover_sun(member.cfg, orbital, "train", shard) for shard in range(20)]
+        suns = {(s.elevation_deg, s.azimuth_deg) for s in drawn}
+        assert len(suns) == 4  # one per sun group
+        for elevation, azimuth in suns:
+            assert abs(elevation - orbital.elevation_deg) <= 4.0 + 1e-9
+            assert abs((azimuth - orbital.azimuth_deg + 180.0) % 360.0 - 180.0) <= 30.0 + 1e-9
+        assert member.record["rover_sun_range"]["relative"] is True
+    with pytest.raises(ConfigError, match="orbital_sun cannot be relative"):
+        family_cfg("worlds.orbital_sun={relative: true, elevation_deg: [-5, 5]}")
+
+
 def test_heldout_configs_are_named_flagged_and_disjoint():
     configs = _configs()
     heldout = {n: c for n, c in configs.items() if c.eval_only}
@@ -276,11 +305,11 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     # the unseen-sun set keeps the training terrain and lights it from outside every training range
     sun_cfg, tiny = heldout["heldout_sun_tiny"], configs["luna_tiny"]
     assert _worlds(sun_cfg)[0][0] == _worlds(tiny)[0][0]
-    fam = configs["luna_worlds_tiny"]
-    lowest_trained = min(fam.rover_sun.elevation_deg[0], fam.worlds.orbital_sun.elevation_deg[0])
+    lowest_trained = min(_lowest_sun_deg(c) for c in configs.values() if not c.eval_only)
     for name in ("heldout_sun_tiny", "heldout_world_sun_tiny"):
         cfg = heldout[name]
-        assert cfg.rover_sun.elevation_deg[1] < lowest_trained
+        # touching at most: luna_worlds_suns_tiny's lowest draw is 20 deg, the rover's highest here
+        assert cfg.rover_sun.elevation_deg[1] <= lowest_trained
         assert _world(cfg).sun.elevation_deg < lowest_trained
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)

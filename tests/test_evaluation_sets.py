@@ -68,6 +68,8 @@ def test_config_checks():
         EvalSetsConfig(sets=[EvalSetConfig("a"), EvalSetConfig("a")])
     with pytest.raises(ConfigError):
         EvalSetsConfig(sets=[EvalSetConfig("a")], sun_bins_deg=[20.0, 10.0])
+    with pytest.raises(ConfigError, match="num_queries"):
+        EvalSetConfig("a", num_queries=0)
 
 
 def test_a_set_takes_some_members_of_a_suite_in_its_order(tmp_path):
@@ -111,6 +113,9 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
         zones=("test",),
         sun_deg=(15.0, 240.0),
     )
+    suite = json.loads((tmp_path / "held" / "suite.json").read_text())  # what w001 was drawn with
+    suite["worlds"][1].update(orbital_sun={"elevation_deg": 15.0, "azimuth_deg": 240.0}, crater_density_x=5.0)
+    (tmp_path / "held" / "suite.json").write_text(json.dumps(suite))
     ckpt = tmp_path / "model.pt"
     write_checkpoint(ckpt, build_model(preset("v0_tiny", objective="contrastive", pool_grid=2)))
     base = {
@@ -127,7 +132,7 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
         "num_queries": 6,
         "sets": [
             {"name": "in", "dataset": str(tmp_path / "in")},
-            {"name": "held out", "dataset": str(tmp_path / "held")},
+            {"name": "held out", "dataset": str(tmp_path / "held"), "num_queries": 4},  # its own
         ],
     }
     (tmp_path / "sets.yaml").write_text(yaml.safe_dump(sets))
@@ -151,8 +156,8 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
     assert proc.returncode == 0, proc.stderr
     res = json.loads((tmp_path / "out" / "results.json").read_text())
     held = res["sets"]["held out"]
-    assert held["members"] == ["w000", "w001"] and held["methods"]["model"]["n_queries"] == 6  # 3 + 3
-    assert [r["n_queries"] for r in held["sun_slice"]] == [6, 0, 0]  # all under the 15 deg sun
+    assert held["members"] == ["w000", "w001"] and held["methods"]["model"]["n_queries"] == 4  # 2 + 2
+    assert [r["n_queries"] for r in held["sun_slice"]] == [4, 0, 0]  # all under the 15 deg sun
     assert [r["n_queries"] for r in res["sets"]["in"]["sun_slice"]] == [0, 6, 0]
     assert set(res["targets"]["held out"]["beats"]) == {"ncc", "random"}
     assert (tmp_path / "out" / "held_out" / "w001" / "results.json").is_file()
@@ -160,4 +165,8 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
     assert held["sun_quarter_turns"] == [2, 2] and res["sets"]["in"]["sun_quarter_turns"] == [0]
     assert "held out [2]" in (tmp_path / "out" / "table.md").read_text()
     table = (tmp_path / "out" / "table.md").read_text()
-    assert "| held out | ncc | 6 |" in table and "| held out | 10-20 deg | 6 |" in table
+    assert "| held out | ncc | 4 |" in table and "| held out | 10-20 deg | 4 |" in table
+    # per world, beside what each was drawn with (a one-dataset set has no such rows)
+    assert [r["n_queries"] for r in held["per_world"]] == [2, 2] and "per_world" not in res["sets"]["in"]
+    assert "| held out | w000 | - | - | 2 |" in table
+    assert "| held out | w001 | 15.0 deg from 240 deg | 5.00x K | 2 |" in table

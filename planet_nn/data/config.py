@@ -34,22 +34,40 @@ def _check_range(r: Range | None, name: str, lo: float = -math.inf, hi: float = 
 
 @dataclasses.dataclass
 class SunRange:
-    """Where a sun is drawn from: elevation and azimuth uniform in their ranges, degrees."""
+    """Where a sun is drawn from: elevation and azimuth uniform in their ranges, degrees.
 
-    elevation_deg: Range = (30.0, 30.0)  # above the horizon, in (0, 90]
+    With ``relative`` (a rover sun only) the ranges are offsets from the world's orbital sun,
+    so a family whose worlds each have their own orbital sun gives its rover a sun near it:
+    the orbiter and the rover see a place at different times of the same lunar day.
+    """
+
+    elevation_deg: Range = (30.0, 30.0)  # above the horizon, in (0, 90]; relative: an offset
     azimuth_deg: Range = (90.0, 90.0)  # direction the light comes from, clockwise from north
     groups: int = 1  # rover suns per zone: group g holds a contiguous block of the zone's shards
+    relative: bool = False  # the ranges are offsets from the orbital sun (rover_sun only)
 
     def __post_init__(self) -> None:
-        _check_range(self.elevation_deg, "sun elevation_deg", 1e-6, 90.0)
+        lowest = -90.0 if self.relative else 1e-6
+        _check_range(self.elevation_deg, "sun elevation_deg", lowest, 90.0)
         _check_range(self.azimuth_deg, "sun azimuth_deg", -360.0, 720.0)
         require(self.groups >= 1, f"rover_sun.groups must be at least 1, got {self.groups}")
 
-    def draw(self, rng: np.random.Generator) -> SunConfig:
-        """One sun (elevation, azimuth rounded to 0.01 deg so records are exact)."""
-        el = round(float(rng.uniform(*self.elevation_deg)), 2)
-        az = round(float(rng.uniform(*self.azimuth_deg)) % 360.0, 2)
+    def draw(self, rng: np.random.Generator, orbital: SunConfig | None = None) -> SunConfig:
+        """One sun (elevation, azimuth rounded to 0.01 deg so records are exact); a relative
+        range needs the ``orbital`` sun it is drawn around (elevation kept in (0, 90])."""
+        el = float(rng.uniform(*self.elevation_deg))
+        az = float(rng.uniform(*self.azimuth_deg))
+        if self.relative:
+            require(orbital is not None, "a relative sun range needs the orbital sun it is drawn around")
+            el = min(orbital.elevation_deg + el, 90.0)
+            az = orbital.azimuth_deg + az
+        el, az = round(el, 2), round(az % 360.0, 2)
         return SunConfig(elevation_deg=max(el, 0.01), azimuth_deg=az)
+
+    def lowest_elevation_deg(self, orbital_lowest_deg: float) -> float:
+        """The lowest elevation this range can draw, given the lowest orbital sun (degrees)."""
+        low = self.elevation_deg[0]
+        return max(orbital_lowest_deg + low, 0.01) if self.relative else low
 
 
 @dataclasses.dataclass
@@ -84,6 +102,10 @@ class WorldFamily:
         _check_range(self.orbital_psf_sigma_px, "worlds.orbital_psf_sigma_px", 0.0)
         _check_range(self.orbital_noise_sigma, "worlds.orbital_noise_sigma", 0.0, 0.49)
         _check_range(self.orbital_res_scale, "worlds.orbital_res_scale", 0.5, 2.0)
+        require(
+            self.orbital_sun is None or not self.orbital_sun.relative,
+            "worlds.orbital_sun cannot be relative: it is the sun a relative rover_sun is drawn around",
+        )
         if self.orbital_bits is not None:
             require(
                 bool(self.orbital_bits) and set(self.orbital_bits) <= {8, 12},
@@ -220,8 +242,10 @@ class DataConfig:
 LATER_DEFAULTS: dict[str, Any] = {
     "eval_only": False,
     "rover_sun": None,
+    "rover_sun.relative": False,
     "orbital_res_scale": 1.0,
     "worlds": None,
+    "worlds.orbital_sun.relative": False,
     "rover_blocks": None,
     "rover_blocks.far_side_m": None,
     "rover_blocks.twin_overlap_m": None,

@@ -105,7 +105,7 @@ def rover_sun(cfg: DataConfig, world_sun: SunConfig, zone: str, shard: int) -> S
         return world_sun
     group = sun_group(cfg, zone, shard)
     rng = np.random.default_rng([int(cfg.seed), zlib.crc32(zone.encode()), zlib.crc32(b"rover_sun"), group])
-    return cfg.rover_sun.draw(rng)
+    return cfg.rover_sun.draw(rng, world_sun)
 
 
 def prepare_root(root: Path, digest: str, save_configs: Callable[[Path], None]) -> None:

@@ -131,6 +131,7 @@ def world_record(name: str, cfg: DataConfig, world: Any, density_x: float) -> di
             "elevation_deg": list(rs.elevation_deg),
             "azimuth_deg": list(rs.azimuth_deg),
             "groups": rs.groups,
+            **({"relative": True} if rs.relative else {}),  # offsets from orbital_sun
         },
         "zones": dict(cfg.zones),
         "world_overrides": list(cfg.world_overrides),
