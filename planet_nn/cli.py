@@ -1,5 +1,5 @@
 """``planet-nn``: world | generate | merge-shards | train | curves | index | candidates |
-evaluate | compare | trend | export | card | validate | localise | demo | coregister | realism.
+evaluate | compare | trend | sunsweep | export | card | validate | localise | demo | coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -42,6 +42,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "trend": (
         "planet_nn.trend",
         "several evaluations of the same sets in one figure (an ablation: R@1 and Best N against x)",
+    ),
+    "sunsweep": (
+        "planet_nn.sun_sweep",
+        "each model's result per world against its sun's elevation, in one figure",
     ),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
     "card": ("planet_nn.export.card_heldout", "write a held-out evaluation into an exported model's card"),

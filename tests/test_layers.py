@@ -40,6 +40,7 @@ RANKS: dict[str, int] = {
     "evaluation_v1": 8,  # v1: first pass over pre-rendered candidates, + offset, hybrid search
     "comparison": 8,  # two evaluations of the same queries, paired query by query
     "trend": 8,  # several sets evaluations of one config in one figure (an ablation)
+    "sun_sweep": 8,  # each model's result per world against its sun, one figure
     "export": 8,  # ONNX export
     "analysis": 8,  # co-registration of two rasters, realism report (synthetic vs real maps)
     "runtime": 9,  # the rover's onnxruntime localiser
