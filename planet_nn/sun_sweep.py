@@ -4,7 +4,8 @@ A sets evaluation of a suite whose worlds each have their own sun (``configs/sea
 eval_sunsweep_tiny.yaml``) writes a per-world table: every member's result beside its orbital
 sun. This command draws, for several such evaluations (one model each), R@1 within 5 m and
 Best N @ 10 m (% of the candidates) of every world against its sun's elevation, one line per
-model, with the random ranking's Best N dotted. The plotted numbers go beside the PNG (``.json``).
+model, with the random ranking's Best N over those worlds dotted (the mean over the sets that
+have per-world rows). The plotted numbers go beside the PNG (``.json``).
 """
 
 from __future__ import annotations
@@ -50,14 +51,15 @@ def collect(runs: list[str], labels: list[str] | None = None) -> dict[str, Any]:
                 "(e.g. configs/search/eval_sunsweep_tiny.yaml)"
             )
         points.sort()
-        random = [s["methods"]["random"]["best_n_10m_pct"] for s in sets.values() if "random" in s["methods"]]
+        swept = [s for s in sets.values() if s.get("per_world")]  # not the one-world reference set
+        random = [s["methods"]["random"]["best_n_10m_pct"] for s in swept if "random" in s["methods"]]
         models.append(
             {
                 "run": str(run),
                 "label": label,
                 "sun_elevation_deg": [p[0] for p in points],
                 **{key: [p[k + 1] for p in points] for k, (key, _) in enumerate(METRICS)},
-                "random_best_n_10m_pct": max(random) if random else None,
+                "random_best_n_10m_pct": sum(random) / len(random) if random else None,
             }
         )
     return {"models": models}

@@ -23,8 +23,9 @@ def sweep_results(per_world: list[tuple[float, float, float]]) -> dict:
         }
         for i, (el, r, b) in enumerate(per_world)
     ]
-    methods = {"model": {}, "random": {"best_n_10m_pct": 8.0}}
-    return {"sets": {"in": {"methods": methods}, "swept": {"methods": methods, "per_world": rows}}}
+    swept = {"model": {}, "random": {"best_n_10m_pct": 8.0}}
+    reference = {"model": {}, "random": {"best_n_10m_pct": 30.0}}  # a one-world set: not plotted
+    return {"sets": {"in": {"methods": reference}, "swept": {"methods": swept, "per_world": rows}}}
 
 
 def write_run(tmp_path, name: str, data: dict) -> str:
