@@ -216,6 +216,10 @@ def describe(model: nn.Module) -> str:
     if getattr(cfg, "view_layout", "stacked") == "strip":
         rows, cols = getattr(cfg, "strip_rows", 1), getattr(cfg, "strip_cols", 1)
         stem = f", each view on its own (a batch of 4), pooled to {rows} x {cols} per view in azimuth order"
+    norm = {
+        "image": ", each input standardised over its imaged pixels",
+        "image_all": ", each input standardised over all its pixels",
+    }.get(getattr(cfg, "input_norm", "fixed"), "")
     head_kind = getattr(cfg, "offset_head", "mlp")
     if head_kind == "correlation":
         offset = ", + (dx, dy) offset from the correlation of the two feature panoramas"
@@ -226,7 +230,7 @@ def describe(model: nn.Module) -> str:
             f"of up to {cfg.disp_rows} x {cfg.disp_cols}) and an MLP"
         )
     return (
-        f"{type(model).__name__}: pre-activation ResNet-{cfg.depth} (width x{cfg.width}){stem}, "
+        f"{type(model).__name__}: pre-activation ResNet-{cfg.depth} (width x{cfg.width}){stem}{norm}, "
         f"{towers}; head {head}{offset}"
     )
 

@@ -26,8 +26,9 @@ class ModelConfig:
     input_mean: float = 0.5  # images in [0, 1] are standardised as (x - mean) / std before the net
     input_std: float = 0.25  # see input_mean
     # "fixed": (x - input_mean) / input_std; "image": each image to zero mean, unit std over
-    # its imaged (non-zero) pixels, unimaged pixels to 0, so exposure and contrast drop out
-    input_norm: Literal["fixed", "image"] = "fixed"
+    # its imaged (non-zero) pixels, unimaged pixels to 0, so exposure and contrast drop out;
+    # "image_all": the same over every pixel (v0: an orbital shadow clipped to 0 stays dark)
+    input_norm: Literal["fixed", "image", "image_all"] = "fixed"
     shared_towers: bool = False  # one backbone for query and map (True) or one per side (False)
     pool_grid: int = 1  # final pooling: 1 = global average (thesis); g = g x g layout kept (D = C g^2)
     head_dim: int = 256  # hidden units of the head's first layer (thesis: 256)

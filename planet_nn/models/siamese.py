@@ -53,13 +53,18 @@ class ViewStem(nn.Module):
         return self.proj(x)
 
 
-def standardise_per_image(x: torch.Tensor, eps: float = 1e-3) -> torch.Tensor:
-    """(B, C, H, W) in [0, 1] -> each image at zero mean and unit std over its non-zero pixels.
+def standardise_per_image(x: torch.Tensor, skip_zeros: bool = True, eps: float = 1e-3) -> torch.Tensor:
+    """(B, C, H, W) in [0, 1] -> each image at zero mean and unit std.
 
-    Exact zeros mean "not imaged" (the unseen square of a top-down image, a view's sky):
-    they are left out of the statistics and come out as 0, the mean. ``eps`` keeps a flat
-    image finite (added to the std, in [0, 1] units).
+    With ``skip_zeros`` exact zeros mean "not imaged" (the unseen square of a top-down image,
+    a view's sky): they are left out of the statistics and come out as 0, the mean. Without
+    it every pixel counts, so a shadow clipped to 0 in an orbital map stays the darkest thing
+    in it. ``eps`` keeps a flat image finite (added to the std, in [0, 1] units).
     """
+    if not skip_zeros:
+        mean = x.mean(dim=(1, 2, 3), keepdim=True)
+        std = x.std(dim=(1, 2, 3), keepdim=True, correction=0)
+        return (x - mean) / (std + eps)
     seen = (x > 0).to(x.dtype)
     n = seen.sum(dim=(1, 2, 3), keepdim=True).clamp_min(1.0)
     mean = (x * seen).sum(dim=(1, 2, 3), keepdim=True) / n
@@ -80,7 +85,8 @@ class Tower(nn.Module):
     def __init__(self, cfg: ModelConfig, use_stem: bool) -> None:
         super().__init__()
         self.mean, self.std = cfg.input_mean, cfg.input_std
-        self.per_image = cfg.input_norm == "image"
+        self.per_image = cfg.input_norm in ("image", "image_all")
+        self.skip_zeros = cfg.input_norm == "image"
         self.strip = cfg.view_layout == "strip"
         use_stem = use_stem and not self.strip
         self.grey_to_rgb = cfg.grey_to_rgb and not use_stem
@@ -119,7 +125,7 @@ class Tower(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
         if self.strip:
             return self._forward_strip(x)
-        x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
+        x = standardise_per_image(x, self.skip_zeros) if self.per_image else (x - self.mean) / self.std
         if self.grey_to_rgb:
             x = x.expand(-1, 3, -1, -1)
         if self.stem is not None:
@@ -131,7 +137,7 @@ class Tower(nn.Module):
         # export keeps only the batch axis dynamic (adaptive pooling needs a static size)
         v, (h, w) = self.views, self.input_hw
         x = x.reshape(-1, 1, h, w)  # each view on its own: its statistics, its features
-        x = standardise_per_image(x) if self.per_image else (x - self.mean) / self.std
+        x = standardise_per_image(x, self.skip_zeros) if self.per_image else (x - self.mean) / self.std
         bb = self.backbone
         if self.corr_stage < 4:
             fine = self._stage_map(x)  # (B V, C_k, h_k, w_k)
