@@ -84,9 +84,7 @@ class Tower(nn.Module):
 
     def __init__(self, cfg: ModelConfig, use_stem: bool) -> None:
         super().__init__()
-        self.mean, self.std = cfg.input_mean, cfg.input_std
-        self.per_image = cfg.input_norm in ("image", "image_all")
-        self.skip_zeros = cfg.input_norm == "image"
+        self.mean, self.std, self.input_norm = cfg.input_mean, cfg.input_std, cfg.input_norm
         self.strip = cfg.view_layout == "strip"
         use_stem = use_stem and not self.strip
         self.grey_to_rgb = cfg.grey_to_rgb and not use_stem
@@ -122,10 +120,15 @@ class Tower(nn.Module):
             self.offset_shape = (c_k, h_k, w_k * cfg.in_channels)
             self.num_features += c_k * h_k * w_k * cfg.in_channels
 
+    def _standardise(self, x: torch.Tensor) -> torch.Tensor:  # model.input_norm, inside the graph
+        if self.input_norm == "fixed":
+            return (x - self.mean) / self.std
+        return standardise_per_image(x, skip_zeros=self.input_norm == "image")
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C, H, W) in [0, 1] -> (B, D)
         if self.strip:
             return self._forward_strip(x)
-        x = standardise_per_image(x, self.skip_zeros) if self.per_image else (x - self.mean) / self.std
+        x = self._standardise(x)
         if self.grey_to_rgb:
             x = x.expand(-1, 3, -1, -1)
         if self.stem is not None:
@@ -137,7 +140,7 @@ class Tower(nn.Module):
         # export keeps only the batch axis dynamic (adaptive pooling needs a static size)
         v, (h, w) = self.views, self.input_hw
         x = x.reshape(-1, 1, h, w)  # each view on its own: its statistics, its features
-        x = standardise_per_image(x, self.skip_zeros) if self.per_image else (x - self.mean) / self.std
+        x = self._standardise(x)
         bb = self.backbone
         if self.corr_stage < 4:
             fine = self._stage_map(x)  # (B V, C_k, h_k, w_k)
