@@ -78,9 +78,9 @@ def main() -> None:
 
     from planet_nn.runtime.localise import cached_index
     from planet_nn.runtime.map_input import map_candidates
-    from planet_nn.search.onnx_scorer import OnnxScorer
+    from planet_nn.search.ensemble import open_exported
 
-    scorer = OnnxScorer(args.model, threads=args.threads)
+    scorer = open_exported(args.model, threads=args.threads)
     t0 = time.perf_counter()
     maps = map_candidates(map_path, None, args.window_m, args.step_m, scorer.input_hw)
     t_scan = time.perf_counter() - t0

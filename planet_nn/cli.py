@@ -1,5 +1,6 @@
 """``planet-nn``: world | generate | merge-shards | train | curves | index | candidates |
-evaluate | compare | trend | sunsweep | export | card | validate | localise | demo | coregister | realism.
+evaluate | compare | trend | sunsweep | export | ensemble | card | validate | localise | demo |
+coregister | realism.
 
 Each subcommand lives in its room as a module with ``add_arguments(parser)`` and
 ``run(args) -> int``; this file only dispatches, so importing it stays cheap. A
@@ -48,6 +49,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "each model's result per world against its sun's elevation, in one figure",
     ),
     "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
+    "ensemble": ("planet_nn.export.ensemble", "several exported v0 models as one model folder (mean score)"),
     "card": ("planet_nn.export.card_heldout", "write a held-out evaluation into an exported model's card"),
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),
     "localise": ("planet_nn.runtime.localise", "localise rover views on an orbital map (ONNX)"),

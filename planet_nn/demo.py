@@ -131,8 +131,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     model = Path(args.model)
-    if not (model / "query_tower.onnx").is_file():
-        raise InputError(f"{model} holds no exported model (query_tower.onnx); run planet-nn export first")
+    if not (model / "model_card.json").is_file():
+        raise InputError(f"{model} holds no exported model (model_card.json); run planet-nn export first")
     cfg = load_config(DataConfig, args.config, args.overrides)
     base = load_config(WorldConfig, resolve_path(cfg.world, "world config"), cfg.world_overrides)
     extra = world_overrides(args, base.craters.K)  # the world and sun options, before the slow imports
@@ -144,9 +144,9 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.fileio import save_image_atomic
     from planet_nn.render.surface import prepare_terrain
     from planet_nn.runtime.localise import localise, model_kind
-    from planet_nn.search.onnx_scorer import OnnxScorer
+    from planet_nn.search.ensemble import open_exported
 
-    v1 = model_kind(OnnxScorer(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
+    v1 = model_kind(open_exported(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()

@@ -108,6 +108,7 @@ COMMANDS = {
         "OUT",
     ],
     "demo": ["demo", "--out", "OUT"],
+    "ensemble": ["ensemble", "models/v0_tiny", "models/v0_tiny_worlds", "--out", "OUT"],
     "coregister": ["coregister", "--moving", "{file}", "--fixed", "{file}", "--out", "OUT"],
     "realism": ["realism", "--world", "{file}", "--real", "{file}", "--out", "OUT"],
 }
@@ -535,6 +536,21 @@ CASES += [
         "index_map_float_0_255",
         ["index", "build", "--map", "{assets}/q_float_0_255.tiff", "--scorer", "sad", "--out", "{tmp}/i.npz"],
         error=["float image", "[0, 1]"],
+    ),
+]
+# ensembles of models that cannot be searched as one (the other refusals: tests/test_search_ensemble.py)
+CASES += [
+    Case(
+        "ensemble_v1_member",
+        ["ensemble", "models/v0_tiny", "models/v1_tiny", "--out", "{tmp}/w"],
+        error=["models/v1_tiny", "v1 model"],
+        check=_nothing_written,
+    ),
+    Case(
+        "ensemble_one_member",
+        ["ensemble", "models/v0_tiny", "--out", "{tmp}/w"],
+        error=["at least two"],
+        check=_nothing_written,
     ),
 ]
 # merge-shards on something that is not the output of `generate --shard K/N` runs (the cases

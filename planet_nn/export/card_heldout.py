@@ -50,6 +50,7 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
 
 def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, summary: str = "") -> Path:
     """Write the held-out evaluation into the model's card (JSON and Markdown); returns the folder."""
+    from planet_nn.export.ensemble import ensemble_markdown
     from planet_nn.export.onnx import card_markdown
 
     model_dir = Path(model_dir)
@@ -61,7 +62,7 @@ def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, 
     card["heldout"] = heldout_section(evaluation, command, summary)
     write_json_atomic(card_path, card)
     with atomic_open(model_dir / "model_card.md", "w") as f:
-        f.write(card_markdown(card))
+        f.write(ensemble_markdown(card) if card.get("kind") == "ensemble" else card_markdown(card))
     return model_dir
 
 

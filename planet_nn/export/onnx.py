@@ -30,6 +30,7 @@ from torch.nn import functional as F
 
 from planet_nn.config import save_config, to_dict
 from planet_nn.errors import DataError, PlanetNNError
+from planet_nn.export.card_text import card_tail_lines
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 from planet_nn.models.modes import eval_mode
 from planet_nn.search.onnx_scorer import GRAPHS
@@ -308,14 +309,7 @@ def card_markdown(card: dict[str, Any]) -> str:
     ]
     if card.get("limits"):
         lines += ["## Limits", "", *[f"- {x}" for x in card["limits"]], ""]
-    if card.get("notes"):
-        lines += ["## Notes", "", card["notes"], ""]
-    heldout = card.get("heldout") or {}
-    if "table_md" in heldout:  # written by `planet-nn card MODEL --heldout EVAL`
-        summary = f" {heldout['summary']}" if heldout.get("summary") else ""
-        lines += ["## Held-out worlds and suns (issue 10)", "", f"`{heldout['command']}`{summary}"]
-        lines += ["", heldout["table_md"], ""]
-    return "\n".join(lines)
+    return "\n".join([*lines, *card_tail_lines(card)])
 
 
 def _metric_lines(metrics: dict[str, Any] | None, v1: bool) -> list[str]:

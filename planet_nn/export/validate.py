@@ -25,6 +25,7 @@ import numpy as np
 from planet_nn.errors import DataError, InputError
 from planet_nn.export.onnx import FILES, validate_onnx
 from planet_nn.models.checkpoint import load_checkpoint_model
+from planet_nn.search.ensemble import is_ensemble_card
 from planet_nn.search.onnx_scorer import check_graph_sha, graph_path, read_model_card, session_options
 
 # ONNX vs eager bound of the export tests (tests/test_export_onnx.py): float32 rounding only
@@ -95,6 +96,8 @@ def validate_folder(
     """Every check of the module docstring; the report as a dict (DataError on the first failure)."""
     folder = Path(model_dir)
     card = read_model_card(folder)
+    if is_ensemble_card(card):
+        return validate_ensemble(folder, card, checkpoint)
     report: dict[str, Any] = {"model": str(folder), "name": card.get("name")}
     report["sha256"] = check_graphs(folder, card)
     report["output_shapes"] = run_declared_shapes(folder, card)
@@ -111,6 +114,28 @@ def validate_folder(
                 f"{diffs[worst]:.3g} > {atol:g}"
             )
     return report
+
+
+def validate_ensemble(
+    folder: Path, card: dict[str, Any], checkpoint: str | os.PathLike | None
+) -> dict[str, Any]:
+    """Every member folder checked as an exported model, then the ensemble opened (the members'
+    fingerprints against its card) and scored on random inputs (finite, one score a candidate)."""
+    from planet_nn.search.ensemble import EnsembleScorer
+
+    if checkpoint is not None:
+        raise InputError(
+            f"{folder} is an ensemble; check a member against its checkpoint: --model {folder}/members/m0"
+        )
+    members = [validate_folder(folder / str(m["path"])) for m in card["members"]]
+    scorer = EnsembleScorer(folder, threads=1)
+    c, (h, w) = scorer.in_channels, scorer.input_hw
+    rng = np.random.default_rng(0)
+    f_q = scorer.encode_query(rng.random((1, c, h, w), dtype=np.float32))
+    scores = scorer.score_projected(f_q, scorer.encode_map(rng.random((3, c, h, w), dtype=np.float32)))
+    if scores.shape != (3,) or not np.isfinite(scores).all():
+        raise DataError(f"{folder}: the ensemble's scores on random inputs are {scores} (want 3 finite)")
+    return {"model": str(folder), "name": card.get("name"), "kind": "ensemble", "members": members}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,6 +1,7 @@
 """``planet-nn localise``: where on the orbital map is the rover? onnxruntime only, no torch.
 
-1. load the exported model (``OnnxScorer``) and the orbital map: a grey image + JSON sidecar
+1. load the exported model (``OnnxScorer``; ``EnsembleScorer`` for an ensemble of v0 models)
+   and the orbital map: a grey image + JSON sidecar
    with the ``MapGeo`` fields (x_min_m, y_max_m, res_m, width_px, height_px), or a GeoTIFF
    read by tiles with its CRS (``planet_nn.runtime.map_input``);
 2. build the map index (``map_tower.onnx`` over every window of ``window_m`` at ``step_m``,
@@ -40,6 +41,7 @@ from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.candidates_file import read_candidates
+from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -76,7 +78,7 @@ def query_input(image: np.ndarray, size_hw: tuple[int, int], path: str) -> np.nd
 
 
 def cached_index(
-    scorer: OnnxScorer,
+    scorer: ExportedScorer,
     out: Path,
     images: np.ndarray,
     grid: dict[str, Any],
@@ -106,7 +108,7 @@ def cached_index(
 
 
 def sun_alignment(
-    scorer: OnnxScorer,
+    scorer: ExportedScorer,
     mode: str,
     map_path: str | Path,
     geo_path: str | Path | None,
@@ -138,7 +140,12 @@ def sun_alignment(
 
 
 def rank(
-    scorer: OnnxScorer, query: np.ndarray, proj: np.ndarray, xy_m: np.ndarray, top: int, nms_m: float = 0.0
+    scorer: ExportedScorer,
+    query: np.ndarray,
+    proj: np.ndarray,
+    xy_m: np.ndarray,
+    top: int,
+    nms_m: float = 0.0,
 ) -> dict[str, Any]:
     """Encode the query, score every candidate, the top N (with offsets for v1 models)."""
     t0 = time.perf_counter()
@@ -191,7 +198,7 @@ def localise(
     reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
-    scorer = OnnxScorer(model_dir, threads=threads)
+    scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
     check_model_kind(scorer.card, model_dir, "v0")
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:

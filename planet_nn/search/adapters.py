@@ -24,12 +24,14 @@ from planet_nn.search.scorer import SiameseScorer
 def load_model(path: str | os.PathLike, threads: int = 0) -> SiameseScorer:
     """The scorer stored at ``path``: an exported model folder (``model_card.json`` and the
     three graphs, run with onnxruntime on ``threads`` threads, 0 = all) or a training
-    checkpoint file (the model in eval mode on the CPU, see ``planet_nn.models.checkpoint``)."""
+    checkpoint file (the model in eval mode on the CPU, see ``planet_nn.models.checkpoint``).
+    An ensemble folder (``planet-nn ensemble``) gives an
+    :class:`~planet_nn.search.ensemble.EnsembleScorer`."""
     path = Path(path)
     if path.is_dir():
-        from planet_nn.search.onnx_scorer import OnnxScorer
+        from planet_nn.search.ensemble import open_exported
 
-        return OnnxScorer(path, threads=threads)
+        return open_exported(path, threads=threads)
     from planet_nn.data.roots import checkpoint_training_sun
     from planet_nn.models.checkpoint import load_checkpoint_model
 
@@ -103,12 +105,12 @@ def load_model_as(path: str | os.PathLike, version: str, flag: str, hint: str | 
     """The model at ``path`` behind the torch API; an InputError naming ``flag`` when it is not
     a ``version`` (``"v0"`` or ``"v1"``) model (ending in ``hint``, else where the other kind
     belongs) or does not exist."""
-    from planet_nn.search.onnx_scorer import OnnxScorer
+    from planet_nn.search.ensemble import is_numpy_scorer
 
     if not Path(path).exists():
         raise InputError(f"{flag} {path} does not exist; give a checkpoint (.pt) or an exported model folder")
     scorer = load_model(path)
-    scorer = torch_api(scorer) if isinstance(scorer, OnnxScorer) else scorer
+    scorer = torch_api(scorer) if is_numpy_scorer(scorer) else scorer
     got = model_version(scorer)
     if got != version:
         use = (

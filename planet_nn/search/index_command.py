@@ -76,10 +76,10 @@ def _map_windows(
 def _scorer(args: argparse.Namespace) -> SiameseScorer:
     if args.checkpoint:
         from planet_nn.search.adapters import load_model, torch_api
-        from planet_nn.search.onnx_scorer import OnnxScorer
+        from planet_nn.search.ensemble import is_numpy_scorer
 
         scorer = load_model(args.checkpoint)
-        return torch_api(scorer) if isinstance(scorer, OnnxScorer) else scorer
+        return torch_api(scorer) if is_numpy_scorer(scorer) else scorer
     from planet_nn.search.baselines import ClassicalScorer
 
     return ClassicalScorer(args.scorer, seed=args.seed)
