@@ -963,7 +963,7 @@ def started(request, tmp_path_factory, assets):
     """The selected cases run a few at a time in the background: they mostly wait on imports,
     so they overlap; a few, not all, to bound memory (each imports torch or onnxruntime)."""
     params = [getattr(getattr(item, "callspec", None), "params", {}) for item in request.session.items]
-    selected = {p["case"].id for p in params if "case" in p}
+    selected = {p["case"].id for p in params if isinstance(p.get("case"), Case)}  # this file's cases
     with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
         futures = {}
         for case in CASES:

@@ -104,7 +104,7 @@ def edited_copy(src: Path, dst: Path, **card_fields) -> Path:
 
 
 @pytest.mark.parametrize(
-    ("case", "message"),
+    ("refusal", "message"),
     [
         ("one member", "at least two"),
         ("v1 member", "v1 model"),
@@ -116,24 +116,24 @@ def edited_copy(src: Path, dst: Path, **card_fields) -> Path:
         ("nested", "ensemble already"),
     ],
 )
-def test_members_that_cannot_be_searched_as_one_are_refused(ensemble, tmp_path, case, message):
+def test_members_that_cannot_be_searched_as_one_are_refused(ensemble, tmp_path, refusal, message):
     members, weights, out = list(MEMBERS), None, tmp_path / "out"
-    if case == "one member":
+    if refusal == "one member":
         members = members[:1]
-    elif case == "v1 member":
+    elif refusal == "v1 member":
         members[1] = REPO / "models" / "v1_tiny"
-    elif case == "other sun":
+    elif refusal == "other sun":
         sun = {"azimuth_deg": 270.0, "elevation_deg": 30.0}
         members[1] = edited_copy(members[1], tmp_path / "west", training_sun=sun)
-    elif case == "other window":
+    elif refusal == "other window":
         members[1] = edited_copy(members[1], tmp_path / "wide", window_m=80.0)
-    elif case == "weights":
+    elif refusal == "weights":
         weights = [1.0]
-    elif case == "negative weight":
+    elif refusal == "negative weight":
         weights = [1.0, -1.0]
-    elif case == "taken":
+    elif refusal == "taken":
         out = ensemble
-    elif case == "nested":
+    elif refusal == "nested":
         members[1] = ensemble
     with pytest.raises(InputError, match=message):
         build_ensemble(members, out, weights)
