@@ -173,3 +173,17 @@ def test_localise_ranks_every_window_by_the_members_mean(ensemble, tmp_path):
     assert len(scores[0]) == 64 and scores[0].keys() == scores[1].keys() == scores[2].keys()
     for place, score in scores[0].items():
         assert score == pytest.approx(0.25 * scores[1][place] + 0.75 * scores[2][place], abs=1e-4)
+
+
+def test_card_writes_the_heldout_section_into_an_ensembles_card(ensemble, tmp_path):
+    from test_export_card_heldout import TABLE, evaluation_folder
+
+    from planet_nn.export.card_heldout import attach_heldout
+
+    model = tmp_path / "model"
+    shutil.copytree(ensemble, model)
+    attach_heldout(model, evaluation_folder(tmp_path), "python evaluate.py ...", "Chosen on val zones.")
+    md = (model / "model_card.md").read_text()
+    assert md.startswith("# Model card: pair (ensemble)") and TABLE in md and "Chosen on val zones." in md
+    assert json.loads((model / "model_card.json").read_text())["heldout"]["sun_align"] is True
+    EnsembleScorer(model)  # the members are untouched
