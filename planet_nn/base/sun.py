@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 from planet_nn.config import require
 
@@ -27,3 +28,23 @@ class SunConfig:
         el = math.radians(self.elevation_deg)
         az = math.radians(self.azimuth_deg)
         return (math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el))
+
+
+def azimuth_gap_deg(a: float, b: float) -> float:
+    """The angle between two azimuths, degrees in [0, 180]."""
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def mean_sun(suns: Sequence[tuple[float, float]], spreads: Sequence[float] | None = None) -> dict[str, float]:
+    """(elevation, azimuth) pairs in degrees -> the circular mean azimuth, the mean elevation and
+    the azimuth spread: the largest gap from the mean, each sun's own ``spreads`` (a sun that is
+    itself a mean over several) added to its gap. Rounded to 1e-3 deg, as model cards record it."""
+    az = [math.radians(a) for _, a in suns]
+    mean = math.degrees(math.atan2(sum(map(math.sin, az)), sum(map(math.cos, az)))) % 360.0
+    own = spreads if spreads is not None else [0.0] * len(suns)
+    spread = max(azimuth_gap_deg(a, mean) + float(s) for (_, a), s in zip(suns, own, strict=True))
+    return {
+        "azimuth_deg": round(mean, 3),
+        "elevation_deg": round(sum(e for e, _ in suns) / len(suns), 3),
+        "azimuth_spread_deg": round(spread, 3),
+    }

@@ -118,9 +118,9 @@ def training_sun(root: str | Sequence[str]) -> dict[str, float] | None:
     (largest distance from the mean). A model card records it so the search can turn a map
     lit from elsewhere toward it (``planet_nn.search.sun_align``). None when not on disk.
     """
-    import math
-
     import yaml
+
+    from planet_nn.base.sun import mean_sun
 
     roots = [root] if isinstance(root, (str, Path)) else list(root or [])
     suns = []
@@ -131,16 +131,7 @@ def training_sun(root: str | Sequence[str]) -> dict[str, float] | None:
                 suns.append((float(sun["elevation_deg"]), float(sun["azimuth_deg"])))
     except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError, DataError):
         return None
-    if not suns:
-        return None
-    az = [math.radians(a) for _, a in suns]
-    mean = math.degrees(math.atan2(sum(map(math.sin, az)), sum(map(math.cos, az)))) % 360.0
-    spread = max(abs((a - mean + 180.0) % 360.0 - 180.0) for _, a in suns)
-    return {
-        "azimuth_deg": round(mean, 3),
-        "elevation_deg": round(sum(e for e, _ in suns) / len(suns), 3),
-        "azimuth_spread_deg": round(spread, 3),
-    }
+    return mean_sun(suns) if suns else None
 
 
 def checkpoint_training_sun(ckpt: dict[str, Any]) -> dict[str, float] | None:

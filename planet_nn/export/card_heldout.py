@@ -52,6 +52,7 @@ def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, 
     """Write the held-out evaluation into the model's card (JSON and Markdown); returns the folder."""
     from planet_nn.export.ensemble import ensemble_markdown
     from planet_nn.export.onnx import card_markdown
+    from planet_nn.search.ensemble import is_ensemble_card
 
     model_dir = Path(model_dir)
     card_path = model_dir / "model_card.json"
@@ -62,7 +63,7 @@ def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, 
     card["heldout"] = heldout_section(evaluation, command, summary)
     write_json_atomic(card_path, card)
     with atomic_open(model_dir / "model_card.md", "w") as f:
-        f.write(ensemble_markdown(card) if card.get("kind") == "ensemble" else card_markdown(card))
+        f.write(ensemble_markdown(card) if is_ensemble_card(card) else card_markdown(card))
     return model_dir
 
 

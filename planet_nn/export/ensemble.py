@@ -23,27 +23,21 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from planet_nn.base.sun import azimuth_gap_deg, mean_sun
 from planet_nn.errors import InputError
 from planet_nn.export.card_text import card_tail_lines
 from planet_nn.fileio import atomic_open, write_json_atomic
+from planet_nn.search.ensemble import EnsembleScorer, is_ensemble_card
+from planet_nn.search.onnx_scorer import OnnxScorer, read_model_card
 
 ALIGN_TOLERANCE_DEG = 45.0  # beyond it a sun alignment's quarter turns would differ between members
 
 
 def mean_training_sun(suns: list[dict[str, float]]) -> dict[str, float]:
-    """Circular mean azimuth, mean elevation and the largest azimuth distance from that mean,
-    counting each member's own spread (degrees)."""
-    az = [math.radians(s["azimuth_deg"]) for s in suns]
-    mean = math.degrees(math.atan2(sum(map(math.sin, az)), sum(map(math.cos, az)))) % 360.0
-    spread = max(
-        abs((s["azimuth_deg"] - mean + 180.0) % 360.0 - 180.0) + float(s.get("azimuth_spread_deg", 0.0))
-        for s in suns
-    )
-    return {
-        "azimuth_deg": round(mean, 3),
-        "elevation_deg": round(sum(float(s["elevation_deg"]) for s in suns) / len(suns), 3),
-        "azimuth_spread_deg": round(spread, 3),
-    }
+    """The members' training suns (card entries) as one: ``planet_nn.base.sun.mean_sun``, each
+    member's own azimuth spread counted in the ensemble's."""
+    pairs = [(float(s["elevation_deg"]), float(s["azimuth_deg"])) for s in suns]
+    return mean_sun(pairs, [float(s.get("azimuth_spread_deg", 0.0)) for s in suns])
 
 
 def check_members(cards: list[dict[str, Any]], names: list[str]) -> None:
@@ -52,7 +46,7 @@ def check_members(cards: list[dict[str, Any]], names: list[str]) -> None:
         raise InputError("an ensemble needs at least two member models")
     first = cards[0]
     for card, name in zip(cards, names, strict=True):
-        if card.get("kind") == "ensemble":
+        if is_ensemble_card(card):
             raise InputError(f"{name} is an ensemble already; give its members instead")
         if card.get("has_offset") or int(card["input"]["channels"]) != 1:
             raise InputError(f"{name} is a v1 model (4 views, offsets); an ensemble takes v0 models only")
@@ -66,7 +60,7 @@ def check_members(cards: list[dict[str, Any]], names: list[str]) -> None:
             raise InputError(f"{name}'s card records no training_sun; sun alignment could not serve it")
     mean = mean_training_sun([c["training_sun"] for c in cards])
     for card, name in zip(cards, names, strict=True):
-        off = abs((card["training_sun"]["azimuth_deg"] - mean["azimuth_deg"] + 180.0) % 360.0 - 180.0)
+        off = azimuth_gap_deg(card["training_sun"]["azimuth_deg"], mean["azimuth_deg"])
         if off > ALIGN_TOLERANCE_DEG:
             raise InputError(
                 f"{name} was trained under a sun {off:.0f} deg from the members' mean azimuth; one sun "
@@ -155,9 +149,6 @@ def build_ensemble(
     members: list[str | Path], out: str | Path, weights: list[float] | None = None, name: str | None = None
 ) -> Path:
     """Write the ensemble of the exported ``members`` into ``out`` (which must not hold a model)."""
-    from planet_nn.search.ensemble import EnsembleScorer
-    from planet_nn.search.onnx_scorer import OnnxScorer, read_model_card
-
     sources = [str(m) for m in members]
     weights = [1.0] * len(members) if weights is None else [float(w) for w in weights]
     if len(weights) != len(members):

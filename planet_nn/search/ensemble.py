@@ -128,4 +128,4 @@ ExportedScorer = OnnxScorer | EnsembleScorer  # what an exported model folder op
 
 def is_numpy_scorer(scorer: Any) -> bool:
     """True for the scorers of exported folders (numpy in, numpy out: wrap with ``torch_api``)."""
-    return isinstance(scorer, (OnnxScorer, EnsembleScorer))
+    return isinstance(scorer, ExportedScorer)
