@@ -80,11 +80,12 @@ class OnnxScorer:
         self.model_dir = Path(model_dir)
         self.card: dict[str, Any] = read_model_card(self.model_dir)
         self.sessions: dict[str, ort.InferenceSession] = {}
+        self._graph_sha: dict[str, str] = {}  # each graph's sha256, hashed once (the fingerprint's)
         opts = session_options(threads)
         for name in GRAPHS:
             path = graph_path(self.model_dir, name)
             if verify:
-                check_graph_sha(path, self.card)
+                self._graph_sha[name] = check_graph_sha(path, self.card)
             try:
                 self.sessions[name] = ort.InferenceSession(
                     str(path), opts, providers=["CPUExecutionProvider"]
@@ -102,10 +103,13 @@ class OnnxScorer:
         return str(self.card.get("name", "onnx"))
 
     def fingerprint(self) -> str:
-        """sha256 over the three graphs' bytes (what the scores depend on)."""
+        """sha256 over the three graphs' bytes (what the scores depend on), each graph hashed
+        once: at load when verified, else at the first call."""
         h = hashlib.sha256()
         for name in GRAPHS:
-            h.update(sha256_file(self.model_dir / f"{name}.onnx").encode())
+            if name not in self._graph_sha:
+                self._graph_sha[name] = sha256_file(self.model_dir / f"{name}.onnx")
+            h.update(self._graph_sha[name].encode())
         return h.hexdigest()
 
     def check_input(self, x: Any, side: str) -> np.ndarray:
