@@ -49,6 +49,20 @@ def run(args: list[str]) -> None:
         sys.exit(f"failed: {' '.join(args)}\n{proc.stderr.strip()}")
 
 
+def refuse_held_out(config: str) -> None:
+    """Exit unless every set of the sets config ``config`` reads data a trainer may see: a
+    held-out config by its name, or any evaluation-only dataset (``eval_only``) by its data."""
+    from planet_nn.config import load_config
+    from planet_nn.data.suite import is_eval_only
+    from planet_nn.evaluation_sets import EvalSetsConfig
+
+    if "heldout" in Path(config).name:
+        sys.exit(f"{config} is a held-out config; select on a validation config")
+    for s in load_config(EvalSetsConfig, config).sets:
+        if is_eval_only(s.dataset):
+            sys.exit(f"{config}: set '{s.name}' reads evaluation-only data ({s.dataset}); select on val data")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("candidates", nargs="+", help="exported v0 model folders")
@@ -57,8 +71,7 @@ def main() -> int:
     parser.add_argument("--metric", default="best_n_5m_pct", help="lower is better (default best_n_5m_pct)")
     parser.add_argument("--min-gain", type=float, default=0.1, help="stop below this gain (default 0.1)")
     args = parser.parse_args()
-    if "heldout" in Path(args.config).name:
-        sys.exit(f"{args.config} is a held-out config; select on a validation config")
+    refuse_held_out(args.config)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
 
