@@ -12,6 +12,9 @@ product); SAD, SSD, NCC and random through OpenCV loops. Writes::
     OUT/overlay_<region>.png query, truth and top N on the map for a few queries (fig. 4.9)
     OUT/heatmap_<region>.png the first query's score map
     OUT/top1_<region>.png    the map with every query's truth and each method's top-1
+    OUT/scores_<region>.npz  every method's (Q, N) scores, with the query ids and the
+                             candidates' and truths' xy (metres): rankings can be redone and
+                             pooled without the model (``planet_nn.stored_scores``)
     OUT/index/<region>_model.npz  the map index (reused while model, map and grid match)
 """
 
@@ -27,7 +30,7 @@ import numpy as np
 
 from planet_nn.config import load_config, save_config, to_dict
 from planet_nn.errors import InputError
-from planet_nn.fileio import check_out_dir, write_json_atomic
+from planet_nn.fileio import atomic_open, check_out_dir, write_json_atomic
 from planet_nn.search.config import EvalConfig, RegionConfig
 from planet_nn.search.grid import select_queries, zone_region
 from planet_nn.search.scorer import SiameseScorer
@@ -255,6 +258,7 @@ def evaluate_region(
             rows.append(opencv_scores(method, zone.topdown[q], zone.orbital_map, grid, seed=cfg.seed + k))
             times.append(time.perf_counter() - t0)
         scores[method], seconds[method] = np.stack(rows), times
+    save_scores(out / f"scores_{region.name}.npz", scores, zone.index[queries], cand_xy, truth)
     summary, curves, per_query = {}, {}, {}
     for method, s in scores.items():
         best = best_n_batch(s, cand_xy, truth, cfg.distances_m)
@@ -298,6 +302,19 @@ def evaluate_region(
         for k in range(min(cfg.overlay_queries, len(queries)))
     ]
     return res, panel
+
+
+def save_scores(
+    path: Path, scores: dict[str, np.ndarray], query_ids: np.ndarray, cand_xy: np.ndarray, truth: np.ndarray
+) -> None:
+    """One region's score matrices: ``scores_<method>`` (Q, N) as computed (the model's float32:
+    rankings redone from them match bit for bit), ``query_ids`` (Q,), ``candidate_xy_m`` (N, 2)
+    and ``truth_xy_m`` (Q, 2), metres; written atomically."""
+    arrays = {f"scores_{m}": np.asarray(s) for m, s in scores.items()}
+    with atomic_open(path, "wb") as f:
+        np.savez(
+            f, query_ids=np.asarray(query_ids, np.int64), candidate_xy_m=cand_xy, truth_xy_m=truth, **arrays
+        )
 
 
 def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress):

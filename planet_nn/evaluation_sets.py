@@ -190,7 +190,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
             "dataset": s.dataset,
             "members": [m.name for m in members],
             "methods": {
-                m: _pool(*(np.concatenate(v[k]) for k in ("best_n", "frac", "err")), distances)
+                m: pool_queries(*(np.concatenate(v[k]) for k in ("best_n", "frac", "err")), distances)
                 for m, v in per_method.items()
             },
             "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
@@ -205,8 +205,9 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
     return results
 
 
-def _pool(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances: list[float]) -> dict[str, Any]:
-    """Summary of pooled per-query Best N (Q, D), Best N / candidates (Q, D), top-1 errors (Q,)."""
+def pool_queries(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances: list[float]) -> dict:
+    """One method's row of a set (``results.json`` ``sets.<set>.methods.<method>``): the summary
+    of pooled per-query Best N (Q, D), Best N / candidates (Q, D) and top-1 errors (Q,)."""
     from planet_nn.metrics import recall_at
 
     d5, d10 = distances.index(5.0), distances.index(10.0)
@@ -230,7 +231,9 @@ def _sun_slice(model: dict | None, sun_deg: np.ndarray, edges: list[float], dist
     rows = []
     for lo, hi in zip(edges, edges[1:], strict=False):
         sel = (sun_deg >= lo) & (sun_deg < hi)
-        rows.append({"sun_elevation_deg": [lo, hi], **_pool(best[sel], frac[sel], err[sel], distances)})
+        rows.append(
+            {"sun_elevation_deg": [lo, hi], **pool_queries(best[sel], frac[sel], err[sel], distances)}
+        )
     return rows
 
 
@@ -250,7 +253,7 @@ def _per_world(dataset: str, names: list[str], model: dict, distances: list[floa
                 "member": name,
                 "orbital_sun": w.get("orbital_sun"),
                 "crater_density_x": w.get("crater_density_x"),
-                **_pool(model["best_n"][j], model["frac"][j], model["err"][j], distances),
+                **pool_queries(model["best_n"][j], model["frac"][j], model["err"][j], distances),
             }
         )
     return rows

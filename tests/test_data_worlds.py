@@ -313,3 +313,11 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
         assert _world(cfg).sun.elevation_deg < lowest_trained
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)
+    # the selection family is for choosing: no train zone, worlds and suns of its own
+    select = configs["luna_select_tiny"]
+    assert set(select.zones) == {"val"} and not select.eval_only
+    others = [
+        w for n, c in configs.items() if not c.eval_only and n != "luna_select_tiny" for w in _worlds(c)
+    ]
+    assert not {s for s, _ in _worlds(select)} & {s for s, _ in others}
+    assert _lowest_sun_deg(select) == 20.0

@@ -9,10 +9,10 @@ from planet_nn.errors import ConfigError, InputError
 from planet_nn.evaluation_sets import (
     EvalSetConfig,
     EvalSetsConfig,
-    _pool,
     _sun_slice,
     _targets,
     format_tables,
+    pool_queries,
     set_members,
 )
 
@@ -21,7 +21,7 @@ D = [0.0, 5.0, 10.0]
 
 def _summary(best_5, best_10, n_cand=100, err=3.0):
     best = np.stack([np.zeros(len(best_5)), best_5, best_10], 1).astype(float)
-    return _pool(best, best / n_cand, np.full(len(best_5), err), D)
+    return pool_queries(best, best / n_cand, np.full(len(best_5), err), D)
 
 
 def test_pool_reports_ranks_percent_recall_and_median():

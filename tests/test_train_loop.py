@@ -100,7 +100,7 @@ def test_tiny_v0_overfits_64_pairs(tmp_path):
 
 
 def test_resumed_run_logs_the_same_losses(tmp_path, zones):
-    cfg = tiny_cfg()
+    cfg = tiny_cfg(keep_every=4)  # and keeps the same step checkpoints
     train(cfg, tmp_path / "full", zones=zones)
     train(cfg, tmp_path / "split", zones=zones, stop_at_step=5)  # mid-epoch (4 steps per epoch)
     assert load_checkpoint(tmp_path / "split" / "last.pt")["step"] == 5
@@ -111,6 +111,18 @@ def test_resumed_run_logs_the_same_losses(tmp_path, zones):
     a = load_checkpoint(tmp_path / "full" / "last.pt")["model"]
     b = load_checkpoint(tmp_path / "split" / "last.pt")["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+    for run in ("full", "split"):
+        assert sorted(p.name for p in (tmp_path / run).glob("step_*.pt")) == [
+            "step_000004.pt",
+            "step_000008.pt",
+        ]
+    kept = [load_checkpoint(tmp_path / run / "step_000008.pt") for run in ("full", "split")]
+    assert kept[0]["step"] == 8 and all(torch.equal(kept[0]["model"][k], kept[1]["model"][k]) for k in a)
+    assert not any(
+        torch.equal(kept[0]["model"][k], a[k]) for k in a if a[k].is_floating_point() and a[k].numel() > 1
+    )
+    with pytest.raises(ConfigError, match="keep_every"):
+        tiny_cfg(keep_every=-1)
 
 
 def test_resume_refuses_a_changed_config(tmp_path, zones):

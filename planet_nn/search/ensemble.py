@@ -57,7 +57,7 @@ class EnsembleScorer:
                         f"{member.model_dir} is not the member this ensemble was made with "
                         "(its graphs' fingerprint differs from model_card.json); make the ensemble again"
                     )
-        self.weights = weights / weights.sum()
+        self.weights = normalised(weights)
         self.in_channels = self.members[0].in_channels
         self.input_hw = self.members[0].input_hw
         self.window_m = float(self.card.get("window_m", self.members[0].window_m))
@@ -102,11 +102,25 @@ class EnsembleScorer:
                 f"head inputs {f_q.shape}, {p.shape} do not fit the ensemble (expects (1, "
                 f"{self.query_dim}) and (N, {self.projected_dim})); rebuild the index with this model"
             )
-        total = np.zeros(len(p), np.float64)
-        parts = zip(self.weights, self.members, self._query_slices, self._map_slices, strict=True)
-        for weight, member, sq, sp in parts:
-            total += weight * member.score_projected(f_q[:, sq], p[:, sp])
-        return total.astype(np.float32)
+        parts = zip(self.members, self._query_slices, self._map_slices, strict=True)
+        scores = [member.score_projected(f_q[:, sq], p[:, sp]) for member, sq, sp in parts]
+        return weighted_mean(scores, self.weights)
+
+
+def normalised(weights: Any) -> np.ndarray:
+    """Member weights as the ensemble uses them: float64, summing to 1."""
+    w = np.asarray(weights, np.float64)
+    return w / w.sum()
+
+
+def weighted_mean(scores: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
+    """Each member's scores (any one shape, e.g. (N,) or (Q, N)) and :func:`normalised` weights
+    -> their weighted mean, float32: accumulated in float64 in member order, the ensemble's own
+    arithmetic, so stored member scores give an ensemble's scores bit for bit."""
+    total = np.zeros(np.shape(scores[0]), np.float64)
+    for weight, s in zip(weights, scores, strict=True):
+        total += weight * np.asarray(s)
+    return total.astype(np.float32)
 
 
 def _slices(dims: list[int]) -> list[slice]:

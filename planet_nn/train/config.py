@@ -74,6 +74,9 @@ class TrainConfig:
     val_every: int = 200  # validate every this many steps (and after the last step)
     val_batch_size: int = 64  # pairs per validation batch
     ckpt_every: int = 200  # write last.pt every this many steps (and after the last step)
+    # also keep step_<N>.pt every this many steps (0 = none): checkpoints to choose between
+    # later on another validation config (e.g. the selection family), never on a held-out set
+    keep_every: int = 0
     log_every: int = 10  # write a training record to metrics.jsonl every this many steps
     # validation metric that selects best.pt; search_best_n_pct needs search_val (lower is better)
     best_metric: Literal["auc", "loss", "acc", "search_best_n_pct"] = "auc"
@@ -98,6 +101,7 @@ class TrainConfig:
             f"train.device must be cpu, cuda or auto, got {self.device!r}",
         )
         require(self.threads >= 0, "train.threads must be >= 0")
+        require(self.keep_every >= 0, "train.keep_every must be >= 0 (0 keeps no step checkpoints)")
         for name in ("val_every", "val_batch_size", "ckpt_every", "log_every"):
             require(getattr(self, name) >= 1, f"train.{name} must be >= 1")
         require(

@@ -20,7 +20,8 @@ such steps in a row training stops with a :class:`TrainingError`. ``best.pt`` is
 written for a finite validation loss and metric and finite weights.
 
 Run folder: ``config.yaml`` (resolved), ``metrics.jsonl``, ``curves.png`` (redrawn at every
-validation; ``planet-nn curves RUN`` redraws it), ``last.pt``, ``best.pt``.
+validation; ``planet-nn curves RUN`` redraws it), ``last.pt``, ``best.pt``, and with
+``train.keep_every`` the step checkpoints ``step_<N>.pt``.
 """
 
 from __future__ import annotations
@@ -486,6 +487,8 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                     ckpt_io.save_checkpoint(best_path, snapshot())
             if info.is_main and (step % t.ckpt_every == 0 or step == end or validate):
                 ckpt_io.save_checkpoint(last_path, snapshot())
+            if info.is_main and t.keep_every and step % t.keep_every == 0:
+                ckpt_io.save_checkpoint(out / f"step_{step:06d}.pt", snapshot())
             if step >= end:
                 break
     bar.close()
