@@ -14,7 +14,8 @@ product); SAD, SSD, NCC and random through OpenCV loops. Writes::
     OUT/top1_<region>.png    the map with every query's truth and each method's top-1
     OUT/scores_<region>.npz  every method's (Q, N) scores, with the query ids and the
                              candidates' and truths' xy (metres): rankings can be redone and
-                             pooled without the model (``planet_nn.stored_scores``)
+                             pooled without the model (``planet_nn.stored_scores``;
+                             ``keep_scores: false`` leaves them out)
     OUT/index/<region>_model.npz  the map index (reused while model, map and grid match)
 """
 
@@ -258,7 +259,8 @@ def evaluate_region(
             rows.append(opencv_scores(method, zone.topdown[q], zone.orbital_map, grid, seed=cfg.seed + k))
             times.append(time.perf_counter() - t0)
         scores[method], seconds[method] = np.stack(rows), times
-    save_scores(out / f"scores_{region.name}.npz", scores, zone.index[queries], cand_xy, truth)
+    if cfg.keep_scores:
+        save_scores(out / f"scores_{region.name}.npz", scores, zone.index[queries], cand_xy, truth)
     summary, curves, per_query = {}, {}, {}
     for method, s in scores.items():
         best = best_n_batch(s, cand_xy, truth, cfg.distances_m)

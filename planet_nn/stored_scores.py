@@ -81,7 +81,7 @@ def _evaluated(set_dir: Path) -> list[str]:
 def _read_member(folder: Path) -> MemberScores:
     file = folder / f"scores_{REGION}.npz"
     if not file.is_file():
-        raise DataError(f"{file} is missing: that evaluation kept no scores (made before they were kept?)")
+        raise DataError(f"{file} is missing: that evaluation kept no scores (older, or keep_scores: false)")
     with np.load(file) as z:
         if "scores_model" not in z:
             raise DataError(f"{file} holds no model scores (evaluated with methods that leave out 'model')")

@@ -99,9 +99,12 @@ def test_evaluations_of_other_queries_or_turns_do_not_combine(evaluated, sets_co
         ensemble_sets([a, read_evaluation(tmp_path / "fewer")])
     with pytest.raises(InputError, match="one positive weight"):
         ensemble_sets([a, a], weights=[1.0, -1.0])
-    (tmp_path / "fewer" / "one" / "one" / "scores_zone.npz").unlink()
+    evaluate(
+        sets_config, MEMBERS[1], tmp_path / "unkept", "num_queries=2", 'base_overrides=["keep_scores=false"]'
+    )
+    assert not list((tmp_path / "unkept").rglob("scores_*.npz"))
     with pytest.raises(DataError, match="kept no scores"):
-        read_evaluation(tmp_path / "fewer")
+        read_evaluation(tmp_path / "unkept")
     with pytest.raises(DataError, match="no finished evaluation"):
         read_evaluation(tmp_path)
 

@@ -134,9 +134,10 @@ class EvalConfig:
     model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
+    keep_scores: bool = True  # write scores_<region>.npz: every method's (Q, N) scores, 4 bytes each
 
     # added after results were published: left out of the saved config while at their default
-    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"v1": None, "v0_model": None}
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"v1": None, "v0_model": None, "keep_scores": True}
 
     def __post_init__(self) -> None:
         for m in self.methods:
