@@ -5,6 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
 
 from planet_nn.config import require
 
@@ -30,9 +33,10 @@ class SunConfig:
         return (math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el))
 
 
-def azimuth_gap_deg(a: float, b: float) -> float:
-    """The angle between two azimuths, degrees in [0, 180]."""
-    return abs((a - b + 180.0) % 360.0 - 180.0)
+def azimuth_gap_deg(a: Any, b: Any) -> Any:
+    """The angle between azimuths (a sun's, a rover's heading), degrees in [0, 180]; arrays
+    broadcast, two numbers give a number."""
+    return np.abs((np.asarray(a, np.float64) - b + 180.0) % 360.0 - 180.0)
 
 
 def mean_sun(suns: Sequence[tuple[float, float]], spreads: Sequence[float] | None = None) -> dict[str, float]:
@@ -42,7 +46,7 @@ def mean_sun(suns: Sequence[tuple[float, float]], spreads: Sequence[float] | Non
     az = [math.radians(a) for _, a in suns]
     mean = math.degrees(math.atan2(sum(map(math.sin, az)), sum(map(math.cos, az)))) % 360.0
     own = spreads if spreads is not None else [0.0] * len(suns)
-    spread = max(azimuth_gap_deg(a, mean) + float(s) for (_, a), s in zip(suns, own, strict=True))
+    spread = max(float(azimuth_gap_deg(a, mean)) + float(s) for (_, a), s in zip(suns, own, strict=True))
     return {
         "azimuth_deg": round(mean, 3),
         "elevation_deg": round(sum(e for e, _ in suns) / len(suns), 3),

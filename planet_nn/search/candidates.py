@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from planet_nn.base.sun import azimuth_gap_deg
 from planet_nn.data.twin_views import twin_fingerprint
 from planet_nn.errors import DataError, InputError
 from planet_nn.search.candidates_file import (
@@ -86,7 +87,7 @@ def fixed_heading_deg(headings_deg: np.ndarray, where: str) -> float:
     are rendered at the rover's known heading; one file serves one heading.
     """
     h = np.mod(np.asarray(headings_deg, np.float64), 360.0)
-    spread = np.abs((h - h[0] + 180.0) % 360.0 - 180.0).max() if len(h) else 0.0
+    spread = azimuth_gap_deg(h, h[0]).max() if len(h) else 0.0
     if spread > 1e-6:
         raise InputError(
             f"{where}: the rover headings vary (by up to {spread:.1f} deg), but one candidate file is "

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from planet_nn.base.sun import azimuth_gap_deg
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_bytes_atomic
 
@@ -78,11 +79,6 @@ def write_candidates(
     arrays = {"views": views, "xy_m": xy, "meta": np.array(json.dumps(info, sort_keys=True, default=str))}
     np.savez(buf, **arrays, **({} if one else {"yaw_deg": yaw}))
     return write_bytes_atomic(Path(path), buf.getvalue())
-
-
-def heading_gap_deg(a: np.ndarray | float, b: float) -> np.ndarray:
-    """|a - b| in degrees on the circle, in [0, 180]."""
-    return np.abs((np.asarray(a, np.float64) - b + 180.0) % 360.0 - 180.0)
 
 
 def read_candidates(
@@ -141,7 +137,7 @@ def read_candidates(
             )
         heading, source, keep = float(headings[0]), "taken from the file", np.ones(n, bool)
     else:
-        keep = heading_gap_deg(yaw, rover_yaw_deg) <= tol_deg
+        keep = azimuth_gap_deg(yaw, rover_yaw_deg) <= tol_deg
         if not keep.any():
             raise InputError(
                 f"candidate file {path} was rendered at heading {_degrees(headings)}; the rover heads "
