@@ -55,22 +55,23 @@ def read_evaluation(path: str | Path) -> StoredEvaluation:
     """The stored model scores of a finished sets evaluation (``OUT`` of ``evaluate.py --config
     <sets config>``); a DataError names what is missing (an evaluation made before scores were
     kept, or one without the model)."""
-    from planet_nn.config import load_config
-    from planet_nn.evaluation_sets import EvalSetsConfig, slug
-    from planet_nn.search.config import EvalConfig
+    from planet_nn.evaluation_sets import slug
 
     path = Path(path)
     results_file = path / "results.json"
     if not results_file.is_file():
         raise DataError(f"{path} holds no finished evaluation (no results.json)")
-    cfg = load_config(EvalSetsConfig, path / "config.yaml")
-    base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
     results = json.loads(results_file.read_text())
+    if "sets" not in results:
+        raise DataError(f"{path} is a one-zone evaluation; stored scores combine sets evaluations")
     sets: dict[str, dict[str, MemberScores]] = {}
+    distances: list[float] = []
     for name, entry in results["sets"].items():
         evaluated = [m["member"] for m in entry.get("per_world", [])] or _evaluated(path / slug(name))
         sets[name] = {m: _read_member(path / slug(name) / m) for m in evaluated}
-    return StoredEvaluation(path, [float(d) for d in base.distances_m], sets)
+        member = json.loads((path / slug(name) / evaluated[0] / "results.json").read_text())
+        distances = [float(d) for d in member["config"]["distances_m"]]  # one base config for all sets
+    return StoredEvaluation(path, distances, sets)
 
 
 def _evaluated(set_dir: Path) -> list[str]:

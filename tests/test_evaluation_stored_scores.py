@@ -107,6 +107,8 @@ def test_evaluations_of_other_queries_or_turns_do_not_combine(evaluated, sets_co
         read_evaluation(tmp_path / "unkept")
     with pytest.raises(DataError, match="no finished evaluation"):
         read_evaluation(tmp_path)
+    with pytest.raises(DataError, match="one-zone evaluation"):
+        read_evaluation(evaluated["a"] / "one" / "one")  # a set member's own folder
 
 
 def test_select_ensemble_chooses_from_stored_scores_and_confirms(evaluated, sets_config, tmp_path):
