@@ -5,6 +5,8 @@
 # python train.py --config configs/model/v0_tiny_worlds24.yaml --out runs/v0_worlds24
 # Measured (README "More worlds, longer training"): better than models/v0_tiny_worlds on every
 # held-out set, paired over the same queries; the issue-10 targets are not met.
+# Seeds 1 and 2 (README "Two more seeds of the best recipe"): held-out rows within about 1%
+# of the candidates of seed 0's, either side; seed 0 is one draw, not the recipe's best.
 seed: 0
 model:                       # recommended block: planet_nn.models.config.PRESETS["v0_tiny"]
   name: matchnet
