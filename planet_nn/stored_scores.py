@@ -65,13 +65,13 @@ def read_evaluation(path: str | Path) -> StoredEvaluation:
     if "sets" not in results:
         raise DataError(f"{path} is a one-zone evaluation; stored scores combine sets evaluations")
     sets: dict[str, dict[str, MemberScores]] = {}
-    distances: list[float] = []
     for name, entry in results["sets"].items():
         evaluated = [m["member"] for m in entry.get("per_world", [])] or _evaluated(path / slug(name))
         sets[name] = {m: _read_member(path / slug(name) / m) for m in evaluated}
-        member = json.loads((path / slug(name) / evaluated[0] / "results.json").read_text())
-        distances = [float(d) for d in member["config"]["distances_m"]]  # one base config for all sets
-    return StoredEvaluation(path, distances, sets)
+    # every set ran the one base config: any member's results give the distances
+    some = next(iter(results["sets"]))
+    member = json.loads((path / slug(some) / next(iter(sets[some])) / "results.json").read_text())
+    return StoredEvaluation(path, [float(d) for d in member["config"]["distances_m"]], sets)
 
 
 def _evaluated(set_dir: Path) -> list[str]:
@@ -110,9 +110,10 @@ def ensemble_sets(evaluations: list[StoredEvaluation], weights: Any = None) -> d
 
     if not evaluations:
         raise InputError("no evaluations to combine")
-    w = normalised(np.ones(len(evaluations)) if weights is None else weights)
-    if len(w) != len(evaluations) or not np.all(w > 0):
-        raise InputError(f"weights {list(map(float, w))}: one positive weight per evaluation")
+    raw = np.ones(len(evaluations)) if weights is None else np.asarray(weights, np.float64)
+    if raw.shape != (len(evaluations),) or not np.all(np.isfinite(raw) & (raw > 0)):
+        raise InputError(f"weights {raw.tolist()}: one positive weight per evaluation")
+    w = normalised(raw)
     first = evaluations[0]
     rows = {}
     for name, members in first.sets.items():
@@ -125,7 +126,7 @@ def ensemble_sets(evaluations: list[StoredEvaluation], weights: Any = None) -> d
                     f"set {name!r} member {member}: the models turned the map by {sorted(turns, key=str)} "
                     "quarter turns (their training suns differ); evaluate this ensemble itself"
                 )
-            scores = weighted_mean([p.scores for p in parts], w) if len(parts) > 1 else parts[0].scores
+            scores = weighted_mean([p.scores for p in parts], w)  # one model: its own scores, exactly
             b = best_n_batch(scores, ref.candidate_xy_m, ref.truth_xy_m, first.distances_m)
             best.append(b)
             frac.append(b / len(ref.candidate_xy_m))

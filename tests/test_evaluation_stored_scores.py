@@ -99,6 +99,8 @@ def test_evaluations_of_other_queries_or_turns_do_not_combine(evaluated, sets_co
         ensemble_sets([a, read_evaluation(tmp_path / "fewer")])
     with pytest.raises(InputError, match="one positive weight"):
         ensemble_sets([a, a], weights=[1.0, -1.0])
+    with pytest.raises(InputError, match="one positive weight"):
+        ensemble_sets([a, a], weights=[-1.0, -1.0])  # positive once normalised, refused all the same
     evaluate(
         sets_config, MEMBERS[1], tmp_path / "unkept", "num_queries=2", 'base_overrides=["keep_scores=false"]'
     )
