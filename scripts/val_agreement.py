@@ -77,7 +77,10 @@ def main() -> int:
 
 
 def draw(report: dict, out: Path) -> None:
-    """One panel per validation config: its Best N @ 5 m against the held-out mean @ 10 m."""
+    """One panel per validation config: its Best N @ 5 m against the held-out mean @ 10 m.
+
+    Points carry numbers and the names are listed under the panels: names of near models
+    written beside their points overlapped."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -89,15 +92,19 @@ def draw(report: dict, out: Path) -> None:
     for ax, (name, v) in zip(axes[0], vals.items(), strict=True):
         x = v["best_n_5m_pct"]
         ax.scatter(x, y, color="tab:blue")
-        for xi, yi, label in zip(x, y, report["models"], strict=True):
-            ax.annotate(label, (xi, yi), textcoords="offset points", xytext=(4, 3), fontsize=7)
+        for i, (xi, yi) in enumerate(zip(x, y, strict=True)):
+            ax.annotate(str(i + 1), (xi, yi), textcoords="offset points", xytext=(4, 3), fontsize=8)
         rho = v["spearman"]["mean of the held-out sets"]
         ax.set_title(f"{name}: Spearman {rho:+.2f}")
         ax.set_xlabel(f"{name}: Best N @ 5 m, % of the candidates")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("held-out sets: mean Best N @ 10 m, %")
     fig.suptitle("Does the validation config rank models as the held-out sets do? (lower is better)")
-    fig.tight_layout()
+    names = [f"{i + 1}: {m}" for i, m in enumerate(report["models"])]
+    rows = (len(names) + 1) // 2
+    key = "\n".join("    ".join(f"{n:<48}" for n in names[r::rows]).rstrip() for r in range(rows))
+    fig.text(0.01, 0.01, key, fontsize=7, family="monospace", va="bottom")
+    fig.tight_layout(rect=(0, 0.035 * rows + 0.02, 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)

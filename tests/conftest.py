@@ -62,3 +62,13 @@ def one_line_error():
 @pytest.fixture(scope="session")
 def write_checkpoint():
     return save_tiny_checkpoint
+
+
+@pytest.fixture
+def one_torch_thread():
+    """torch on one thread for the test: 2 threads on 2 shared, busy cores run up to ~100x
+    slower than 1 (the threads wait on each other)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -13,13 +13,7 @@ from planet_nn.data.augment import AugmentConfig, dihedral, photometric
 from planet_nn.data.datasets import PairDataset, ShardSampler, make_loader, set_loader_epoch, synthetic_zone
 from planet_nn.data.pairs import PairConfig, orbital_square
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)  # 2 threads on 2 shared, busy cores are far slower than 1
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

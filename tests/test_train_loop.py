@@ -18,14 +18,7 @@ from planet_nn.train.loop import autocast_context, evaluate, train
 from planet_nn.train.metrics_log import MetricsLog, read_jsonl, roc_auc
 from planet_nn.train.schedule import lr_at
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    # 2 torch threads on 2 shared, busy cores run ~100x slower than 1 (threads wait on each other)
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 TINY_MODEL = PRESETS["v0_tiny"]  # the recommended tiny v0 block

@@ -51,6 +51,26 @@ class SearchValConfig:
 
 
 @dataclasses.dataclass
+class DistillConfig:
+    """A teacher whose in-batch scores the student learns (``train.distill``, v0 contrastive;
+    planet_nn.train.distill)."""
+
+    teacher: str = ""  # exported v0 model folder or ensemble folder (planet-nn export / ensemble)
+    weight: float = 0.5  # share of the loss from the teacher; 1 - weight stays InfoNCE on the labels
+    temperature: float | None = None  # softmax temperature of both score rows; null = model.temperature
+    threads: int = 1  # onnxruntime threads of the teacher
+
+    def __post_init__(self) -> None:
+        require(bool(self.teacher), "train.distill.teacher must name an exported model or ensemble folder")
+        require(0.0 <= self.weight <= 1.0, f"train.distill.weight must be in [0, 1], got {self.weight}")
+        require(
+            self.temperature is None or self.temperature > 0,
+            f"train.distill.temperature must be positive, got {self.temperature}",
+        )
+        require(self.threads >= 0, "train.distill.threads must be >= 0")
+
+
+@dataclasses.dataclass
 class TrainConfig:
     """Optimisation, precision, validation and checkpointing (the ``train:`` section)."""
 
@@ -83,6 +103,8 @@ class TrainConfig:
     # a sliding-window search over each val zone every few steps, as planet-nn evaluate runs it
     # (planet_nn.train.search_val); null = pair metrics only
     search_val: SearchValConfig | None = None
+    # learn an exported model's (an ensemble's) in-batch scores as well as the labels; null = labels only
+    distill: DistillConfig | None = None
     progress: bool = True  # show a tqdm progress bar (rank 0)
 
     def __post_init__(self) -> None:
@@ -208,6 +230,11 @@ class RunConfig:
             self.data.hard_negatives is None or (self.mode == "v0" and self.model.objective == "contrastive"),
             "data.hard_negatives mines extra InfoNCE negatives: it needs a matchnet with "
             "model.objective: contrastive",
+        )
+        require(
+            self.train.distill is None or (self.mode == "v0" and self.model.objective == "contrastive"),
+            "train.distill learns a teacher's in-batch score rows through the InfoNCE embeddings: it "
+            "needs a matchnet with model.objective: contrastive",
         )
         require(
             self.train.search_val is None

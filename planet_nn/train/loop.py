@@ -130,6 +130,15 @@ def _valid_hard_maps(batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
     return batch["hard_map"][valid] if bool(valid.any()) else None
 
 
+def distilled(loss, metrics, outputs, batch, hard_maps, teacher, cfg: RunConfig) -> tuple:
+    """The micro-batch's loss blended with the teacher's score rows (``train.distill``)."""
+    from planet_nn.train.distill import blend
+
+    maps = batch["map"] if hard_maps is None else torch.cat([batch["map"], hard_maps], dim=0)
+    scores = teacher.scores(batch["query"], maps)
+    return blend(loss, metrics, outputs, scores, cfg.train.distill, cfg.model.temperature)
+
+
 def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
     """(train zones, val zones), one per world behind ``data.root`` (or synthetic ones).
 
@@ -357,6 +366,12 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
             miner.load_state(state["mined"])
             miner.apply(train_ds)
 
+    teacher = None
+    if t.distill is not None:
+        from planet_nn.train.distill import Teacher
+
+        teacher = Teacher(t.distill, cfg.model.in_channels, hw)
+
     from_root = zones is None and not cfg.data.synthetic
     searches = prepare_search_val(cfg, val_zones, from_root) if info.is_main else None
 
@@ -421,9 +436,13 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
                 torch.manual_seed(micro_seed(cfg.seed, step, info.rank * accum + m))
                 sync = model.no_sync() if info.distributed and m < accum - 1 else contextlib.nullcontext()
                 with sync:
+                    hard_maps = _valid_hard_maps(b)
                     with amp_ctx:
-                        outputs = model(b["query"], b["map"], _valid_hard_maps(b))
-                    loss, metrics = core.loss({k: v.float() for k, v in outputs.items()}, b)
+                        outputs = model(b["query"], b["map"], hard_maps)
+                    outputs = {k: v.float() for k, v in outputs.items()}
+                    loss, metrics = core.loss(outputs, b)
+                    if teacher is not None:
+                        loss, metrics = distilled(loss, metrics, outputs, b, hard_maps, teacher, cfg)
                     loss = loss / accum
                     (scaler.scale(loss) if scaler is not None else loss).backward()
                 for k, v in metrics.items():
