@@ -74,8 +74,24 @@ def run(args: argparse.Namespace) -> int:
             "e.g. configs/search/eval_v1_tiny.yaml); here the model is --checkpoint or --onnx"
         )
     scorer = load_scorer(args, cfg.methods)
-    evaluate(cfg, scorer=scorer, progress=not args.quiet)
+    evaluate(cfg, scorer=scorer, progress=not args.quiet, model_source=model_source(args, scorer))
     return 0
+
+
+def model_source(args: argparse.Namespace, scorer: SiameseScorer | None) -> str | None:
+    """The --checkpoint / --onnx path the scorer came from (None without a model)."""
+    return None if scorer is None else str(args.checkpoint or args.onnx)
+
+
+def model_record(scorer: SiameseScorer | None, source: str | None) -> dict[str, str] | None:
+    """``results.json``'s ``model``: where the evaluated model came from and the sha256 of what
+    its scores depend on (``scorer_hash``: the graphs of an export, the weights of a checkpoint),
+    so a results folder says which model made it."""
+    if scorer is None:
+        return None
+    from planet_nn.search.torch_index import scorer_hash
+
+    return {"source": source or "given in memory", "fingerprint": scorer_hash(scorer)}
 
 
 def load_scorer(args: argparse.Namespace, methods: list[str]) -> SiameseScorer | None:
@@ -182,11 +198,16 @@ def region_queries(cfg: EvalConfig, region: RegionConfig, zone: Any, zone_bounds
 
 
 def evaluate(
-    cfg: EvalConfig, scorer: SiameseScorer | None = None, zone: Any = None, progress: bool = True
+    cfg: EvalConfig,
+    scorer: SiameseScorer | None = None,
+    zone: Any = None,
+    progress: bool = True,
+    model_source: str | None = None,
 ) -> dict:
     """Run the protocol and write the outputs; returns the results dict (also in results.json).
 
     ``zone`` is a :class:`ZoneArrays`; by default the config's dataset zone is loaded.
+    ``model_source``: the path the scorer was loaded from, recorded in ``results["model"]``.
     """
     if zone is None:
         from planet_nn.data.shards import load_zone
@@ -201,6 +222,8 @@ def evaluate(
     input_px = model_input_px(scorer, cfg.input_px) if scorer is not None else cfg.input_px
     zone_bounds = zone_bounds_of(cfg, zone)
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
+    if scorer is not None:  # before sun alignment wraps it
+        results["model"] = model_record(scorer, model_source)
     if cfg.sun_align and scorer is not None:
         from planet_nn.search.sun_align import align, map_sun_azimuth
 

@@ -99,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides) + ([f"out={args.out}"] if args.out else [])
     cfg = load_config(EvalSetsConfig, args.config, overrides)
     methods = load_config(EvalConfig, cfg.base, cfg.base_overrides).methods
-    evaluate_sets(cfg, scorer=evaluation.load_scorer(args, methods), progress=not args.quiet)
+    scorer = evaluation.load_scorer(args, methods)
+    source = evaluation.model_source(args, scorer)
+    evaluate_sets(cfg, scorer=scorer, progress=not args.quiet, model_source=source)
     return 0
 
 
@@ -149,9 +151,14 @@ def set_members(s: EvalSetConfig) -> list[Path]:
 # ----------------------------------------------------------------------------- protocol
 
 
-def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True) -> dict:
-    """Evaluate every set, pool each suite's members, write and print the tables."""
-    from planet_nn.evaluation import evaluate
+def evaluate_sets(
+    cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True, model_source: str | None = None
+) -> dict:
+    """Evaluate every set, pool each suite's members, write and print the tables.
+
+    ``model_source``: the path the scorer was loaded from, recorded in ``results["model"]``.
+    """
+    from planet_nn.evaluation import evaluate, model_record
     from planet_nn.search.config import EvalConfig
 
     base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
@@ -175,7 +182,7 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
                 continue
             evaluated.append(member.name)
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
-            member_result = evaluate(mcfg, scorer=scorer, progress=progress)
+            member_result = evaluate(mcfg, scorer=scorer, progress=progress, model_source=model_source)
             region = member_result["regions"]["zone"]
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"]["quarter_turns"])
@@ -200,6 +207,9 @@ def evaluate_sets(cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True
         if len(evaluated) > 1 and "model" in per_method:
             pooled[s.name]["per_world"] = _per_world(s.dataset, evaluated, per_method["model"], distances)
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
+    record = model_record(scorer, model_source)
+    if record is not None:
+        results["model"] = record
     write_results(out, results, format_tables(results))
     print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
     return results

@@ -170,3 +170,10 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
     assert [r["n_queries"] for r in held["per_world"]] == [2, 2] and "per_world" not in res["sets"]["in"]
     assert "| held out | w000 | - | - | 2 |" in table
     assert "| held out | w001 | 15.0 deg from 240 deg | 5.00x K | 2 |" in table
+    # which model made these numbers: its path and the sha256 of its weights, also per member
+    from planet_nn.search.adapters import load_model
+    from planet_nn.search.torch_index import scorer_hash
+
+    assert res["model"] == {"source": str(ckpt), "fingerprint": scorer_hash(load_model(ckpt))}
+    member = json.loads((tmp_path / "out" / "held_out" / "w001" / "results.json").read_text())
+    assert member["model"] == res["model"]

@@ -5,6 +5,9 @@
 # The teacher is an exported folder in runs/ (made by the README's commands); step
 # checkpoints every 1,500 steps for a choice on the selection family afterwards.
 # python train.py --config configs/model/v0_tiny_distil24.yaml --out runs/v0_distil24
+# Measured (README "One network that learns the ensemble"): shipped as models/v0_tiny_distil24;
+# better than models/v0_tiny_worlds24 on every held-out set at 5 m, paired, level on the
+# unseen world + sun at 10 m; weight 1 (train.distill.weight=1.0) level with 0.5 everywhere.
 seed: 0
 model:                       # recommended block: planet_nn.models.config.PRESETS["v0_tiny"]
   name: matchnet
