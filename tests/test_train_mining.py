@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from test_train_loop import one_thread, tiny_cfg  # noqa: F401 (one_thread: an autouse fixture)
+from test_train_loop import tiny_cfg
 
 from planet_nn.config import from_dict, to_dict
 from planet_nn.data.datasets import PairDataset, resize_stack, synthetic_zone
@@ -22,6 +22,8 @@ from planet_nn.train.config import HardNegativeConfig, RunConfig
 from planet_nn.train.loop import train
 from planet_nn.train.metrics_log import read_jsonl
 from planet_nn.train.mining import HardNegativeMiner, mine_zone, window_centres
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 CONTRASTIVE = {**PRESETS["v0_tiny"], "objective": "contrastive", "pool_grid": 2}
 

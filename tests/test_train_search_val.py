@@ -6,7 +6,7 @@ import math
 
 import pytest
 import torch
-from test_train_loop import one_thread, tiny_cfg  # noqa: F401 (one_thread: an autouse fixture)
+from test_train_loop import tiny_cfg
 
 from planet_nn.config import from_dict, to_dict
 from planet_nn.data.datasets import synthetic_zone
@@ -20,6 +20,8 @@ from planet_nn.train.config import RunConfig, SearchValConfig
 from planet_nn.train.loop import train
 from planet_nn.train.metrics_log import read_jsonl
 from planet_nn.train.search_val import prepare, search_best_n
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 QUERIES = 6
 
