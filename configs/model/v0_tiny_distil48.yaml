@@ -5,6 +5,9 @@
 # The teacher's two-sun member learnt those suns; a student shown only one sun never sees the
 # images on which it knows better.
 # python train.py --config configs/model/v0_tiny_distil48.yaml --out runs/v0_distil48
+# Measured (README "The student shown both lights"): the selection family's best so far (step
+# 7,500: 5.15% @ 5 m); on the held-out sets better than v0_tiny_distil24 under the unseen sun
+# only, level on the mean. Not shipped.
 extends: configs/model/v0_tiny_distil24.yaml   # its model, training and teacher; only the data here
 data:
   root:                      # both families' 24 worlds (generate: README "Many worlds")
