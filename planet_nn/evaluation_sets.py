@@ -158,7 +158,7 @@ def evaluate_sets(
 
     ``model_source``: the path the scorer was loaded from, recorded in ``results["model"]``.
     """
-    from planet_nn.evaluation import evaluate, model_record
+    from planet_nn.evaluation import evaluate
     from planet_nn.search.config import EvalConfig
 
     base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
@@ -169,6 +169,7 @@ def evaluate_sets(
     out.mkdir(parents=True, exist_ok=True)
     save_config(cfg, out / "config.yaml")
     pooled: dict[str, dict[str, Any]] = {}
+    record = None  # results.json's model, as the members' evaluations recorded it
     for s in cfg.sets:
         members = set_members(s)
         k, n_set = len(members), s.num_queries or cfg.num_queries
@@ -184,6 +185,7 @@ def evaluate_sets(
             mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
             member_result = evaluate(mcfg, scorer=scorer, progress=progress, model_source=model_source)
             region = member_result["regions"]["zone"]
+            record = member_result.get("model", record)
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
@@ -207,7 +209,6 @@ def evaluate_sets(
         if len(evaluated) > 1 and "model" in per_method:
             pooled[s.name]["per_world"] = _per_world(s.dataset, evaluated, per_method["model"], distances)
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
-    record = model_record(scorer, model_source)
     if record is not None:
         results["model"] = record
     write_results(out, results, format_tables(results))
