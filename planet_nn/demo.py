@@ -55,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
     parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="v0: also score every pair mirrored across the model's sun line, rank by the mean",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         metavar="key=value",
@@ -147,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.search.ensemble import open_exported
 
     v1 = model_kind(open_exported(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
+    if v1 and args.mirror:
+        raise InputError("--mirror mirrors orbital windows (v0); a v1 model searches twin-world views")
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()
@@ -186,7 +193,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"[3/4] rover at ({x:.1f}, {y:.1f}) m: 4 views rendered and reprojected -> {query_path}")
 
     result = localise(
-        model, map_path, query_path, top=args.top, step_m=args.step_m, out_dir=out, nms_m=args.nms_m
+        model,
+        map_path,
+        query_path,
+        top=args.top,
+        step_m=args.step_m,
+        out_dir=out,
+        nms_m=args.nms_m,
+        mirror=args.mirror,
     )
     turns = result["sun_align"].get("quarter_turns", 0)
     if turns:

@@ -224,6 +224,10 @@ def evaluate(
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
     if scorer is not None:  # before sun alignment wraps it
         results["model"] = model_record(scorer, model_source)
+    if cfg.mirror and scorer is not None:  # inside the sun alignment: mirrored in the model's frame
+        from planet_nn.search.mirrored import mirrored_for_model
+
+        scorer, results["mirror"] = mirrored_for_model(scorer, cfg.model_sun_azimuth_deg)
     if cfg.sun_align and scorer is not None:
         from planet_nn.search.sun_align import align, map_sun_azimuth
 

@@ -170,6 +170,7 @@ def evaluate_sets(
     save_config(cfg, out / "config.yaml")
     pooled: dict[str, dict[str, Any]] = {}
     record = None  # results.json's model, as the members' evaluations recorded it
+    mirror = None  # the test-time mirror the members' evaluations ran with, if any
     for s in cfg.sets:
         members = set_members(s)
         k, n_set = len(members), s.num_queries or cfg.num_queries
@@ -186,6 +187,7 @@ def evaluate_sets(
             member_result = evaluate(mcfg, scorer=scorer, progress=progress, model_source=model_source)
             region = member_result["regions"]["zone"]
             record = member_result.get("model", record)
+            mirror = member_result.get("mirror", mirror)
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
@@ -211,6 +213,8 @@ def evaluate_sets(
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
     if record is not None:
         results["model"] = record
+    if mirror is not None:
+        results["mirror"] = mirror
     write_results(out, results, format_tables(results))
     print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
     return results
@@ -358,6 +362,12 @@ def format_tables(results: dict) -> str:
             "",
             "Sun alignment (quarter turns of query and map windows, per world): "
             + "; ".join(f"{name} {sorted(set(k))}" for name, k in turned.items()),
+        ]
+    if "mirror" in results:
+        lines += [
+            "",
+            f"Test-time mirror: each pair also scored mirrored across the line to "
+            f"{results['mirror']['across_deg']:g} deg (the model's sun), ranked by the mean",
         ]
     return "\n".join(lines)
 

@@ -479,6 +479,12 @@ CASES += [
         check=_no_twin_world,
     ),
     Case(
+        "demo_v1_mirror",
+        ["demo", "--out", "{tmp}/d", "--model", "{assets}/v1", "--mirror"],
+        error=["--mirror", "v1 model"],
+        check=_demo_did_no_work,
+    ),
+    Case(
         "demo_v1_step_m_0",
         ["demo", "--out", "{tmp}/d", "--model", "{assets}/v1", "--step-m", "0"],
         error=["--step-m"],

@@ -326,6 +326,50 @@ def test_sun_alignment_turns_query_and_windows_for_a_map_lit_from_elsewhere(worl
     assert json.loads((root / "off" / "localise.json").read_text())["sun_align"]["applied"] is False
 
 
+def test_mirror_ranks_by_the_mean_of_the_turned_and_the_mirrored_look(world, tmp_path):
+    """``--mirror`` with a map lit from 270 deg and a model trained under 90 deg: each score is
+    the mean of the eager model's on the turned query and windows and on their north-south
+    mirror (the mirror after the turn), with no torch in the process."""
+    root = tmp_path
+    shutil.copytree(world["root"] / "model", root / "model")
+    shutil.copy(world["root"] / "map.png", root / "map.png")
+    shutil.copy(world["root"] / "query.png", root / "query.png")
+    world["geo"].save(root / "map.json", extra={"sun": {"elevation_deg": 20.0, "azimuth_deg": 270.0}})
+    card_path = root / "model" / "model_card.json"
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "training_sun": {"azimuth_deg": 90.0, "elevation_deg": 30.0}}))
+    res = localise_cmd(root, "--top", 64, "--step-m", 10, "--mirror")
+    assert res.returncode == 0, res.stderr
+    assert "test-time mirror across the line to 90 deg" in res.stdout and "TORCH_IMPORTED False" in res.stdout
+    out = json.loads((root / "out" / "localise.json").read_text())
+    assert out["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0}
+    assert out["sun_align"]["quarter_turns"] == 2
+    model, geo = world["model"], world["geo"]
+    grey = world["image"].astype(np.float32) / 255.0
+    query = cv2.imread(str(root / "query.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    query = np.rot90(cv2.resize(query, (64, 64), interpolation=cv2.INTER_AREA), 2)
+    by_place = {(t["x_m"], t["y_m"]): t["score"] for t in out["top"]}
+    centres = sorted(by_place)
+    windows = np.stack(
+        [
+            np.rot90(cv2.resize(geo.crop(grey, x, y, 50.0), (64, 64), interpolation=cv2.INTER_AREA), 2)
+            for x, y in centres
+        ]
+    )
+    looks = []
+    with torch.no_grad():
+        for q, w in ((query, windows), (query[::-1], windows[:, ::-1])):  # rows flipped: north-south
+            q_t = torch.from_numpy(q.copy())[None, None].expand(len(centres), -1, -1, -1)
+            looks.append(model.match_score(model(q_t, torch.from_numpy(w.copy())[:, None])).numpy())
+    mean = (looks[0] + looks[1]) / 2
+    np.testing.assert_allclose([by_place[c] for c in centres], mean, rtol=1e-4, atol=1e-4)
+    assert not np.allclose(looks[0], looks[1], atol=1e-3)
+    # the mirrored index is its own file: a search without --mirror never reads it
+    res = localise_cmd(root, "--top", 3, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((root / "out" / "localise.json").read_text())["index_built"] is True
+
+
 def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):
     """256 x 144 px camera images for a 128 x 72 px model: within 1 grey level of the
     loaders' uint8 shrink (data/datasets.py resize_stack); another aspect ratio is refused."""

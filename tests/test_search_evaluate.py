@@ -117,3 +117,44 @@ def test_evaluate_refuses_stale_index_and_mismatched_inputs(tmp_path, model, tex
         region_bounds((0.0, 0.0, 100.0, 100.0), 300.0)
     with pytest.raises(DataError, match="no location.s 50 m window"):
         select_queries(np.array([[10.0, 10.0]]), (0.0, 0.0, 100.0, 100.0), 50.0, 5, 0)
+
+
+class _SecondLook:
+    """The model shown only the north-south mirror of every image: the mirror's second look."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def __getattr__(self, name):
+        return getattr(self.model, name)
+
+    def fingerprint(self):
+        return "second look"
+
+    def encode_query(self, q):
+        return self.model.encode_query(q.flip(-2))
+
+    def encode_map(self, c):
+        return self.model.encode_map(c.flip(-2))
+
+
+def test_the_test_time_mirror_is_the_mean_of_two_looks_and_keeps_its_own_index(tmp_path, model, texture):
+    """``mirror: true``: each score is the mean of the plain look and the mirrored one (the
+    stored (Q, N) scores of two runs, one per look), the results name the mirror, and the
+    plain run's map index is refused, never reused."""
+    one_region = {"regions": [{"name": "zone", "size_m": None, "num_queries": 4}], "methods": ["model"]}
+    zone = make_zone(texture)
+    scores = tmp_path / "eval" / "scores_zone.npz"
+    assert "mirror" not in evaluate(config(tmp_path, **one_region), scorer=model, zone=zone, progress=False)
+    first = np.load(scores)["scores_model"]
+    with pytest.raises(DataError, match="another model"):  # the plain run's index is not the mirror's
+        evaluate(
+            config(tmp_path, **one_region, mirror=True, model_sun_azimuth_deg=90.0), scorer=model, zone=zone
+        )
+    cfg = config(tmp_path / "mirror", **one_region, mirror=True, model_sun_azimuth_deg=90.0)
+    assert evaluate(cfg, scorer=model, zone=zone, progress=False)["mirror"]["across_deg"] == 90.0
+    mirrored = np.load(tmp_path / "mirror" / "eval" / "scores_zone.npz")["scores_model"]
+    evaluate(config(tmp_path / "second", **one_region), scorer=_SecondLook(model), zone=zone, progress=False)
+    second = np.load(tmp_path / "second" / "eval" / "scores_zone.npz")["scores_model"]
+    np.testing.assert_allclose(mirrored, (first + second) / 2, rtol=1e-5, atol=1e-5)
+    assert not np.allclose(first, second, atol=1e-4)

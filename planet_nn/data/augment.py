@@ -7,7 +7,9 @@ the square: the pair stays a true pair, and the light in it now comes from anoth
 azimuth, so a model trained under suns from the east also sees them from the west (the
 rover rig's 4 views are symmetric under quarter turns). ``paired_crop`` cuts the same random
 square from both sides (a small shift and zoom of a true pair), against memorising the few
-query images of a small dataset. Every parameter is
+query images of a small dataset. ``paired_mirror_deg`` mirrors both sides, half the time,
+across the line to that sun azimuth (``base/sun_mirror.py``): the light stays where the
+model learnt it, unlike ``paired_dihedral``, so the pair is one more of the same sun. Every parameter is
 drawn from a ``torch.Generator`` the caller seeds (the dataset seeds one per sample from
 ``(seed, epoch, index, side)``), so an augmented sample is the same bytes in any worker.
 Pixels that are exactly 0 (the unseen square of a top-down image, the black sky of a view)
@@ -38,6 +40,7 @@ class AugmentConfig:
     map_side: bool = True  # also augment the map-side image (independently of the query)
     paired_dihedral: bool = False  # v0: turn/mirror query and map together (8 ways): sun azimuth variety
     paired_crop: float = 1.0  # v0: cut the same random square (side >= this x the image) from both sides
+    paired_mirror_deg: float | None = None  # v0: mirror both sides, p = 0.5, across this sun's line (90: N-S)
 
     def __post_init__(self) -> None:
         require(0 <= self.brightness <= 1, "data.augment.brightness must be in [0, 1]")
@@ -47,6 +50,16 @@ class AugmentConfig:
         require(self.blur_sigma_px >= 0.3, "data.augment.blur_sigma_px must be >= 0.3")
         require(self.noise_std >= 0, "data.augment.noise_std must be >= 0")
         require(0.5 <= self.paired_crop <= 1.0, "data.augment.paired_crop must be in [0.5, 1] (1 = no crop)")
+        require(
+            self.paired_mirror_deg is None or float(self.paired_mirror_deg) % 90.0 == 0.0,
+            "data.augment.paired_mirror_deg must be 0, 90, 180 or 270 (the training sun's azimuth: "
+            f"a square mirrors onto itself only across those lines), got {self.paired_mirror_deg}",
+        )
+        require(
+            not (self.paired_dihedral and self.paired_mirror_deg is not None),
+            "data.augment.paired_dihedral already mirrors (and turns the light); use one of it and "
+            "paired_mirror_deg",
+        )
 
 
 def _uniform(g: torch.Generator, lo: float, hi: float) -> float:

@@ -26,6 +26,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from planet_nn.base.mapgeo import MapGeo
+from planet_nn.base.sun_mirror import mirror
 from planet_nn.data.augment import AugmentConfig, dihedral, draw_dihedral, photometric
 from planet_nn.data.pairs import PairConfig, PairTable, orbital_square, sample_pairs
 from planet_nn.data.zone_arrays import ZoneArrays
@@ -162,6 +163,11 @@ class PairDataset(Dataset):
                 turn = draw_dihedral(sample_generator(self.seed, self.epoch, k, 2))
                 query, cand = dihedral(query, turn), dihedral(cand, turn)
                 hard = None if hard is None else dihedral(hard, turn)
+            if self.augment.paired_mirror_deg is not None and self.mode == "v0":
+                if float(torch.rand((), generator=sample_generator(self.seed, self.epoch, k, 5))) < 0.5:
+                    az = self.augment.paired_mirror_deg  # the mined negative mirrors with its pair
+                    query, cand = mirror(query, az), mirror(cand, az)
+                    hard = None if hard is None else mirror(hard, az)
         item = {
             "query": query,
             "map": cand,

@@ -41,6 +41,7 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
     return {
         "command": command,
         "sun_align": "sun_align=true" in overrides,
+        "mirror": "mirror=true" in overrides,
         "sets": {name: s["methods"] for name, s in results["sets"].items()},
         "targets": results.get("targets", {}),
         "summary": summary,

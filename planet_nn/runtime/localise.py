@@ -43,6 +43,7 @@ from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
+from planet_nn.search.mirrored import mirrored_for_model
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
 from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
@@ -184,6 +185,7 @@ def localise(
     sun_align: str = "auto",
     map_sun_azimuth_deg: float | None = None,
     rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
+    mirror: bool = False,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -194,6 +196,8 @@ def localise(
     ``sun_align`` (``auto``, ``on``, ``off``): turn the query and the map windows so the map's
     sun (its sidecar's, or ``map_sun_azimuth_deg``) comes from the model's training sun
     (``planet_nn.search.sun_align``); ``auto`` does it when both suns are known.
+    ``mirror``: also score the query and every window mirrored across the line to the model's
+    training sun and rank by the mean (``planet_nn.search.mirrored``; twice the encoder cost).
     ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
     reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
@@ -208,6 +212,9 @@ def localise(
     else:
         query_image, query_info = rover_query(window_m)
     query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
+    mirror_record = None
+    if mirror:  # inside the sun alignment: mirrored in the model's frame
+        scorer, mirror_record = mirrored_for_model(scorer)
     scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
@@ -236,6 +243,7 @@ def localise(
         **maps.report(scorer.input_hw),
     }
     result["sun_align"] = sun
+    result["mirror"] = mirror_record
     result["frame"].update(coordinates)
     if dtm_path is not None:
         result["dtm"] = str(dtm_path)
@@ -406,6 +414,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(auto: when both are known; default auto)",
     )
     parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="v0: also score the query and each window mirrored across the line to the model's "
+        "training sun, rank by the mean (twice the encoder cost; README 'Test-time mirror')",
+    )
+    parser.add_argument(
         "--map-sun-azimuth-deg",
         type=float,
         default=None,
@@ -425,7 +439,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     card = read_model_card(Path(args.model))  # which search the flags must fit: v0 or v1
     v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm, args.window_m, args.map_sun_azimuth_deg]
-    if model_kind(card) == "v1" and any(f is not None for f in v0_flags):
+    if model_kind(card) == "v1" and (any(f is not None for f in v0_flags) or args.mirror):
         check_model_kind(card, args.model, "v0")
     if model_kind(card) == "v0" and args.candidates is not None:
         check_model_kind(card, args.model, "v1")
@@ -483,6 +497,7 @@ def run(args: argparse.Namespace) -> int:
             sun_align=args.sun_align,
             map_sun_azimuth_deg=args.map_sun_azimuth_deg,
             rover_query=rover_query,
+            mirror=args.mirror,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
@@ -499,6 +514,9 @@ def run(args: argparse.Namespace) -> int:
                 f"{sun['model_sun_azimuth_deg']:g} deg: query and windows turned {sun['quarter_turns']} "
                 "quarter turn(s) counter-clockwise"
             )
+        if result["mirror"]:
+            across = result["mirror"]["across_deg"]
+            print(f"test-time mirror across the line to {across:g} deg: ranked by the mean of two looks")
     built = "built" if result["index_built"] else "cached"
     print(
         f"{where}, index {built} in {result['index_seconds']:.2f} s, "

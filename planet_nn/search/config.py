@@ -132,12 +132,18 @@ class EvalConfig:
     zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
     sun_align: bool = False  # turn query + map windows toward the model's sun (search/sun_align.py)
     model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
+    mirror: bool = False  # also score each pair mirrored across the model's sun line (search/mirrored.py)
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
     keep_scores: bool = True  # write scores_<region>.npz: every method's (Q, N) scores, 4 bytes each
 
     # added after results were published: left out of the saved config while at their default
-    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"v1": None, "v0_model": None, "keep_scores": True}
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {
+        "v1": None,
+        "v0_model": None,
+        "keep_scores": True,
+        "mirror": False,
+    }
 
     def __post_init__(self) -> None:
         for m in self.methods:

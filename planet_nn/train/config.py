@@ -218,9 +218,11 @@ class RunConfig:
     data: TrainDataConfig = dataclasses.field(default_factory=TrainDataConfig)  # the pairs
 
     def __post_init__(self) -> None:
+        augment = self.data.augment
         require(
-            not (self.data.augment.paired_dihedral and self.mode == "v1"),
-            "data.augment.paired_dihedral turns top-down squares (v0); v1 pairs are perspective views",
+            not ((augment.paired_dihedral or augment.paired_mirror_deg is not None) and self.mode == "v1"),
+            "data.augment.paired_dihedral and paired_mirror_deg turn top-down squares (v0); v1 pairs "
+            "are perspective views",
         )
         require(
             self.data.twin_offsets is None or self.mode == "v1",
