@@ -1,12 +1,13 @@
 """Search speed: naive Siamese search vs the map index, index build, one query-tower forward.
 
     python bench/search.py [--preset v0|v0_tiny] [--candidates 40401] [--no-baselines]
-    python bench/search.py --model models/v0_cpu --dataset data/luna_cpu [--zone test]
+    python bench/search.py --model models/v0_cpu --dataset data/luna_cpu [--zone test] [--mirror]
 
 With ``--model`` (an exported folder) and ``--dataset``: the real trained model on the real
 map, the index built over every 50 m window every 5 m of the zone (40,401 for luna_cpu's
 1.05 km test zone) and timed whole, then each test location's top-down square searched over
-it (the median and minimum over ``--queries`` of them).
+it (the median and minimum over ``--queries`` of them); ``--mirror`` with the test-time mirror
+(``planet_nn.search.mirrored``: two looks at each window and query).
 
 Prints one JSON object. Naive search (every (query, candidate) pair through the whole
 network) and the index build over 40,401 candidates are extrapolated from a measured batch;
@@ -65,6 +66,7 @@ def main() -> None:
     ap.add_argument("--dataset", default=None, help="with --model: the dataset whose zone map is searched")
     ap.add_argument("--zone", default="test", help="with --model: the zone (default test)")
     ap.add_argument("--queries", type=int, default=50, help="with --model: queries timed")
+    ap.add_argument("--mirror", action="store_true", help="with --model: the test-time mirror on")
     args = ap.parse_args()
     if args.model or args.dataset:
         if not (args.model and args.dataset):
@@ -148,6 +150,10 @@ def real_model(args: argparse.Namespace) -> dict:
     # the evaluation's grid (50 m windows every 5 m) over the evaluation's zone proper
     cfg = load_config(EvalConfig, None, [f"dataset={args.dataset}", f"zone={args.zone}"])
     scorer = torch_api(load_model(args.model))
+    if args.mirror:
+        from planet_nn.search.mirrored import mirrored_for_model
+
+        scorer, _ = mirrored_for_model(scorer)
     px = model_input_px(scorer, cfg.input_px)
     zone = load_zone(args.dataset, args.zone, skip=("views", "twin_views"))
     grid = make_grid(zone.orbital_geo, cfg.grid.window_m, cfg.grid.step_m, zone_bounds_of(cfg, zone))
@@ -166,6 +172,7 @@ def real_model(args: argparse.Namespace) -> dict:
         "dataset": args.dataset,
         "zone": args.zone,
         "candidates": len(grid),
+        "mirror": bool(args.mirror),
         "input_px": px,
         "index_build_s": build_s,
         "index_build_ms_per_window": 1e3 * build_s / len(grid),

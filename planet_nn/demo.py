@@ -208,6 +208,8 @@ def run(args: argparse.Namespace) -> int:
             f"      sun alignment: the map's sun ({o.azimuth_deg:g} deg) is turned {turns} quarter turn(s) "
             f"toward the model's ({result['sun_align']['model_sun_azimuth_deg']:g} deg)"
         )
+    if result["mirror"]:
+        print(f"      test-time mirror across the line to {result['mirror']['across_deg']:g} deg: two looks")
     print(
         f"[4/4] {result['candidates']} candidates, index {result['index_seconds']:.2f} s "
         f"({'built' if result['index_built'] else 'cached'}), query {result['query_seconds'] * 1e3:.1f} ms"

@@ -38,7 +38,9 @@ def test_shipped_model_is_small_and_documented(shipped):
     assert total < 16 * 2**20, f"shipped model is {total / 2**20:.1f} MiB; keep models/ to a few MB"
     card = (shipped / "model_card.md").read_text()
     assert "luna_tiny" in card and "lroc_nac_crops" in card  # what it was (and was not) trained on
-    assert json.loads((shipped / "model_card.json").read_text())["training_sun"]["azimuth_deg"] == 90.0
+    # sun alignment and the test-time mirror read it: within 15 deg of the mirror line at 90 deg
+    sun = json.loads((shipped / "model_card.json").read_text())["training_sun"]
+    assert abs(sun["azimuth_deg"] - 90.0) <= 15
 
 
 def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
@@ -58,6 +60,14 @@ def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
         view = cv2.imread(str(tmp_path / f"view_{name}.png"), cv2.IMREAD_UNCHANGED)
         assert view.shape == (144, 256) and view.std() > 5  # the tiny rig, and not blank
     assert cv2.imread(str(tmp_path / "localised.png")) is not None
+
+
+def test_demo_with_the_test_time_mirror(tmp_path):
+    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", "--mirror")
+    assert proc.returncode == 0, proc.stderr
+    assert "test-time mirror across the line to 90 deg" in proc.stdout
+    result = json.loads((tmp_path / "localise.json").read_text())
+    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0} and len(result["top"]) == 3
 
 
 def test_demo_without_a_model_is_one_line_exit_2(tmp_path):
