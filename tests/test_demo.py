@@ -13,7 +13,14 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 # the demo's default first
-SHIPPED_NAMES = ("v0_tiny", "v0_tiny_worlds", "v0_tiny_worlds24", "v0_tiny_distil24", "v0_cpu")
+SHIPPED_NAMES = (
+    "v0_tiny",
+    "v0_tiny_worlds",
+    "v0_tiny_worlds24",
+    "v0_tiny_distil24",
+    "v0_tiny_distil48_mirror",
+    "v0_cpu",
+)
 SHIPPED = [REPO / "models" / name for name in SHIPPED_NAMES]
 
 

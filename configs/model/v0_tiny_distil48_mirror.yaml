@@ -5,6 +5,9 @@
 # pair is one more pair of the same light, unlike paired_dihedral, which turned the light
 # away. The search's test-time mirror (search.mirror) scores each window and its mirror.
 # python train.py --config configs/model/v0_tiny_distil48_mirror.yaml --out runs/v0_distil48_mirror
+# Measured (README "Two looks at every place"): step 9,000 searched with the mirror is the
+# selection family's best (4.37% Best N @ 5 m) and is shipped as models/v0_tiny_distil48_mirror;
+# better than v0_tiny_distil48.yaml's student on the unseen world + sun with either search.
 extends: configs/model/v0_tiny_distil48.yaml   # its model, teacher, training and data
 data:
   augment:
