@@ -70,9 +70,10 @@ def test_mirror_axes_and_refusals():
     np.testing.assert_array_equal(mirror(mirror(x, 0.0), 0.0), x)
     assert torch.equal(mirror(torch.from_numpy(x), 90.0), torch.from_numpy(np.ascontiguousarray(x[:, ::-1])))
     assert mirrored_azimuth(60.0, 90.0) == 120.0 and mirrored_azimuth(20.0, 0.0) == 340.0
-    for bad in (45.0, float("nan")):
-        with pytest.raises(InputError, match="0, 90, 180 or 270"):
-            mirror_axis(bad)
+    with pytest.raises(InputError, match="lies 45.0 deg from the nearest line"):
+        mirror_axis(45.0)
+    with pytest.raises(InputError, match="finite"):
+        mirror_axis(float("nan"))
 
 
 @pytest.fixture(scope="module")

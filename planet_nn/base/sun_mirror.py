@@ -7,7 +7,7 @@ a sun from the east (90) or the west (270) where it is; flipping columns (east <
 takes ``a`` to ``360 - a`` and keeps a sun from the north (0) or the south (180). Any other
 line would turn the square by a non-quarter angle, so only these four azimuths are mirrored.
 
-Used twice: training's ``paired_mirror`` augmentation (``data/augment.py``), and the search's
+Used twice: training's ``paired_mirror_deg`` augmentation (``data/augment.py``), and the search's
 test-time mirror (``search/mirrored.py``), which scores a window and its mirror and averages.
 """
 
@@ -20,7 +20,6 @@ import numpy as np
 
 from planet_nn.errors import InputError
 
-MIRRORED_AZIMUTHS_DEG = (0.0, 90.0, 180.0, 270.0)
 # How far a model's sun may stand from the mirror line it is mirrored across: the mirror moves
 # that sun by twice as much (a two-sun family's circular mean, 86.3 deg, moves to 93.7).
 LINE_TOLERANCE_DEG = 15.0
@@ -29,14 +28,7 @@ LINE_TOLERANCE_DEG = 15.0
 def mirror_axis(sun_azimuth_deg: float) -> int:
     """The image axis (-2: rows, -1: columns) whose flip keeps light from ``sun_azimuth_deg``
     (degrees clockwise from north; 0, 90, 180 or 270 up to 1e-6) where it is."""
-    a = float(sun_azimuth_deg) % 360.0 if math.isfinite(sun_azimuth_deg) else math.nan
-    for axis_az in MIRRORED_AZIMUTHS_DEG:
-        if abs(a - axis_az) < 1e-6 or abs(a - axis_az - 360.0) < 1e-6:
-            return -2 if axis_az in (90.0, 270.0) else -1
-    raise InputError(
-        f"a north-up square mirrors onto itself only across the lines to 0, 90, 180 or 270 deg; "
-        f"cannot mirror across a sun from {sun_azimuth_deg} deg"
-    )
+    return -2 if nearest_mirror_line(sun_azimuth_deg, tolerance_deg=1e-6) in (90.0, 270.0) else -1
 
 
 def nearest_mirror_line(sun_azimuth_deg: float, tolerance_deg: float = LINE_TOLERANCE_DEG) -> float:

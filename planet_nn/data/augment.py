@@ -8,8 +8,8 @@ azimuth, so a model trained under suns from the east also sees them from the wes
 rover rig's 4 views are symmetric under quarter turns). ``paired_crop`` cuts the same random
 square from both sides (a small shift and zoom of a true pair), against memorising the few
 query images of a small dataset. ``paired_mirror_deg`` mirrors both sides, half the time,
-across the line to that sun azimuth (``base/sun_mirror.py``): the light stays where the
-model learnt it, unlike ``paired_dihedral``, so the pair is one more of the same sun. Every parameter is
+across the line to that sun azimuth (``base/sun_mirror.py``): unlike ``paired_dihedral``
+the light stays where it was, so the pair is one more of the same sun. Every parameter is
 drawn from a ``torch.Generator`` the caller seeds (the dataset seeds one per sample from
 ``(seed, epoch, index, side)``), so an augmented sample is the same bytes in any worker.
 Pixels that are exactly 0 (the unseen square of a top-down image, the black sky of a view)

@@ -417,7 +417,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--mirror",
         action="store_true",
         help="v0: also score the query and each window mirrored across the line to the model's "
-        "training sun, rank by the mean (twice the encoder cost; README 'Test-time mirror')",
+        "training sun, rank by the mean (twice the encoder cost; README 'Two looks at every place')",
     )
     parser.add_argument(
         "--map-sun-azimuth-deg",
