@@ -24,7 +24,7 @@ import numpy as np
 
 from planet_nn.base.sun_mirror import mirror, mirror_axis, nearest_mirror_line
 from planet_nn.errors import InputError
-from planet_nn.search.sun_align import model_sun_azimuth
+from planet_nn.search.sun_align import inner_fingerprint, model_sun_azimuth
 
 
 def _side_by_side(parts: list[Any]) -> Any:
@@ -62,12 +62,7 @@ class MirroredScorer:
         return 2 * int(self.inner.projected_dim)
 
     def fingerprint(self) -> str:
-        inner = self.inner.fingerprint() if callable(getattr(self.inner, "fingerprint", None)) else None
-        if inner is None:
-            from planet_nn.search.torch_index import scorer_hash  # torch models hash their weights
-
-            inner = scorer_hash(self.inner)
-        return f"{inner}|mirror_across_deg={self.sun_azimuth_deg:g}"
+        return f"{inner_fingerprint(self.inner)}|mirror_across_deg={self.sun_azimuth_deg:g}"
 
     def _both(self, encode: Any, images: Any) -> Any:
         return _side_by_side([encode(images), encode(mirror(images, self.sun_azimuth_deg))])

@@ -50,6 +50,17 @@ def turn(images: Any, k: int) -> Any:
     return np.ascontiguousarray(np.rot90(images, k, axes=(-2, -1)))
 
 
+def inner_fingerprint(inner: Any) -> str:
+    """What a wrapper's fingerprint builds on: the wrapped scorer's own ``fingerprint()``, or
+    for a torch model (which has none) the hash of its weights."""
+    own = inner.fingerprint() if callable(getattr(inner, "fingerprint", None)) else None
+    if own is not None:
+        return own
+    from planet_nn.search.torch_index import scorer_hash  # torch models hash their weights
+
+    return scorer_hash(inner)
+
+
 class SunAlignedScorer:
     """A Siamese scorer whose inputs (query and map windows) are first turned by ``k``.
 
@@ -64,12 +75,7 @@ class SunAlignedScorer:
         return getattr(self.inner, name)
 
     def fingerprint(self) -> str:
-        inner = self.inner.fingerprint() if callable(getattr(self.inner, "fingerprint", None)) else None
-        if inner is None:
-            from planet_nn.search.torch_index import scorer_hash  # torch models hash their weights
-
-            inner = scorer_hash(self.inner)
-        return f"{inner}|sun_quarter_turns={self.k}"
+        return f"{inner_fingerprint(self.inner)}|sun_quarter_turns={self.k}"
 
     def encode_query(self, query: Any) -> Any:
         return self.inner.encode_query(turn(query, self.k))
