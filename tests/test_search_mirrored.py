@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from shading import crater_field, ncc, shaded
 
 from planet_nn.base.sun_mirror import mirror, mirror_axis, mirrored_azimuth
 from planet_nn.errors import InputError
@@ -20,46 +21,17 @@ REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "models" / "v0_tiny"  # a real exported v0 model, trained under a sun from 90 deg
 
 
-def _craters(seed: int = 0) -> np.ndarray:
-    """(64, 64) height field of bowl craters in an asymmetric layout, metres."""
-    rng = np.random.default_rng(seed)
-    yy, xx = np.mgrid[0:64, 0:64].astype(np.float32)
-    height = np.zeros((64, 64), np.float32)
-    for cy, cx, r in rng.uniform([8, 8, 3], [56, 56, 8], size=(6, 3)):
-        d = np.hypot(yy - cy, xx - cx) / r
-        height += np.where(d < 1, -r * 0.3 * (1 - d**2), 0).astype(np.float32)
-    return height
-
-
-def _shaded(height: np.ndarray, azimuth_deg: float) -> np.ndarray:
-    """The orbital renderer's radiance of ``height`` (1 m pixels) under a 30 deg sun."""
-    from planet_nn.base.mapgeo import MapGeo
-    from planet_nn.base.photometry import PhotometryConfig
-    from planet_nn.base.raster import Raster
-    from planet_nn.base.sun import SunConfig
-    from planet_nn.world.orbital import shade
-
-    geo = MapGeo(x_min_m=0.0, y_max_m=64.0, res_m=1.0, width_px=64, height_px=64)
-    raster = Raster(torch.from_numpy(np.ascontiguousarray(height)), torch.full(height.shape, 0.15), geo)
-    return shade(raster, SunConfig(elevation_deg=30.0, azimuth_deg=azimuth_deg), PhotometryConfig()).numpy()
-
-
-def _ncc(a: np.ndarray, b: np.ndarray) -> float:
-    a, b = a - a.mean(), b - b.mean()
-    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
-
-
 @pytest.mark.parametrize(("axis_deg", "light"), [(90.0, 90.0), (90.0, 60.0), (270.0, 250.0), (0.0, 20.0)])
 def test_mirrored_shading_is_the_shading_of_the_mirrored_terrain(axis_deg, light):
     """mirror(render(T, a)) == render(mirror(T), mirrored a): the light the module says a mirror
     leaves is the one the renderer agrees with; the other mirror of the square does not."""
-    height = _craters()
-    mirrored = mirror(_shaded(height, light), axis_deg)
-    right = _shaded(mirror(height, axis_deg), mirrored_azimuth(light, axis_deg))
-    assert _ncc(mirrored, right) > 0.99
+    height = crater_field()
+    mirrored = mirror(shaded(height, light), axis_deg)
+    right = shaded(mirror(height, axis_deg), mirrored_azimuth(light, axis_deg))
+    assert ncc(mirrored, right) > 0.99
     other_axis = (axis_deg + 90.0) % 360.0  # the other flip sends the light to the far side
-    wrong = _shaded(mirror(height, other_axis), mirrored_azimuth(light, axis_deg))
-    assert _ncc(mirror(_shaded(height, light), other_axis), wrong) < 0.5
+    wrong = shaded(mirror(height, other_axis), mirrored_azimuth(light, axis_deg))
+    assert ncc(mirror(shaded(height, light), other_axis), wrong) < 0.5
 
 
 def test_mirror_axes_and_refusals():

@@ -6,14 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from shading import crater_field, ncc, shaded
 
-from planet_nn.base.mapgeo import MapGeo
-from planet_nn.base.photometry import PhotometryConfig
-from planet_nn.base.raster import Raster
-from planet_nn.base.sun import SunConfig
 from planet_nn.errors import InputError
 from planet_nn.search.sun_align import SunAlignedScorer, align, quarter_turns, turn, turned_azimuth
-from planet_nn.world.orbital import shade
 
 
 @pytest.mark.parametrize(
@@ -31,42 +27,18 @@ def test_quarter_turns_refuse_nan():
         quarter_turns(float("nan"), 90.0)
 
 
-def _shaded(height: np.ndarray, azimuth_deg: float) -> np.ndarray:
-    """The orbital renderer's radiance of a bumpy height field under a 30 deg sun."""
-    geo = MapGeo(
-        x_min_m=0.0,
-        y_max_m=float(height.shape[0]),
-        res_m=1.0,
-        width_px=height.shape[1],
-        height_px=height.shape[0],
-    )
-    raster = Raster(torch.from_numpy(height), torch.full(height.shape, 0.15), geo)
-    sun = SunConfig(elevation_deg=30.0, azimuth_deg=azimuth_deg)
-    return shade(raster, sun, PhotometryConfig()).numpy()
-
-
-def _ncc(a: np.ndarray, b: np.ndarray) -> float:
-    a, b = a - a.mean(), b - b.mean()
-    return float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
-
-
 @pytest.mark.parametrize("light", [0.0, 180.0, 240.0, 300.0])
 def test_turned_shading_is_the_shading_under_the_model_sun(light):
     """turn(render(T, sun a), k) == render(turn(T, k), sun a - 90 k): the turn the module
     picks is the one a renderer agrees with, and the opposite turn is not."""
-    rng = np.random.default_rng(0)
-    yy, xx = np.mgrid[0:64, 0:64].astype(np.float32)
-    height = np.zeros((64, 64), np.float32)
-    for cy, cx, r in rng.uniform([8, 8, 3], [56, 56, 8], size=(6, 3)):  # bowl craters, asymmetric layout
-        d = np.hypot(yy - cy, xx - cx) / r
-        height += np.where(d < 1, -r * 0.3 * (1 - d**2), 0).astype(np.float32)
+    height = crater_field()
     k = quarter_turns(light, 90.0)
     seen = turned_azimuth(light, k)
-    turned = turn(_shaded(height, light), k)
-    right = _shaded(np.ascontiguousarray(np.rot90(height, k)), seen)
-    wrong = _shaded(np.ascontiguousarray(np.rot90(height, k)), (seen + 180.0) % 360.0)
-    assert _ncc(turned, right) > 0.95
-    assert _ncc(turned, wrong) < 0.5
+    turned = turn(shaded(height, light), k)
+    right = shaded(np.ascontiguousarray(np.rot90(height, k)), seen)
+    wrong = shaded(np.ascontiguousarray(np.rot90(height, k)), (seen + 180.0) % 360.0)
+    assert ncc(turned, right) > 0.95
+    assert ncc(turned, wrong) < 0.5
 
 
 class _Recorder:
