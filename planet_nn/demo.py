@@ -56,8 +56,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
     parser.add_argument(
         "--mirror",
-        action="store_true",
-        help="v0: also score every pair mirrored across the model's sun line, rank by the mean",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="v0: also score every pair mirrored across the model's sun line, rank by the mean "
+        "(default: as the model card's held-out results were measured)",
     )
     parser.add_argument(
         "overrides",
@@ -209,7 +211,9 @@ def run(args: argparse.Namespace) -> int:
             f"toward the model's ({result['sun_align']['model_sun_azimuth_deg']:g} deg)"
         )
     if result["mirror"]:
-        print(f"      test-time mirror across the line to {result['mirror']['across_deg']:g} deg: two looks")
+        m = result["mirror"]
+        line = f"{m['across_deg']:g} deg: two looks, chosen by {m['chosen_by']}"
+        print(f"      test-time mirror across the line to {line}")
     print(
         f"[4/4] {result['candidates']} candidates, index {result['index_seconds']:.2f} s "
         f"({'built' if result['index_built'] else 'cached'}), query {result['query_seconds'] * 1e3:.1f} ms"

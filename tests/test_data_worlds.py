@@ -219,6 +219,19 @@ def test_family_draws_are_deterministic_and_seeded():
     assert all(m.cfg.worlds is None and m.cfg.seed == m.record["world_seed"] for m in a)
 
 
+def test_listed_world_seeds_share_places_and_draw_the_rest_per_member():
+    from planet_nn.data.suite import plan_members, suite_hash
+
+    a, b = plan_members(family_cfg("worlds.world_seeds=[5, 5]"))
+    assert a.cfg.seed == b.cfg.seed == 5 and a.record["world_seed"] == b.record["world_seed"] == 5
+    assert a.record["orbital_sun"] != b.record["orbital_sun"]  # drawn per member, as before
+    listed = plan_members(family_cfg("worlds.world_seeds=[1000, 1001]"))
+    assert [m.cfg for m in listed] == [m.cfg for m in plan_members(family_cfg())]  # = seed_start 1000
+    assert suite_hash(family_cfg("worlds.world_seeds=[5, 5]")) != suite_hash(family_cfg())
+    with pytest.raises(ConfigError, match="world_seeds must list count"):
+        family_cfg("worlds.world_seeds=[5]")
+
+
 # ----------------------------------------------------------------------------- held-out data
 
 
@@ -311,6 +324,20 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
         # touching at most: luna_worlds_suns_tiny's lowest draw is 20 deg, the rover's highest here
         assert cfg.rover_sun.elevation_deg[1] <= lowest_trained
         assert _world(cfg).sun.elevation_deg < lowest_trained
+    # the held-out families: four maps per condition, drawn by the same rules
+    fam = {n: heldout[n + "_family_tiny"] for n in ("heldout_sun", "heldout_world", "heldout_world_sun")}
+    assert all(c.worlds is not None and c.worlds.count == 4 for c in fam.values())
+    assert set(fam["heldout_sun"].worlds.seeds()) == {_worlds(tiny)[0][0]}  # the training terrain
+    assert fam["heldout_sun"].worlds.crater_density is None and fam["heldout_sun"].worlds.rock_k is None
+    for name in ("heldout_world", "heldout_world_sun"):
+        for seed, k in _worlds(fam[name]):
+            assert seed not in train_seeds and k > k_max, f"{name}_family_tiny: seed {seed}, K {k}"
+    for name in ("heldout_sun", "heldout_world_sun"):
+        assert _lowest_sun_deg(fam[name]) >= 10.0
+        cfg = fam[name]
+        highest_map = cfg.worlds.orbital_sun.elevation_deg[1]
+        assert highest_map < lowest_trained and highest_map + cfg.rover_sun.elevation_deg[1] <= lowest_trained
+    assert _lowest_sun_deg(fam["heldout_world"]) == 30.0 and fam["heldout_world"].rover_sun is None
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)
     # the selection family is for choosing: no train zone, worlds and suns of its own

@@ -74,7 +74,8 @@ def test_demo_with_the_test_time_mirror(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "test-time mirror across the line to 90 deg" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
-    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0} and len(result["top"]) == 3
+    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0, "chosen_by": "--mirror"}
+    assert len(result["top"]) == 3
 
 
 def test_demo_without_a_model_is_one_line_exit_2(tmp_path):

@@ -69,3 +69,21 @@ def test_card_without_an_evaluation_is_one_line_exit_2(tmp_path):
     assert proc.returncode == 2 and "no readable results.json" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert (model / "model_card.json").read_bytes() == before  # nothing written
+
+
+def test_the_family_table_goes_beside_the_heldout_one(tmp_path):
+    model = tmp_path / "model"
+    shutil.copytree(REPO / "models" / "v0_tiny_distil48_mirror", model)
+    before = json.loads((model / "model_card.json").read_text())["heldout"]
+    command = "python evaluate.py --config configs/search/eval_heldout_family_tiny.yaml --onnx MODEL"
+    proc = card_command(str(model), "--heldout", str(evaluation_folder(tmp_path)), "--command", command,
+                        "--section", "heldout_family")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    card = json.loads((model / "model_card.json").read_text())
+    assert card["heldout"] == before  # the primary table, and its mirror, stay
+    assert card["heldout_family"]["command"] == command and card["heldout_family"]["mirror"] is False
+    md = (model / "model_card.md").read_text()
+    assert md.count("## Held-out worlds and suns") == 1 and md.count("## Held-out families") == 1
+    assert md.index("## Held-out worlds and suns") < md.index("## Held-out families") and TABLE in md
+    bad = card_command(str(model), "--heldout", str(tmp_path / "eval"), "--command", "c", "--section", "x")
+    assert bad.returncode == 2 and "--section" in bad.stderr

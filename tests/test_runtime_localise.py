@@ -342,7 +342,7 @@ def test_mirror_ranks_by_the_mean_of_the_turned_and_the_mirrored_look(world, tmp
     assert res.returncode == 0, res.stderr
     assert "test-time mirror across the line to 90 deg" in res.stdout and "TORCH_IMPORTED False" in res.stdout
     out = json.loads((root / "out" / "localise.json").read_text())
-    assert out["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0}
+    assert out["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0, "chosen_by": "--mirror"}
     assert out["sun_align"]["quarter_turns"] == 2
     model, geo = world["model"], world["geo"]
     grey = world["image"].astype(np.float32) / 255.0
@@ -364,10 +364,22 @@ def test_mirror_ranks_by_the_mean_of_the_turned_and_the_mirrored_look(world, tmp
     mean = (looks[0] + looks[1]) / 2
     np.testing.assert_allclose([by_place[c] for c in centres], mean, rtol=1e-4, atol=1e-4)
     assert not np.allclose(looks[0], looks[1], atol=1e-3)
-    # the mirrored index is its own file: a search without --mirror never reads it
+    # the mirrored index is its own file: a search without the mirror never reads it
     res = localise_cmd(root, "--top", 3, "--step-m", 10)
     assert res.returncode == 0, res.stderr
-    assert json.loads((root / "out" / "localise.json").read_text())["index_built"] is True
+    plain = json.loads((root / "out" / "localise.json").read_text())
+    assert plain["index_built"] is True and plain["mirror"] is None  # this card says nothing of it
+    # a card whose held-out results were measured with the mirror gets it by default
+    card_path.write_text(json.dumps({**json.loads(card_path.read_text()), "heldout": {"mirror": True}}))
+    res = localise_cmd(root, "--top", 64, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    assert "(chosen by the model card)" in res.stdout
+    by_card = json.loads((root / "out" / "localise.json").read_text())
+    assert by_card["mirror"]["chosen_by"] == "the model card" and by_card["index_built"] is False
+    assert by_card["top"] == out["top"]
+    res = localise_cmd(root, "--top", 3, "--step-m", 10, "--no-mirror")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((root / "out" / "localise.json").read_text())["mirror"] is None
 
 
 def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):

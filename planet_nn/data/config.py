@@ -74,12 +74,16 @@ class SunRange:
 class WorldFamily:
     """Worlds drawn from ranges around the data config's world; unset ranges keep its value.
 
-    World ``i`` has seed ``seed_start + i``; every other value is drawn from a stream of
-    (data seed, i, parameter name), so adding a range changes no other draw.
+    World ``i`` has seed ``seed_start + i`` (or ``world_seeds[i]``); every other value is
+    drawn from a stream of (data seed, i, parameter name), so adding a range changes no other
+    draw. Members of one listed seed share their places and rovers (the data seed is the world
+    seed); with no terrain range set they share the terrain too, and differ only in what is
+    drawn per member: a held-out sun family is the training terrain under several suns.
     """
 
     count: int = 1  # worlds in the family (suite members w000, w001, ...)
     seed_start: int = 1000  # world seeds seed_start .. seed_start + count - 1
+    world_seeds: list[int] | None = None  # explicit world seeds, one per member (count of them)
     crater_density: Range | None = None  # craters.K as a multiple of the world's K
     fresh_fraction: Range | None = None  # craters.fresh_fraction
     rock_k: Range | None = None  # rocks.k, fractional area of rocks on the plains
@@ -94,6 +98,11 @@ class WorldFamily:
     def __post_init__(self) -> None:
         require(self.count >= 1, f"worlds.count must be at least 1, got {self.count}")
         require(self.seed_start >= 0, f"worlds.seed_start must be >= 0, got {self.seed_start}")
+        if self.world_seeds is not None:
+            require(
+                len(self.world_seeds) == self.count and min(self.world_seeds) >= 0,
+                f"worlds.world_seeds must list count ({self.count}) seeds >= 0, got {self.world_seeds}",
+            )
         _check_range(self.crater_density, "worlds.crater_density", 1e-3)
         _check_range(self.fresh_fraction, "worlds.fresh_fraction", 0.0, 1.0)
         _check_range(self.rock_k, "worlds.rock_k", 1e-6, 0.99)
@@ -113,6 +122,8 @@ class WorldFamily:
             )
 
     def seeds(self) -> list[int]:
+        if self.world_seeds is not None:
+            return list(self.world_seeds)
         return [self.seed_start + i for i in range(self.count)]
 
 
@@ -246,6 +257,7 @@ LATER_DEFAULTS: dict[str, Any] = {
     "orbital_res_scale": 1.0,
     "worlds": None,
     "worlds.orbital_sun.relative": False,
+    "worlds.world_seeds": None,
     "rover_blocks": None,
     "rover_blocks.far_side_m": None,
     "rover_blocks.twin_overlap_m": None,

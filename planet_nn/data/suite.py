@@ -10,8 +10,9 @@ manifest.json, zones/, shards) that every loader reads as it reads any dataset::
     SUITE/w000/          a dataset (planet_nn.data.shards layout), world seed seed_start + 0
     SUITE/w001/ ...
 
-Member ``i``: world seed ``seed_start + i``; its locations, rover suns and artefacts use
-that seed as the data seed, so a location is a pure function of (seed, world, zone, id).
+Member ``i``: world seed ``seed_start + i`` (``worlds.world_seeds[i]`` where listed); its
+locations, rover suns and artefacts use that seed as the data seed, so a location is a pure
+function of (seed, world, zone, id), and two members of one seed share their places.
 Every other drawn value comes from a stream of (the family's seed, i, parameter name).
 Members are generated with the single-world generator (resume and ``--shard K/N`` work per
 member; ``--workers N`` renders N worlds side by side); ``suite.json`` is written once every

@@ -6,7 +6,10 @@ export. This command reads that sets evaluation (``EVAL/results.json`` and ``tab
 writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align, sets: {set:
 {method: metrics}}, targets, summary, table_md}) and into ``model_card.md`` as its section
 "Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.onnx.card_markdown`).
-The graphs and their sha256 are not touched.
+``--section heldout_family`` writes the held-out families' evaluation
+(``configs/search/eval_heldout_family_tiny.yaml``) beside it instead. ``heldout`` stays the
+primary: its ``mirror`` is how the runtime searches the model by default. The graphs and
+their sha256 are not touched.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from planet_nn.errors import DataError
+from planet_nn.export.card_text import HELDOUT_SECTIONS
 from planet_nn.fileio import atomic_open, write_json_atomic
 
 
@@ -25,6 +29,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heldout", required=True, help="its sets evaluation folder (evaluate --onnx)")
     parser.add_argument("--command", required=True, help="the evaluation's command, as the card shows it")
     parser.add_argument("--summary", default="", help="a paragraph above the table: ranges, what it shows")
+    parser.add_argument(
+        "--section",
+        default="heldout",
+        choices=sorted(HELDOUT_SECTIONS),
+        help="the card key to write (default heldout; heldout_family: the held-out families' table)",
+    )
 
 
 def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[str, Any]:
@@ -49,8 +59,11 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
     }
 
 
-def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, summary: str = "") -> Path:
-    """Write the held-out evaluation into the model's card (JSON and Markdown); returns the folder."""
+def attach_heldout(
+    model_dir: str | Path, evaluation: str | Path, command: str, summary: str = "", section: str = "heldout"
+) -> Path:
+    """Write the held-out evaluation into the model's card (JSON and Markdown) under ``section``
+    (a key of ``HELDOUT_SECTIONS``); returns the folder."""
     from planet_nn.export.ensemble import ensemble_markdown
     from planet_nn.export.onnx import card_markdown
     from planet_nn.search.ensemble import is_ensemble_card
@@ -61,7 +74,7 @@ def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, 
         card = json.loads(card_path.read_text())
     except (OSError, ValueError) as exc:
         raise DataError(f"{card_path}: not a readable model card; export the model first ({exc})") from None
-    card["heldout"] = heldout_section(evaluation, command, summary)
+    card[section] = heldout_section(evaluation, command, summary)
     write_json_atomic(card_path, card)
     with atomic_open(model_dir / "model_card.md", "w") as f:
         f.write(ensemble_markdown(card) if is_ensemble_card(card) else card_markdown(card))
@@ -69,6 +82,6 @@ def attach_heldout(model_dir: str | Path, evaluation: str | Path, command: str, 
 
 
 def run(args: argparse.Namespace) -> int:
-    out = attach_heldout(args.model, args.heldout, args.command, args.summary)
-    print(f"wrote the held-out evaluation into {out / 'model_card.json'} and model_card.md")
+    out = attach_heldout(args.model, args.heldout, args.command, args.summary, args.section)
+    print(f"wrote the held-out evaluation into {out / 'model_card.json'} ({args.section}) and model_card.md")
     return 0

@@ -43,7 +43,7 @@ from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
-from planet_nn.search.mirrored import mirrored_for_model
+from planet_nn.search.mirrored import measured_with_mirror, mirrored_for_model
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
 from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
@@ -185,7 +185,7 @@ def localise(
     sun_align: str = "auto",
     map_sun_azimuth_deg: float | None = None,
     rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
-    mirror: bool = False,
+    mirror: bool | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -197,7 +197,8 @@ def localise(
     sun (its sidecar's, or ``map_sun_azimuth_deg``) comes from the model's training sun
     (``planet_nn.search.sun_align``); ``auto`` does it when both suns are known.
     ``mirror``: also score the query and every window mirrored across the line to the model's
-    training sun and rank by the mean (``planet_nn.search.mirrored``; twice the encoder cost).
+    training sun and rank by the mean (``planet_nn.search.mirrored``; twice the encoder cost);
+    None: as the model card's held-out results were measured (``measured_with_mirror``).
     ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
     reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
@@ -213,8 +214,12 @@ def localise(
         query_image, query_info = rover_query(window_m)
     query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     mirror_record = None
+    chosen_by = "--mirror" if mirror is not None else "the model card"
+    if mirror is None:
+        mirror = measured_with_mirror(scorer.card)
     if mirror:  # inside the sun alignment: mirrored in the model's frame
         scorer, mirror_record = mirrored_for_model(scorer)
+        mirror_record["chosen_by"] = chosen_by
     scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
@@ -415,9 +420,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--mirror",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=None,
         help="v0: also score the query and each window mirrored across the line to the model's "
-        "training sun, rank by the mean (twice the encoder cost; README 'Two looks at every place')",
+        "training sun, rank by the mean (twice the encoder cost; README 'Two looks at every place'); "
+        "default: as the model card's held-out results were measured",
     )
     parser.add_argument(
         "--map-sun-azimuth-deg",
@@ -516,7 +523,10 @@ def run(args: argparse.Namespace) -> int:
             )
         if result["mirror"]:
             across = result["mirror"]["across_deg"]
-            print(f"test-time mirror across the line to {across:g} deg: ranked by the mean of two looks")
+            print(
+                f"test-time mirror across the line to {across:g} deg: ranked by the mean of two looks "
+                f"(chosen by {result['mirror']['chosen_by']})"
+            )
     built = "built" if result["index_built"] else "cached"
     print(
         f"{where}, index {built} in {result['index_seconds']:.2f} s, "

@@ -97,3 +97,9 @@ def mirrored_for_model(scorer: Any, model_azimuth_deg: float | None = None) -> t
         )
     line = nearest_mirror_line(az)
     return MirroredScorer(scorer, line), {"across_deg": line, "model_sun_azimuth_deg": float(az)}
+
+
+def measured_with_mirror(card: dict) -> bool:
+    """Whether the model card's held-out results were measured with the test-time mirror: the
+    search a runtime should default to for that model (``card["heldout"]["mirror"]``)."""
+    return bool((card.get("heldout") or {}).get("mirror", False))
