@@ -6,32 +6,9 @@
 # Four maps where the single held-out set has one, so a held-out row is a mean over maps, not
 # one map's luck. configs/search/eval_heldout_family_tiny.yaml evaluates all three families.
 # planet-nn generate --config configs/data/heldout_world_family_tiny.yaml --out data/heldout_world_family_tiny --workers 2
+extends: configs/data/heldout_world_tiny.yaml   # its rig, zone, sizes, artefacts; the worlds drawn here
 seed: 42                           # the family's draws
-world: configs/world/tiny.yaml
-world_overrides: []
-rig: configs/rig/tiny.yaml         # 4 views, 256 x 144 px, 90 x 50.6 deg, 2 m mast, 15 deg down
-zones:
-  test: 200                        # the 120 m test zone: 196 candidates at 5 m
-shard_size: 25                     # locations per shard file
-square_m: 50.0                     # top-down and orbital crop side, metres
-image_px: 224                      # 0.223 m/px, the thesis's v0 input
-orbital_margin_m: 50.0
-location_margin_m: 25.0            # the whole 50 m square stays inside the zone
-random_yaw: false                  # heading known and fixed (thesis 4.3.1.1): views always face north
-twin_dem_res_m: 1.0                # orbital DTM resolution (thesis: 1 m/px)
-twin_supersample: 1
-twin_far_margin_m: 300.0
-twin_far_res_m: 1.0
-twin_batch: 16
-render: {}
-artefacts:                         # rover views only (thesis 2.2.4), for domain randomisation
-  noise: {probability: 1.0}
-  vignetting: {probability: 0.5}
-  blur: {probability: 0.3}
-  exposure: {probability: 0.5}
-reproject: {}
-device: cpu
-eval_only: true                    # evaluation only: trainers refuse this data
+world_overrides: []                # seed and crater density come from worlds
 worlds:
   count: 4
   seed_start: 9010                 # world seeds 9010..9013
