@@ -30,7 +30,8 @@ import numpy as np
 from planet_nn.errors import InputError
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_MODEL = REPO / "models" / "v0_tiny"
+# the shipped model that localises best on worlds and suns it never saw (README "Measured")
+DEFAULT_MODEL = REPO / "models" / "v0_tiny_distil48_mirror"
 DEFAULT_DATA_CONFIG = REPO / "configs" / "data" / "luna_tiny.yaml"
 
 

@@ -14,11 +14,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 # the demo's default first
 SHIPPED_NAMES = (
+    "v0_tiny_distil48_mirror",
     "v0_tiny",
     "v0_tiny_worlds",
     "v0_tiny_worlds24",
     "v0_tiny_distil24",
-    "v0_tiny_distil48_mirror",
     "v0_cpu",
 )
 SHIPPED = [REPO / "models" / name for name in SHIPPED_NAMES]
@@ -56,6 +56,8 @@ def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
     assert "closest of the top 3" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
     assert [r["rank"] for r in result["top"]] == [1, 2, 3]
+    # the default model is searched as its card's held-out results were measured: mirrored
+    assert result["mirror"]["chosen_by"] == "the model card"
     xy = np.array([[r["x_m"], r["y_m"]] for r in result["top"]])
     gaps = [np.hypot(*(xy[i] - xy[j])) for i in range(3) for j in range(i + 1, 3)]
     assert min(gaps) >= 10.0  # --nms-m 10 by default: three distinct places
@@ -74,7 +76,10 @@ def test_demo_with_the_test_time_mirror(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "test-time mirror across the line to 90 deg" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
-    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": 90.0, "chosen_by": "--mirror"}
+    from planet_nn.demo import DEFAULT_MODEL
+
+    sun = json.loads((DEFAULT_MODEL / "model_card.json").read_text())["training_sun"]["azimuth_deg"]
+    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": sun, "chosen_by": "--mirror"}
     assert len(result["top"]) == 3
 
 

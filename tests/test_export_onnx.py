@@ -50,6 +50,29 @@ def test_exported_graphs_match_eager(tmp_path, preset_name, objective):
     ).read_text()
 
 
+@pytest.mark.parametrize("side", [96, 80])
+def test_a_v0_input_whose_map_the_grid_does_not_divide_exports(tmp_path, side):
+    """96 px leaves a 3 x 3 final map for the 2 x 2 pooling grid (80 px: 3 x 3 too, through
+    the stem's rounding): the towers pool the same overlapping bins as the adaptive pooling
+    they trained with, and the graphs match eager torch."""
+    model = tiny("v0_tiny", "contrastive", input_hw=[side, side], pool_grid=2)
+    fmap = model.query_tower.backbone.forward_map(torch.zeros(1, 1, side, side))
+    assert fmap.shape[-1] % model.cfg.pool_grid != 0  # the case the exporter refuses to pool
+    export_onnx(model, tmp_path)
+    diffs = validate_onnx(model, tmp_path)
+    print(side, diffs)
+    assert diffs["query_tower"] < 1e-4 and diffs["map_tower"] < 1e-4 and diffs["score"] < 1e-4
+
+
+def test_the_grid_pool_is_the_adaptive_pooling():
+    from planet_nn.models.resnet_v2 import grid_pool
+
+    g = torch.Generator().manual_seed(0)
+    for h, w, grid in [(3, 3, 2), (2, 2, 2), (5, 7, 3), (7, 7, 8), (3, 5, 2)]:
+        x = torch.randn(2, 4, h, w, generator=g)
+        torch.testing.assert_close(grid_pool(x, grid), F.adaptive_avg_pool2d(x, grid))
+
+
 def v1_variants() -> list[dict]:
     """Every v1 architecture the model config offers: each combination of its choice fields
     (objective, view layout, offset head: whichever exist) that the config accepts, at the

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -119,12 +120,40 @@ def test_refusals(tmp_path):
         run_cfg({"teacher": ""})
     with pytest.raises(DataError, match="no_such_model"):
         Teacher(run_cfg({"teacher": str(tmp_path / "no_such_model")}).train.distill, 1, (64, 64))
-    with pytest.raises(ConfigError, match="one input size"):
-        train(
-            run_cfg({"teacher": str(TEACHER)}, input_hw=[48, 48]),
-            tmp_path / "r",
-            zones=(
-                synthetic_zone("train", n_locations=16, square_px=48, seed=0),
-                synthetic_zone("val", n_locations=8, square_px=48, seed=1),
-            ),
+    with pytest.raises(ConfigError, match="1-channel inputs, the student 3"):
+        Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 3, (64, 64))
+
+
+def test_a_larger_student_hands_the_teacher_its_batch_at_the_teachers_size(tmp_path):
+    """A 96 px batch is scored as the runtime scores the same images shrunk to the teacher's
+    64 px (OpenCV area filter, as the datasets shrink), and a 96 px student trains with it."""
+    big = (
+        synthetic_zone("train", n_locations=16, square_px=96, seed=0),
+        synthetic_zone("val", n_locations=8, square_px=96, seed=1),
+    )
+    teacher = Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 1, (96, 96))
+    ds = pair_dataset([big[0]], "v0", run_cfg(None).data.pairs, (96, 96), seed=0)
+    batch = next(iter(make_loader(ds, 4, shuffle=False, seed=0)))
+    assert tuple(batch["query"].shape[-2:]) == (96, 96)
+    scores = teacher.scores(batch["query"], batch["map"])
+
+    def shrunk(images):
+        return np.stack(
+            [cv2.resize(im[0].numpy(), (64, 64), interpolation=cv2.INTER_AREA)[None] for im in images]
         )
+
+    enc = teacher.scorer
+    row = enc.score_projected(
+        enc.encode_query(shrunk(batch["query"][1:2])), enc.encode_map(shrunk(batch["map"]))
+    )
+    np.testing.assert_allclose(scores[1].numpy(), row, atol=1e-6)
+    # not the row of the images' central 64 px: the teacher sees the whole square, shrunk
+    crop = enc.score_projected(
+        enc.encode_query(batch["query"][1:2, :, 16:80, 16:80].numpy()),
+        enc.encode_map(batch["map"][..., 16:80, 16:80].numpy()),
+    )
+    assert np.abs(crop - row).max() > 1e-3
+    run = tmp_path / "r"
+    train(run_cfg({"teacher": str(TEACHER)}, steps=3, input_hw=[96, 96]), run, zones=big)
+    kd = [r["kd"] for r in read_jsonl(run / "metrics.jsonl") if r["split"] == "train"]
+    assert len(kd) == 3 and all(np.isfinite(kd))

@@ -110,6 +110,28 @@ class _Stem(nn.Module):
         return self.pool(self.conv(x))
 
 
+def grid_pool(fmap: torch.Tensor, grid: int) -> torch.Tensor:
+    """(B, D, h, w) -> (B, D, grid, grid): ``F.adaptive_avg_pool2d(fmap, grid)``, exportable.
+
+    Where ``grid`` divides the map it is that call. Where it does not (a 96 px input leaves a
+    3 x 3 map for a 2 x 2 grid) the ONNX exporter refuses adaptive pooling, so the same bins
+    are averaged slice by slice: bin i spans [floor(i n / g), ceil((i + 1) n / g)), the bins
+    PyTorch's adaptive pooling uses (neighbouring bins overlap), from the map's static size.
+    """
+    h, w = int(fmap.shape[-2]), int(fmap.shape[-1])
+    if h % grid == 0 and w % grid == 0:
+        return F.adaptive_avg_pool2d(fmap, grid)
+
+    def bins(n: int) -> list[tuple[int, int]]:
+        return [((i * n) // grid, -((-(i + 1) * n) // grid)) for i in range(grid)]
+
+    rows = [
+        torch.stack([fmap[:, :, r0:r1, c0:c1].mean(dim=(2, 3)) for c0, c1 in bins(w)], dim=-1)
+        for r0, r1 in bins(h)
+    ]
+    return torch.stack(rows, dim=-2)
+
+
 class ResNetV2(nn.Module):
     """Pre-activation ResNet feature extractor; ``forward_features`` gives the pooled vector."""
 
@@ -155,7 +177,7 @@ class ResNetV2(nn.Module):
         fmap = self.forward_map(x)
         if self.pool_grid == 1:
             return fmap.mean(dim=(2, 3))
-        return F.adaptive_avg_pool2d(fmap, self.pool_grid).flatten(1)
+        return grid_pool(fmap, self.pool_grid).flatten(1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.forward_features(x)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -34,20 +35,34 @@ class Teacher:
         from planet_nn.search.ensemble import open_exported
 
         self.scorer: Any = open_exported(cfg.teacher, threads=cfg.threads)
-        got = (int(self.scorer.in_channels), tuple(int(v) for v in self.scorer.input_hw))
-        if got != (in_channels, tuple(input_hw)):
+        channels = int(self.scorer.in_channels)
+        if channels != in_channels:
             raise ConfigError(
-                f"train.distill.teacher {cfg.teacher} takes {got[0]} x {got[1][0]} x {got[1][1]} "
-                f"inputs, the student {in_channels} x {input_hw[0]} x {input_hw[1]}; distil between "
-                "models of one input size"
+                f"train.distill.teacher {cfg.teacher} takes {channels}-channel inputs, the student "
+                f"{in_channels}; distil between models of one input kind"
             )
         if self.scorer.has_offset:
             raise ConfigError(f"train.distill.teacher {cfg.teacher} is a v1 model; distil v0 into v0")
+        # (H, W) the teacher's inputs; a student of another size hands it the batch resized,
+        # so a larger student can learn from a teacher trained and measured at its own size
+        self.input_hw = tuple(int(v) for v in self.scorer.input_hw)
+
+    def _teacher_inputs(self, images: torch.Tensor) -> np.ndarray:
+        """(B, C, h, w) in [0, 1] -> (B, C, H, W) float32 at the teacher's input size, resized as the
+        datasets resize (OpenCV, the area filter when shrinking: data.datasets.resize_stack)."""
+        arr = images.detach().float().cpu().numpy()
+        if tuple(arr.shape[-2:]) == self.input_hw:
+            return arr
+        h, w = self.input_hw
+        interp = cv2.INTER_AREA if h <= arr.shape[-2] and w <= arr.shape[-1] else cv2.INTER_LINEAR
+        flat = [cv2.resize(im, (w, h), interpolation=interp) for im in arr.reshape(-1, *arr.shape[-2:])]
+        return np.stack(flat).reshape(*arr.shape[:-2], h, w)
 
     def scores(self, query: torch.Tensor, maps: torch.Tensor) -> torch.Tensor:
-        """(B, C, H, W) queries, (N, C, H, W) maps in [0, 1] -> (B, N) teacher scores (CPU float32)."""
-        f_q = self.scorer.encode_query(query.detach().float().cpu().numpy())
-        p_map = self.scorer.encode_map(maps.detach().float().cpu().numpy())
+        """(B, C, H, W) queries, (N, C, H, W) maps in [0, 1] -> (B, N) teacher scores (CPU float32);
+        any H, W: the teacher sees them at its own input size."""
+        f_q = self.scorer.encode_query(self._teacher_inputs(query))
+        p_map = self.scorer.encode_map(self._teacher_inputs(maps))
         rows = [self.scorer.score_projected(f_q[i], p_map) for i in range(len(f_q))]
         return torch.from_numpy(np.stack(rows).astype(np.float32))
 
