@@ -70,7 +70,7 @@ def test_the_loss_is_zero_only_where_the_student_ranks_as_the_teacher():
 
 
 def test_the_teacher_scores_a_batch_as_the_runtime_scores_it(zones):
-    teacher = Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 1, (64, 64))
+    teacher = Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 1)
     ds = pair_dataset([zones[0]], "v0", run_cfg(None).data.pairs, (64, 64), seed=0)
     batch = next(iter(make_loader(ds, 8, shuffle=False, seed=0)))
     scores = teacher.scores(batch["query"], batch["map"])
@@ -119,9 +119,9 @@ def test_refusals(tmp_path):
     with pytest.raises(ConfigError, match="teacher"):
         run_cfg({"teacher": ""})
     with pytest.raises(DataError, match="no_such_model"):
-        Teacher(run_cfg({"teacher": str(tmp_path / "no_such_model")}).train.distill, 1, (64, 64))
+        Teacher(run_cfg({"teacher": str(tmp_path / "no_such_model")}).train.distill, 1)
     with pytest.raises(ConfigError, match="1-channel inputs, the student 3"):
-        Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 3, (64, 64))
+        Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 3)
 
 
 def test_a_larger_student_hands_the_teacher_its_batch_at_the_teachers_size(tmp_path):
@@ -131,7 +131,7 @@ def test_a_larger_student_hands_the_teacher_its_batch_at_the_teachers_size(tmp_p
         synthetic_zone("train", n_locations=16, square_px=96, seed=0),
         synthetic_zone("val", n_locations=8, square_px=96, seed=1),
     )
-    teacher = Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 1, (96, 96))
+    teacher = Teacher(run_cfg({"teacher": str(TEACHER)}).train.distill, 1)
     ds = pair_dataset([big[0]], "v0", run_cfg(None).data.pairs, (96, 96), seed=0)
     batch = next(iter(make_loader(ds, 4, shuffle=False, seed=0)))
     assert tuple(batch["query"].shape[-2:]) == (96, 96)

@@ -31,7 +31,7 @@ from planet_nn.train.config import DistillConfig
 class Teacher:
     """An exported model scoring batches: ``scores(query, maps)`` -> (B, N) CPU float32 tensor."""
 
-    def __init__(self, cfg: DistillConfig, in_channels: int, input_hw: tuple[int, int]) -> None:
+    def __init__(self, cfg: DistillConfig, in_channels: int) -> None:
         from planet_nn.search.ensemble import open_exported
 
         self.scorer: Any = open_exported(cfg.teacher, threads=cfg.threads)

@@ -370,7 +370,7 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
     if t.distill is not None:
         from planet_nn.train.distill import Teacher
 
-        teacher = Teacher(t.distill, cfg.model.in_channels, hw)
+        teacher = Teacher(t.distill, cfg.model.in_channels)
 
     from_root = zones is None and not cfg.data.synthetic
     searches = prepare_search_val(cfg, val_zones, from_root) if info.is_main else None
