@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 import typing
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,6 +63,36 @@ def test_a_v0_input_whose_map_the_grid_does_not_divide_exports(tmp_path, side):
     diffs = validate_onnx(model, tmp_path)
     print(side, diffs)
     assert diffs["query_tower"] < 1e-4 and diffs["map_tower"] < 1e-4 and diffs["score"] < 1e-4
+
+
+def recipe_models() -> dict[str, ModelConfig]:
+    """The model block of every training recipe in configs/model/, each distinct one once
+    (named by its first recipe)."""
+    from planet_nn.config import load_config
+    from planet_nn.train.config import RunConfig
+
+    found: dict[str, tuple[str, ModelConfig]] = {}
+    for path in sorted((Path(__file__).resolve().parents[1] / "configs" / "model").glob("*.yaml")):
+        model = load_config(RunConfig, path).model
+        found.setdefault(json.dumps(to_dict(model), sort_keys=True), (path.stem, model))
+    return dict(found.values())
+
+
+RECIPE_MODELS = recipe_models()
+
+
+@pytest.mark.parametrize("recipe", sorted(RECIPE_MODELS))
+def test_every_recipes_model_exports(tmp_path, recipe):
+    """A recipe whose model the exporter refuses fails here, not after its training (a 96 px
+    v0 once trained for 74 minutes before the export refused its pooling). Random weights;
+    the full-size v1 differs from eager by up to 1.7e-4, so the bound here is looser than the
+    shipped models' 1e-4."""
+    torch.manual_seed(0)
+    model = build_model(RECIPE_MODELS[recipe]).eval()
+    export_onnx(model, tmp_path)
+    diffs = validate_onnx(model, tmp_path)
+    print(recipe, diffs)
+    assert max(diffs.values()) < 1e-3, (recipe, diffs)
 
 
 def test_the_grid_pool_is_the_adaptive_pooling():
