@@ -33,7 +33,8 @@ from planet_nn.data.zone_arrays import ZoneArrays
 
 
 def resize_stack(images: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
-    """(C, h, w) or (h, w) uint8 -> (C, H, W) uint8 resized with OpenCV."""
+    """(C, h, w) or (h, w) uint8 (or float32) -> (C, H, W) of the same dtype, resized with OpenCV
+    (the area filter when shrinking)."""
     if images.ndim == 2:
         images = images[None]
     h, w = hw

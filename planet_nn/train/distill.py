@@ -19,11 +19,11 @@ from __future__ import annotations
 
 from typing import Any
 
-import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
 
+from planet_nn.data.datasets import resize_stack
 from planet_nn.errors import ConfigError
 from planet_nn.train.config import DistillConfig
 
@@ -49,14 +49,11 @@ class Teacher:
 
     def _teacher_inputs(self, images: torch.Tensor) -> np.ndarray:
         """(B, C, h, w) in [0, 1] -> (B, C, H, W) float32 at the teacher's input size, resized as the
-        datasets resize (OpenCV, the area filter when shrinking: data.datasets.resize_stack)."""
+        datasets resize their squares (data.datasets.resize_stack)."""
         arr = images.detach().float().cpu().numpy()
         if tuple(arr.shape[-2:]) == self.input_hw:
             return arr
-        h, w = self.input_hw
-        interp = cv2.INTER_AREA if h <= arr.shape[-2] and w <= arr.shape[-1] else cv2.INTER_LINEAR
-        flat = [cv2.resize(im, (w, h), interpolation=interp) for im in arr.reshape(-1, *arr.shape[-2:])]
-        return np.stack(flat).reshape(*arr.shape[:-2], h, w)
+        return np.stack([resize_stack(im, self.input_hw) for im in arr])
 
     def scores(self, query: torch.Tensor, maps: torch.Tensor) -> torch.Tensor:
         """(B, C, H, W) queries, (N, C, H, W) maps in [0, 1] -> (B, N) teacher scores (CPU float32);
