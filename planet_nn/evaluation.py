@@ -224,16 +224,18 @@ def evaluate(
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
     if scorer is not None:  # before sun alignment wraps it
         results["model"] = model_record(scorer, model_source)
+    from planet_nn.search.sun_align import align, map_sun_azimuth
+
+    sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
+    # the orbital map's sun, where its sidecar records one: what the rover's sun is offset from
+    results["map_sun_azimuth_deg"] = map_sun_azimuth(sidecar)
     if cfg.mirror and scorer is not None:  # inside the sun alignment: mirrored in the model's frame
         from planet_nn.search.mirrored import mirrored_for_model
 
         scorer, results["mirror"] = mirrored_for_model(scorer, cfg.model_sun_azimuth_deg)
     if cfg.sun_align and scorer is not None:
-        from planet_nn.search.sun_align import align, map_sun_azimuth
-
-        sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
         scorer, turn = align(
-            scorer, map_sun_azimuth(sidecar), cfg.model_sun_azimuth_deg, f"zone {zone.zone} ({sidecar})"
+            scorer, results["map_sun_azimuth_deg"], cfg.model_sun_azimuth_deg, f"zone {zone.zone} ({sidecar})"
         )
         results["sun_align"] = turn
         print(
@@ -310,6 +312,9 @@ def evaluate_region(
         # the rover's sun of each query, degrees (None for datasets made before shards stored it)
         "query_sun_elevation_deg": [
             None if zone.sun_rad is None else float(np.degrees(zone.sun_rad[q, 0])) for q in queries
+        ],
+        "query_sun_azimuth_deg": [
+            None if zone.sun_rad is None else float(np.degrees(zone.sun_rad[q, 1])) for q in queries
         ],
         "methods": summary,
         "per_query": per_query,

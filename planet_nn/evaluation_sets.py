@@ -16,9 +16,12 @@ Table 1, one row per set and method: Best N @ 5 m and @ 10 m (mean rank, and as 
 candidates), R@1 within 5 m, median top-1 error, and for the model whether it meets the
 held-out targets (R@1 at least ``target_recall_ratio`` x the in-distribution set's, Best N @
 10 m at most ``target_best_n_10m_pct`` % of candidates, better than NCC and random).
-Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``); table 3,
-for a set of several worlds, gives the model's result on each beside its orbital sun and
-crater density (from ``suite.json``), so a world's difficulty and its light can be told apart.
+Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``), table 3 by
+how far the rover's sun azimuth lies from its map's (``sun_offset_bins_deg``: the orbiter and
+the rover see a place at different times of day); table 4, for a set of several worlds, gives
+the model's result on each beside its orbital sun and crater density (from ``suite.json``), so
+a world's difficulty and its light can be told apart. A rover sun group shares one azimuth, so
+table 3's bins hold whole groups: a few suns per bin, not independent queries.
 """
 
 from __future__ import annotations
@@ -62,6 +65,10 @@ class EvalSetsConfig:
     num_queries: int = 200  # test locations per set (split evenly over a suite's members)
     sets: list[EvalSetConfig] = dataclasses.field(default_factory=list)  # first = in-distribution
     sun_bins_deg: list[float] = dataclasses.field(default_factory=lambda: [10.0, 20.0, 40.0, 60.0])
+    # the rover's sun azimuth from its map's (absolute difference, degrees): table 3's bins
+    sun_offset_bins_deg: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 10.0, 20.0, 30.0, 40.0, 90.0]
+    )
     target_recall_ratio: float = 0.8  # held-out R@1 5 m >= this x the in-distribution R@1
     target_best_n_10m_pct: float = 2.5  # held-out Best N @ 10 m <= this % of the candidates
 
@@ -70,8 +77,9 @@ class EvalSetsConfig:
         names = [s.name for s in self.sets]
         require(len(set(names)) == len(names), f"sets[].name must be unique, got {names}")
         require(self.num_queries >= 1, "num_queries must be >= 1")
-        b = self.sun_bins_deg
-        require(len(b) >= 2 and all(np.diff(b) > 0), "sun_bins_deg must be increasing edges")
+        for key in ("sun_bins_deg", "sun_offset_bins_deg"):
+            b = getattr(self, key)
+            require(len(b) >= 2 and all(np.diff(b) > 0), f"{key} must be increasing edges")
 
 
 # ----------------------------------------------------------------------------- command line
@@ -177,6 +185,7 @@ def evaluate_sets(
         shares = [n_set // k + (i < n_set % k) for i in range(k)]
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
+        offset: list[float] = []
         turns: list[int] = []
         evaluated: list[str] = []
         for member, n in zip(members, shares, strict=True):
@@ -191,6 +200,9 @@ def evaluate_sets(
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
+            offset += _sun_offsets(
+                region.get("query_sun_azimuth_deg"), member_result.get("map_sun_azimuth_deg")
+            )
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
@@ -205,6 +217,9 @@ def evaluate_sets(
                 for m, v in per_method.items()
             },
             "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
+            "sun_offset_slice": _sun_slice(
+                per_method.get("model"), np.asarray(offset), cfg.sun_offset_bins_deg, distances, OFFSET_KEY
+            ),
         }
         if turns:
             pooled[s.name]["sun_quarter_turns"] = turns
@@ -239,16 +254,40 @@ def pool_queries(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances:
         }
 
 
-def _sun_slice(model: dict | None, sun_deg: np.ndarray, edges: list[float], distances: list[float]) -> list:
+OFFSET_KEY = "sun_azimuth_offset_deg"  # a sun_offset_slice row's bin
+
+
+def _sun_offsets(rover_azimuth_deg: list | None, map_azimuth_deg: float | None) -> list[float]:
+    """Each query's rover sun azimuth from its map's, |difference| in [0, 180] degrees; NaN
+    where either is unknown (a dataset made before shards stored the sun, a map sidecar without
+    one)."""
+    if not rover_azimuth_deg:
+        return []
+    if map_azimuth_deg is None:
+        return [np.nan] * len(rover_azimuth_deg)
+    return [
+        np.nan if a is None else abs((a - map_azimuth_deg + 180.0) % 360.0 - 180.0) for a in rover_azimuth_deg
+    ]
+
+
+def _sun_slice(
+    model: dict | None,
+    values: np.ndarray,
+    edges: list[float],
+    distances: list[float],
+    key: str = "sun_elevation_deg",
+) -> list:
+    """The model's pooled row of each bin [lo, hi) of a per-query value (the rover's sun
+    elevation, or with ``key`` OFFSET_KEY its azimuth from the map's), the bin under ``key``."""
     if model is None:
         return []
     best, frac, err = (np.concatenate(model[k]) for k in ("best_n", "frac", "err"))
+    if len(values) != len(best):  # older results without the value: every query unknown
+        values = np.full(len(best), np.nan)
     rows = []
     for lo, hi in zip(edges, edges[1:], strict=False):
-        sel = (sun_deg >= lo) & (sun_deg < hi)
-        rows.append(
-            {"sun_elevation_deg": [lo, hi], **pool_queries(best[sel], frac[sel], err[sel], distances)}
-        )
+        sel = (values >= lo) & (values < hi)
+        rows.append({key: [lo, hi], **pool_queries(best[sel], frac[sel], err[sel], distances)})
     return rows
 
 
@@ -334,6 +373,20 @@ def format_tables(results: dict) -> str:
     for name, s in results["sets"].items():
         for row in s["sun_slice"]:
             lo, hi = row["sun_elevation_deg"]
+            lines.append(
+                f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
+                f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
+            )
+    offsets = [(name, row) for name, s in results["sets"].items() for row in s.get("sun_offset_slice", [])]
+    if any(row["n_queries"] for _, row in offsets):
+        lines += [
+            "",
+            "| set | rover sun azimuth from the map's | queries | R@1 5 m | Best N @10 m % cand. "
+            "| median top-1 error |",
+            "|---|---|---|---|---|---|",
+        ]
+        for name, row in offsets:
+            lo, hi = row[OFFSET_KEY]
             lines.append(
                 f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
                 f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"

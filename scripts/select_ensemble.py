@@ -22,25 +22,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 from pathlib import Path
 
-MODEL_ONLY = 'base_overrides=["sun_align=true","methods=[model]"]'
+from planet_nn.errors import InputError
+from planet_nn.model_selection import evaluated, refuse_held_out, run_cli
+
 WEIGHT_STEPS = (0.5, 2.0)
-
-
-def run(args: list[str]) -> None:
-    proc = subprocess.run([sys.executable, "-m", "planet_nn.cli", *args], capture_output=True, text=True)
-    if proc.returncode != 0:
-        sys.exit(f"failed: planet-nn {' '.join(args)}\n{proc.stderr.strip()}")
-
-
-def evaluated(model: str, config: str, out: Path) -> Path:
-    """``out``, holding ``model``'s finished model-only evaluation on ``config`` (run if needed)."""
-    if not (out / "results.json").is_file():
-        run(["evaluate", "--config", config, "--onnx", model, "--out", str(out), "--quiet", MODEL_ONLY])
-    return out
 
 
 def made_ensemble(members: list[str], weights: list[float], out: Path) -> str:
@@ -48,22 +36,8 @@ def made_ensemble(members: list[str], weights: list[float], out: Path) -> str:
     if len(members) == 1:
         return members[0]
     if not (out / "model_card.json").is_file():
-        run(["ensemble", *members, "--out", str(out), "--weights", *map(str, weights)])
+        run_cli(["ensemble", *members, "--out", str(out), "--weights", *map(str, weights)])
     return str(out)
-
-
-def refuse_held_out(config: str) -> None:
-    """Exit unless every set of the sets config ``config`` reads data a trainer may see: a
-    held-out config by its name, or any evaluation-only dataset (``eval_only``) by its data."""
-    from planet_nn.config import load_config
-    from planet_nn.data.suite import is_eval_only
-    from planet_nn.evaluation_sets import EvalSetsConfig
-
-    if "heldout" in Path(config).name:
-        sys.exit(f"{config} is a held-out config; select on a validation config")
-    for s in load_config(EvalSetsConfig, config).sets:
-        if is_eval_only(s.dataset):
-            sys.exit(f"{config}: set '{s.name}' reads evaluation-only data ({s.dataset}); select on val data")
 
 
 class Selection:
@@ -185,4 +159,7 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except InputError as e:  # a held-out config, or a planet-nn step that failed: its message
+        sys.exit(str(e))

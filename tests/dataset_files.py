@@ -66,3 +66,16 @@ def write_suite(root: Path, members: dict[str, int], eval_only: bool = False, **
     }
     (root / SUITE_FILE).write_text(json.dumps(suite))
     return root
+
+
+def small_eval_base(**extra) -> dict:
+    """A v0 evaluation base config for these datasets: the model alone, 50 m windows every
+    5 m, one overlay query; ``extra`` keys added or replaced."""
+    return {
+        "methods": ["model"],
+        "grid": {"window_m": 50.0, "step_m": 5.0},
+        "zone_margin_m": 25.0,
+        "overlay_queries": 1,
+        "overlay_top_n": 2,
+        **extra,
+    }

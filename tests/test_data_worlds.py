@@ -308,7 +308,9 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     assert not any(n.startswith(("heldout_", "real_")) for n in configs if n not in heldout)
     real = {n: heldout.pop(n) for n in list(heldout) if n.startswith("real_")}
     assert real and all(_world(c).terrain is not None for c in real.values())  # real DTM worlds
-    train = [w for c in configs.values() if not c.eval_only for w in _worlds(c)]
+    # what can train: a config with a train zone (the selection families have val zones only)
+    trainable = [c for c in configs.values() if not c.eval_only and "train" in c.zones]
+    train = [w for c in trainable for w in _worlds(c)]
     train_seeds = {s for s, _ in train}
     k_max = max(k for _, k in train)
     for name in ("heldout_world_tiny", "heldout_world_sun_tiny"):
@@ -318,7 +320,7 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     # the unseen-sun set keeps the training terrain and lights it from outside every training range
     sun_cfg, tiny = heldout["heldout_sun_tiny"], configs["luna_tiny"]
     assert _worlds(sun_cfg)[0][0] == _worlds(tiny)[0][0]
-    lowest_trained = min(_lowest_sun_deg(c) for c in configs.values() if not c.eval_only)
+    lowest_trained = min(_lowest_sun_deg(c) for c in trainable)
     for name in ("heldout_sun_tiny", "heldout_world_sun_tiny"):
         cfg = heldout[name]
         # touching at most: luna_worlds_suns_tiny's lowest draw is 20 deg, the rover's highest here
@@ -340,11 +342,16 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     assert _lowest_sun_deg(fam["heldout_world"]) == 30.0 and fam["heldout_world"].rover_sun is None
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)
-    # the selection family is for choosing: no train zone, worlds and suns of its own
-    select = configs["luna_select_tiny"]
-    assert set(select.zones) == {"val"} and not select.eval_only
-    others = [
-        w for n, c in configs.items() if not c.eval_only and n != "luna_select_tiny" for w in _worlds(c)
-    ]
-    assert not {s for s, _ in _worlds(select)} & {s for s, _ in others}
-    assert _lowest_sun_deg(select) == 20.0
+    # the selection families are for choosing: no train zone, worlds of their own, suns off
+    # every training and held-out azimuth; the second lit as low as the held-out families
+    selection = {n: c for n, c in configs.items() if not c.eval_only and "train" not in c.zones}
+    assert set(selection) == {"luna_select_tiny", "luna_select_lowsun_tiny"}
+    seeds = {n: {s for s, _ in _worlds(c)} for n, c in configs.items()}
+    for name, cfg in selection.items():
+        assert set(cfg.zones) == {"val"}
+        assert not seeds[name] & set().union(*(v for n, v in seeds.items() if n != name)), name
+        assert cfg.worlds.orbital_sun.azimuth_deg == (150.0, 200.0), name
+        assert min(k for _, k in _worlds(cfg)) >= k_max - 1e-9, name  # as dense as the densest
+    assert _lowest_sun_deg(selection["luna_select_tiny"]) == 20.0
+    low = _lowest_sun_deg(selection["luna_select_lowsun_tiny"])
+    assert low == _lowest_sun_deg(fam["heldout_sun"]) == 10.0  # as low as the held-out families

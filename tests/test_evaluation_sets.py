@@ -11,6 +11,7 @@ from planet_nn.evaluation_sets import (
     EvalSetsConfig,
     _sun_slice,
     _targets,
+    evaluate_sets,
     format_tables,
     pool_queries,
     set_members,
@@ -177,3 +178,38 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
     assert res["model"] == {"source": str(ckpt), "fingerprint": scorer_hash(load_model(ckpt))}
     member = json.loads((tmp_path / "out" / "held_out" / "w001" / "results.json").read_text())
     assert member["model"] == res["model"]
+
+
+def test_queries_are_sliced_by_their_suns_azimuth_from_the_maps(tmp_path):
+    """A real sets evaluation (the shipped ONNX model on onnxruntime, real dataset folders):
+    each member's queries land in the bin of |rover sun azimuth - its map's sun azimuth|."""
+    import json
+    from pathlib import Path
+
+    import yaml
+    from dataset_files import small_eval_base, write_suite
+
+    from planet_nn.search.adapters import load_model_as
+
+    write_suite(tmp_path / "fam", {"w000": 1, "w001": 2}, locations=6, zones=("val",), sun_deg=(30.0, 90.0))
+    sidecar = tmp_path / "fam" / "w001" / "zones" / "val_orbital.json"
+    record = json.loads(sidecar.read_text())
+    record["sun"]["azimuth_deg"] = 55.0  # this map lit 35 deg from where its rover's sun stands
+    sidecar.write_text(json.dumps(record))
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(small_eval_base()))
+    cfg = EvalSetsConfig(
+        base=str(tmp_path / "base.yaml"),
+        out=str(tmp_path / "out"),
+        num_queries=6,
+        sets=[EvalSetConfig("fam", str(tmp_path / "fam"), "val")],
+        sun_offset_bins_deg=[0.0, 10.0, 30.0, 40.0],
+    )
+    model = load_model_as(Path(__file__).resolve().parents[1] / "models" / "v0_tiny", "v0", "--onnx")
+    res = evaluate_sets(cfg, scorer=model, progress=False)
+    rows = res["sets"]["fam"]["sun_offset_slice"]
+    assert [r["sun_azimuth_offset_deg"] for r in rows] == [[0.0, 10.0], [10.0, 30.0], [30.0, 40.0]]
+    assert [r["n_queries"] for r in rows] == [3, 0, 3]  # w000 under its map's sun, w001 35 deg off
+    per_world = {w["member"]: w for w in res["sets"]["fam"]["per_world"]}
+    assert rows[2]["recall@1_5m"] == per_world["w001"]["recall@1_5m"]
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "| fam | 30-40 deg | 3 |" in table and "rover sun azimuth from the map's" in table

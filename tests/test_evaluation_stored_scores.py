@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from dataset_files import write_dataset, write_suite
+from dataset_files import small_eval_base, write_dataset, write_suite
 
 from planet_nn.config import load_config
 from planet_nn.errors import DataError, InputError
@@ -29,15 +29,7 @@ def sets_config(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("stored")
     write_dataset(root / "one", seed=1, locations=6, zones=("val",))
     write_suite(root / "fam", {"w000": 2, "w001": 3}, locations=6, zones=("val",))
-    base = {
-        "methods": ["model"],
-        "grid": {"window_m": 50.0, "step_m": 5.0},
-        "zone_margin_m": 25.0,
-        "overlay_queries": 1,
-        "overlay_top_n": 2,
-        "sun_align": True,
-    }
-    (root / "base.yaml").write_text(yaml.safe_dump(base))
+    (root / "base.yaml").write_text(yaml.safe_dump(small_eval_base(sun_align=True)))
     sets = {
         "base": str(root / "base.yaml"),
         "out": str(root / "unused"),

@@ -38,6 +38,7 @@ RANKS: dict[str, int] = {
     "evaluation": 8,  # Best N evaluation of models and baselines
     "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
     "stored_scores": 8,  # ensembles ranked from the score matrices evaluations keep
+    "model_selection": 8,  # what the selection scripts share: evaluate once, refuse held-out data
     "evaluation_v1": 8,  # v1: first pass over pre-rendered candidates, + offset, hybrid search
     "comparison": 8,  # two evaluations of the same queries, paired query by query
     "trend": 8,  # several sets evaluations of one config in one figure (an ablation)
