@@ -200,9 +200,7 @@ def evaluate_sets(
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
-            offset += _sun_offsets(
-                region.get("query_sun_azimuth_deg"), member_result.get("map_sun_azimuth_deg")
-            )
+            offset.extend(_sun_offsets(region["query_sun_azimuth_deg"], member_result["map_sun_azimuth_deg"]))
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
@@ -257,17 +255,14 @@ def pool_queries(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances:
 OFFSET_KEY = "sun_azimuth_offset_deg"  # a sun_offset_slice row's bin
 
 
-def _sun_offsets(rover_azimuth_deg: list | None, map_azimuth_deg: float | None) -> list[float]:
-    """Each query's rover sun azimuth from its map's, |difference| in [0, 180] degrees; NaN
-    where either is unknown (a dataset made before shards stored the sun, a map sidecar without
-    one)."""
-    if not rover_azimuth_deg:
-        return []
-    if map_azimuth_deg is None:
-        return [np.nan] * len(rover_azimuth_deg)
-    return [
-        np.nan if a is None else abs((a - map_azimuth_deg + 180.0) % 360.0 - 180.0) for a in rover_azimuth_deg
-    ]
+def _sun_offsets(rover_azimuth_deg: list, map_azimuth_deg: float | None) -> np.ndarray:
+    """(Q,) each query's rover sun azimuth from its map's (``base.sun.azimuth_gap_deg``, [0, 180]
+    degrees); NaN where either is unknown (a dataset made before shards stored the sun, a map
+    sidecar without one)."""
+    from planet_nn.base.sun import azimuth_gap_deg
+
+    rover = np.array([np.nan if a is None else a for a in rover_azimuth_deg], np.float64)
+    return azimuth_gap_deg(rover, np.nan if map_azimuth_deg is None else map_azimuth_deg)
 
 
 def _sun_slice(
@@ -282,8 +277,6 @@ def _sun_slice(
     if model is None:
         return []
     best, frac, err = (np.concatenate(model[k]) for k in ("best_n", "frac", "err"))
-    if len(values) != len(best):  # older results without the value: every query unknown
-        values = np.full(len(best), np.nan)
     rows = []
     for lo, hi in zip(edges, edges[1:], strict=False):
         sel = (values >= lo) & (values < hi)
@@ -365,32 +358,10 @@ def format_tables(results: dict) -> str:
                 f"{_num(m['best_n_10m_pct'], '.1f')} | {_num(m['recall@1_5m'], '.2f')} | "
                 f"{_num(m['top1_error_median_m'], '.1f')} m | {verdict} |"
             )
-    lines += [
-        "",
-        "| set | rover sun elevation | queries | R@1 5 m | Best N @10 m % cand. | median top-1 error |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, s in results["sets"].items():
-        for row in s["sun_slice"]:
-            lo, hi = row["sun_elevation_deg"]
-            lines.append(
-                f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
-                f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
-            )
-    offsets = [(name, row) for name, s in results["sets"].items() for row in s.get("sun_offset_slice", [])]
-    if any(row["n_queries"] for _, row in offsets):
-        lines += [
-            "",
-            "| set | rover sun azimuth from the map's | queries | R@1 5 m | Best N @10 m % cand. "
-            "| median top-1 error |",
-            "|---|---|---|---|---|---|",
-        ]
-        for name, row in offsets:
-            lo, hi = row[OFFSET_KEY]
-            lines.append(
-                f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
-                f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
-            )
+    lines += _slice_table(results, "sun_slice", "sun_elevation_deg", "rover sun elevation")
+    offsets = [row for s in results["sets"].values() for row in s.get("sun_offset_slice", [])]
+    if any(row["n_queries"] for row in offsets):  # none for data without the suns' azimuths
+        lines += _slice_table(results, "sun_offset_slice", OFFSET_KEY, "rover sun azimuth from the map's")
     per_world = [(name, row) for name, s in results["sets"].items() for row in s.get("per_world", [])]
     if per_world:
         lines += [
@@ -423,6 +394,24 @@ def format_tables(results: dict) -> str:
             f"{results['mirror']['across_deg']:g} deg (the model's sun), ranked by the mean",
         ]
     return "\n".join(lines)
+
+
+def _slice_table(results: dict, slice_key: str, bin_key: str, heading: str) -> list[str]:
+    """The Markdown lines of one slice table (``sets.<set>.<slice_key>`` rows, binned by
+    ``bin_key``), a blank line first."""
+    lines = [
+        "",
+        f"| set | {heading} | queries | R@1 5 m | Best N @10 m % cand. | median top-1 error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, s in results["sets"].items():
+        for row in s.get(slice_key, []):
+            lo, hi = row[bin_key]
+            lines.append(
+                f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
+                f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
+            )
+    return lines
 
 
 def _misses(t: dict) -> str:
