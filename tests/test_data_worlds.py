@@ -299,6 +299,25 @@ def test_relative_rover_sun_is_drawn_around_each_worlds_orbital_sun():
         family_cfg("worlds.orbital_sun={relative: true, elevation_deg: [-5, 5]}")
 
 
+def test_widening_the_rover_sun_range_scales_each_groups_offset_and_keeps_the_rest():
+    from planet_nn.data.plan import rover_sun
+    from planet_nn.data.suite import plan_members
+
+    two = plan_members(load_config(DataConfig, CONFIGS / "luna_worlds_twosun_tiny.yaml"))
+    wide = plan_members(load_config(DataConfig, CONFIGS / "luna_worlds_wideoffset_tiny.yaml"))
+    assert [m.record["world_seed"] for m in wide] == [m.record["world_seed"] for m in two]
+    for a, b in zip(two[:4], wide[:4], strict=True):
+        orbital = _world(a.cfg).sun
+        assert _world(b.cfg).sun == orbital  # the same orbital images
+        for zone, shard in (("train", 0), ("train", 19), ("val", 1)):
+            sun_a = rover_sun(a.cfg, orbital, zone, shard)
+            sun_b = rover_sun(b.cfg, orbital, zone, shard)
+            assert sun_b.elevation_deg == sun_a.elevation_deg
+            gap_a, gap_b = ((s.azimuth_deg - orbital.azimuth_deg + 180) % 360 - 180 for s in (sun_a, sun_b))
+            assert abs(gap_b) <= 45.0 + 1e-9  # signed offsets: the wider range keeps each one's side
+            assert gap_b == pytest.approx(1.5 * gap_a, abs=0.02)  # suns are rounded to 0.01 deg
+
+
 def test_heldout_configs_are_named_flagged_and_disjoint():
     configs = _configs()
     heldout = {n: c for n, c in configs.items() if c.eval_only}
