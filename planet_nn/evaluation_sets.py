@@ -21,7 +21,9 @@ how far the rover's sun azimuth lies from its map's (``sun_offset_bins_deg``: th
 the rover see a place at different times of day); table 4, for a set of several worlds, gives
 the model's result on each beside its orbital sun and crater density (from ``suite.json``), so
 a world's difficulty and its light can be told apart. A rover sun group shares one azimuth, so
-table 3's bins hold whole groups: a few suns per bin, not independent queries.
+table 3's bins hold whole groups: a few suns per bin, not independent queries, often of a few
+worlds; both slice tables therefore also give each bin's R@1 against its own worlds'
+(``recall@1_5m_vs_world``), so a hard world is not read as its light.
 """
 
 from __future__ import annotations
@@ -186,6 +188,7 @@ def evaluate_sets(
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
         offset: list[float] = []
+        world: list[int] = []  # each query's member, for the slices' within-world R@1
         turns: list[int] = []
         evaluated: list[str] = []
         for member, n in zip(members, shares, strict=True):
@@ -201,6 +204,7 @@ def evaluate_sets(
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
             offset.extend(_sun_offsets(region["query_sun_azimuth_deg"], member_result["map_sun_azimuth_deg"]))
+            world += [len(evaluated) - 1] * len(region["query_sun_elevation_deg"])
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
@@ -214,9 +218,16 @@ def evaluate_sets(
                 m: pool_queries(*(np.concatenate(v[k]) for k in ("best_n", "frac", "err")), distances)
                 for m, v in per_method.items()
             },
-            "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
+            "sun_slice": _sun_slice(
+                per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances, np.asarray(world)
+            ),
             "sun_offset_slice": _sun_slice(
-                per_method.get("model"), np.asarray(offset), cfg.sun_offset_bins_deg, distances, OFFSET_KEY
+                per_method.get("model"),
+                np.asarray(offset),
+                cfg.sun_offset_bins_deg,
+                distances,
+                np.asarray(world),
+                OFFSET_KEY,
             ),
         }
         if turns:
@@ -270,17 +281,27 @@ def _sun_slice(
     values: np.ndarray,
     edges: list[float],
     distances: list[float],
+    world: np.ndarray,
     key: str = "sun_elevation_deg",
 ) -> list:
     """The model's pooled row of each bin [lo, hi) of a per-query value (the rover's sun
-    elevation, or with ``key`` OFFSET_KEY its azimuth from the map's), the bin under ``key``."""
+    elevation, or with ``key`` OFFSET_KEY its azimuth from the map's), the bin under ``key``.
+
+    ``world`` (Q,) is each query's member; a row's ``recall@1_5m_vs_world`` is the mean over
+    its queries of (hit at 5 m - their own member's R@1): the bin's R@1 with the worlds' own
+    difficulty taken out, since a bin holds a few sun groups, often of a few worlds."""
     if model is None:
         return []
     best, frac, err = (np.concatenate(model[k]) for k in ("best_n", "frac", "err"))
+    hit = np.nan_to_num(best[:, distances.index(5.0)], nan=np.inf) <= 1  # as metrics.recall_at(., 1)
+    world_r1 = {w: hit[world == w].mean() for w in np.unique(world)}
+    vs_world = hit - np.array([world_r1[w] for w in world])
     rows = []
     for lo, hi in zip(edges, edges[1:], strict=False):
         sel = (values >= lo) & (values < hi)
-        rows.append({key: [lo, hi], **pool_queries(best[sel], frac[sel], err[sel], distances)})
+        row = {key: [lo, hi], **pool_queries(best[sel], frac[sel], err[sel], distances)}
+        row["recall@1_5m_vs_world"] = float(vs_world[sel].mean()) if sel.any() else None
+        rows.append(row)
     return rows
 
 
@@ -401,14 +422,16 @@ def _slice_table(results: dict, slice_key: str, bin_key: str, heading: str) -> l
     ``bin_key``), a blank line first."""
     lines = [
         "",
-        f"| set | {heading} | queries | R@1 5 m | Best N @10 m % cand. | median top-1 error |",
-        "|---|---|---|---|---|---|",
+        f"| set | {heading} | queries | R@1 5 m | R@1 vs its world | Best N @10 m % cand. | "
+        "median top-1 error |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, s in results["sets"].items():
         for row in s.get(slice_key, []):
             lo, hi = row[bin_key]
             lines.append(
                 f"| {name} | {lo:g}-{hi:g} deg | {row['n_queries']} | {_num(row['recall@1_5m'], '.2f')} | "
+                f"{_num(row['recall@1_5m_vs_world'], '+.2f')} | "
                 f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
             )
     return lines

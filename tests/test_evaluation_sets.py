@@ -57,9 +57,12 @@ def test_targets_compare_each_held_out_set_with_the_first():
 def test_sun_slice_bins_by_elevation():
     best = np.stack([np.zeros(4), [1.0, 1.0, 1.0, 9.0], [1.0, 1.0, 1.0, 9.0]], 1)
     model = {"best_n": [best], "frac": [best / 10], "err": [np.array([1.0, 2.0, 3.0, 40.0])]}
-    rows = _sun_slice(model, np.array([12.0, 15.0, 30.0, 50.0]), [10.0, 20.0, 40.0, 60.0], D)
+    world = np.array([0, 0, 1, 1])  # R@1 at 5 m: 1 on world 0, 0.5 on world 1
+    rows = _sun_slice(model, np.array([12.0, 15.0, 30.0, 50.0]), [10.0, 20.0, 40.0, 60.0], D, world)
     assert [r["n_queries"] for r in rows] == [2, 1, 1]
     assert [r["recall@1_5m"] for r in rows] == [1.0, 1.0, 0.0]
+    # a hit on the world that misses half is +0.5 on it; a hit on the world that never misses, 0
+    assert [r["recall@1_5m_vs_world"] for r in rows] == [0.0, 0.5, -0.5]
 
 
 def test_config_checks():
@@ -211,5 +214,7 @@ def test_queries_are_sliced_by_their_suns_azimuth_from_the_maps(tmp_path):
     assert [r["n_queries"] for r in rows] == [3, 0, 3]  # w000 under its map's sun, w001 35 deg off
     per_world = {w["member"]: w for w in res["sets"]["fam"]["per_world"]}
     assert rows[2]["recall@1_5m"] == per_world["w001"]["recall@1_5m"]
+    assert rows[0]["recall@1_5m_vs_world"] == rows[2]["recall@1_5m_vs_world"] == 0.0  # one world a bin
     table = (tmp_path / "out" / "table.md").read_text()
-    assert "| fam | 30-40 deg | 3 |" in table and "rover sun azimuth from the map's" in table
+    assert "| fam | 30-40 deg | 3 | " in table and "rover sun azimuth from the map's" in table
+    assert "| R@1 vs its world |" in table
