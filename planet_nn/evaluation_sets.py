@@ -188,7 +188,6 @@ def evaluate_sets(
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
         offset: list[float] = []
-        world: list[int] = []  # each query's member, for the slices' within-world R@1
         turns: list[int] = []
         evaluated: list[str] = []
         for member, n in zip(members, shares, strict=True):
@@ -204,7 +203,6 @@ def evaluate_sets(
                 turns.append(member_result["sun_align"]["quarter_turns"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
             offset.extend(_sun_offsets(region["query_sun_azimuth_deg"], member_result["map_sun_azimuth_deg"]))
-            world += [len(evaluated) - 1] * len(region["query_sun_elevation_deg"])
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
@@ -218,16 +216,9 @@ def evaluate_sets(
                 m: pool_queries(*(np.concatenate(v[k]) for k in ("best_n", "frac", "err")), distances)
                 for m, v in per_method.items()
             },
-            "sun_slice": _sun_slice(
-                per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances, np.asarray(world)
-            ),
+            "sun_slice": _sun_slice(per_method.get("model"), np.asarray(sun), cfg.sun_bins_deg, distances),
             "sun_offset_slice": _sun_slice(
-                per_method.get("model"),
-                np.asarray(offset),
-                cfg.sun_offset_bins_deg,
-                distances,
-                np.asarray(world),
-                OFFSET_KEY,
+                per_method.get("model"), np.asarray(offset), cfg.sun_offset_bins_deg, distances, OFFSET_KEY
             ),
         }
         if turns:
@@ -281,18 +272,18 @@ def _sun_slice(
     values: np.ndarray,
     edges: list[float],
     distances: list[float],
-    world: np.ndarray,
     key: str = "sun_elevation_deg",
 ) -> list:
     """The model's pooled row of each bin [lo, hi) of a per-query value (the rover's sun
     elevation, or with ``key`` OFFSET_KEY its azimuth from the map's), the bin under ``key``.
 
-    ``world`` (Q,) is each query's member; a row's ``recall@1_5m_vs_world`` is the mean over
-    its queries of (hit at 5 m - their own member's R@1): the bin's R@1 with the worlds' own
-    difficulty taken out, since a bin holds a few sun groups, often of a few worlds."""
+    ``model`` holds one array per evaluated member; a row's ``recall@1_5m_vs_world`` is the
+    mean over its queries of (hit at 5 m - their own member's R@1): the bin's R@1 with the
+    worlds' own difficulty taken out, since a bin holds a few sun groups, often of a few worlds."""
     if model is None:
         return []
     best, frac, err = (np.concatenate(model[k]) for k in ("best_n", "frac", "err"))
+    world = np.repeat(np.arange(len(model["best_n"])), [len(b) for b in model["best_n"]])  # (Q,) member
     hit = np.nan_to_num(best[:, distances.index(5.0)], nan=np.inf) <= 1  # as metrics.recall_at(., 1)
     world_r1 = {w: hit[world == w].mean() for w in np.unique(world)}
     vs_world = hit - np.array([world_r1[w] for w in world])

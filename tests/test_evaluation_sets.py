@@ -56,9 +56,11 @@ def test_targets_compare_each_held_out_set_with_the_first():
 
 def test_sun_slice_bins_by_elevation():
     best = np.stack([np.zeros(4), [1.0, 1.0, 1.0, 9.0], [1.0, 1.0, 1.0, 9.0]], 1)
-    model = {"best_n": [best], "frac": [best / 10], "err": [np.array([1.0, 2.0, 3.0, 40.0])]}
-    world = np.array([0, 0, 1, 1])  # R@1 at 5 m: 1 on world 0, 0.5 on world 1
-    rows = _sun_slice(model, np.array([12.0, 15.0, 30.0, 50.0]), [10.0, 20.0, 40.0, 60.0], D, world)
+    err = np.array([1.0, 2.0, 3.0, 40.0])
+    # two members of two queries each; R@1 at 5 m: 1 on the first, 0.5 on the second
+    members = {"best_n": best, "frac": best / 10, "err": err}
+    model = {k: [v[:2], v[2:]] for k, v in members.items()}
+    rows = _sun_slice(model, np.array([12.0, 15.0, 30.0, 50.0]), [10.0, 20.0, 40.0, 60.0], D)
     assert [r["n_queries"] for r in rows] == [2, 1, 1]
     assert [r["recall@1_5m"] for r in rows] == [1.0, 1.0, 0.0]
     # a hit on the world that misses half is +0.5 on it; a hit on the world that never misses, 0
