@@ -7,7 +7,9 @@ region and distance, each run's mean, median and share of queries found within 1
 candidates, the mean difference B - A with a paired bootstrap 95% interval (queries
 resampled), and the shares of queries where B ranks the truth higher and where A does (the
 rest are ties). Best N is a
-percentage of the region's candidates throughout; lower is better.
+percentage of the region's candidates throughout; lower is better. Beside it, R@1 within d
+(a candidate within d ranked first) of each run over all the region's queries, and how many
+queries B finds at rank 1 that A does not (gained) and the other way round (lost).
 
 A and B are evaluation folders (or their ``results.json``). A folder of a sets evaluation
 (``results.json`` with ``sets``) is compared set by set over the sets both hold.
@@ -91,9 +93,12 @@ def _shares(region: dict, method: str, d: float, label: str) -> np.ndarray:
 
 
 def paired_shares(ra: dict, rb: dict, args: argparse.Namespace, label: str) -> dict[tuple, tuple]:
-    """{(region, d): ((Q,) A's shares, (Q,) B's shares, candidates)} of two ``results.json``.
+    """{(region, d): ((Q',) A's shares, (Q',) B's shares, candidates, (Q,) A's rank-1 hits,
+    (Q,) B's)} of two ``results.json``.
 
-    Only queries with a candidate within ``d`` in both runs are kept.
+    The shares keep only the Q' queries with a candidate within ``d`` in both runs; the hits
+    (bool: the best candidate within ``d`` ranked first) cover every query, a query with
+    none within ``d`` a miss, as R@1 in the results.
     """
     method_b = args.method_b or args.method
     common = [r for r in ra.get("regions", {}) if r in rb.get("regions", {})]
@@ -118,12 +123,16 @@ def paired_shares(ra: dict, rb: dict, args: argparse.Namespace, label: str) -> d
             a = _shares(a_reg, args.method, d, f"{label} A".strip())
             b = _shares(b_reg, method_b, d, f"{label} B".strip())
             both = np.isfinite(a) & np.isfinite(b)
-            out[(name, float(d))] = (a[both], b[both], int(a_reg["n_candidates"]))
+            first = 100.0 / a_reg["n_candidates"] + 1e-9  # the share of rank 1
+            out[(name, float(d))] = (a[both], b[both], int(a_reg["n_candidates"]), a <= first, b <= first)
     return out
 
 
-def summary_row(label: str, region: str, d: float, a: np.ndarray, b: np.ndarray, n_cand, args) -> dict:
-    """One comparison row from paired (Q,) shares."""
+def summary_row(
+    label: str, region: str, d: float, a: np.ndarray, b: np.ndarray, n_cand, hits: tuple, args
+) -> dict:
+    """One comparison row from paired (Q',) shares and the (Q,) rank-1 ``hits`` of A and B."""
+    hit_a, hit_b = hits
     if len(a) == 0:
         raise DataError(f"{label} region {region}: no query has a candidate within {d:g} m in both runs")
     return {
@@ -139,6 +148,10 @@ def summary_row(label: str, region: str, d: float, a: np.ndarray, b: np.ndarray,
         "within_1pct_a": float(np.mean(a <= WITHIN_PCT)),
         "within_1pct_b": float(np.mean(b <= WITHIN_PCT)),
         **paired_difference(a, b, args.draws, args.seed),
+        "recall1_a": float(hit_a.mean()),
+        "recall1_b": float(hit_b.mean()),
+        "rank1_gained": int((hit_b & ~hit_a).sum()),
+        "rank1_lost": int((hit_a & ~hit_b).sum()),
     }
 
 
@@ -158,7 +171,7 @@ def compare(args: argparse.Namespace) -> list[dict]:
     (fa, ra), (fb, rb) = load_results(args.a), load_results(args.b)
     if "sets" not in ra and "sets" not in rb:
         pairs = paired_shares(ra, rb, args, "")
-        return [summary_row("", r, d, a, b, n, args) for (r, d), (a, b, n) in pairs.items()]
+        return [summary_row("", r, d, a, b, n, (ha, hb), args) for (r, d), (a, b, n, ha, hb) in pairs.items()]
     if "sets" not in ra or "sets" not in rb:
         raise DataError(f"one of {args.a} and {args.b} is a sets evaluation and the other is not")
     members_a, members_b = _members(fa), _members(fb)
@@ -171,13 +184,12 @@ def compare(args: argparse.Namespace) -> list[dict]:
         pooled: dict[tuple, list] = {}
         for m in mine:
             part = paired_shares(load_results(fa / m)[1], load_results(fb / m)[1], args, m)
-            for key, (a, b, n) in part.items():
-                pooled.setdefault(key, []).append((a, b, n))
+            for key, values in part.items():
+                pooled.setdefault(key, []).append(values)
         for (r, d), parts in pooled.items():
-            a = np.concatenate([p[0] for p in parts])
-            b = np.concatenate([p[1] for p in parts])
+            a, b, ha, hb = (np.concatenate([p[k] for p in parts]) for k in (0, 1, 3, 4))
             n = parts[0][2] if len({p[2] for p in parts}) == 1 else None
-            rows.append(summary_row(name, r, d, a, b, n, args))
+            rows.append(summary_row(name, r, d, a, b, n, (ha, hb), args))
     if not rows:
         raise DataError(f"{args.a} and {args.b} hold no set with the same worlds")
     return rows
@@ -187,24 +199,30 @@ def format_rows(rows: list[dict]) -> str:
     """A fixed-width table of :func:`compare`'s rows (Best N in % of the candidates)."""
     head = (
         f"{'set':<30} {'region':<8} {'d':>4} {'Q':>4} {'mean A':>7} {'mean B':>7} {'B - A':>7} "
-        f"{'95% interval':>17} {'med A':>6} {'med B':>6} {'<=1% A':>6} {'<=1% B':>6} {'B / A better':>12}"
+        f"{'95% interval':>17} {'med A':>6} {'med B':>6} {'<=1% A':>6} {'<=1% B':>6} {'B / A better':>12} "
+        f"{'R@1 A -> B':>12} {'gained/lost':>11}"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         interval = f"[{r['lo']:+.2f}, {r['hi']:+.2f}]"
         better = f"{r['b_better']:.0%} / {r['a_better']:.0%}"
+        gained_lost = f"+{r['rank1_gained']} / -{r['rank1_lost']}"
         lines.append(
             f"{r['set'] or '-':<30} {r['region']:<8} {r['distance_m']:>4g} {r['n_queries']:>4} "
             f"{r['mean_a']:>7.2f} {r['mean_b']:>7.2f} {r['diff']:>+7.2f} "
             f"{interval:>17} {r['median_a']:>6.2f} {r['median_b']:>6.2f} "
-            f"{r['within_1pct_a']:>6.0%} {r['within_1pct_b']:>6.0%} {better:>12}"
+            f"{r['within_1pct_a']:>6.0%} {r['within_1pct_b']:>6.0%} {better:>12} "
+            f"{r['recall1_a']:>5.2f} -> {r['recall1_b']:.2f} {gained_lost:>11}"
         )
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
     rows = compare(args)
-    print("Best N as % of the candidates (lower is better); B - A < 0: B is better")
+    print(
+        "Best N as % of the candidates (lower is better); B - A < 0: B is better; "
+        "R@1 within d over all queries, gained / lost: queries only B / only A ranks first"
+    )
     print(format_rows(rows))
     if args.json_out:
         out: dict[str, Any] = {"a": str(args.a), "b": str(args.b), "method": args.method, "rows": rows}

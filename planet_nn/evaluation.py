@@ -281,6 +281,10 @@ def evaluate_region(
         scores["model"], seconds["model"] = _model_scores(
             cfg, scorer, index, zone, queries, input_px, progress
         )
+        if cfg.refine_top:
+            scores["model"], refined_xy, refine_record = _refined_model_scores(
+                cfg, region, zone, grid, scorer, scores["model"], queries, input_px, out, progress
+            )
     for method in [m for m in cfg.methods if m != "model"]:
         rows, times = [], []
         for k, q in enumerate(tqdm(queries, desc=f"{region.name} {method}", disable=not progress)):
@@ -302,6 +306,8 @@ def evaluate_region(
             "top1_error_m": [float(v) for v in err],
             "top1_xy_m": cand_xy[np.argmax(s, axis=1)].tolist(),  # where the top-1 candidate lies
         }
+        if method == "model" and cfg.refine_top:  # the best sub-cell window of the top-1 cell
+            per_query[method]["top1_refined_xy_m"] = refined_xy.tolist()
     x0, y0, x1, y1 = grid.region
     res = {
         "bounds_m": [float(v) for v in bounds],
@@ -319,6 +325,8 @@ def evaluate_region(
         "methods": summary,
         "per_query": per_query,
     }
+    if "model" in scores and cfg.refine_top:
+        res["refine"] = refine_record
     panel = {
         "title": f"region {region.name}",
         "region_length_m": x1 - x0,
@@ -351,14 +359,14 @@ def save_scores(
         )
 
 
-def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress):
+def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress, name: str = "model"):
     from planet_nn.search.index import array_hash, load_or_build, make_fingerprint
     from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash
 
     input_shape = (1, input_px, input_px)
     fp = make_fingerprint(scorer_hash(scorer), array_hash(zone.orbital_map), grid.params(), input_shape)
     index_dir = Path(cfg.index_dir) if cfg.index_dir else out / "index"
-    path = index_dir / f"{region.name}_model.npz"
+    path = index_dir / f"{region.name}_{name}.npz"
 
     def build():
         t0 = time.perf_counter()
@@ -392,6 +400,47 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
         rows.append(r.all_scores)
         times.append(r.seconds)
     return np.stack(rows), times
+
+
+def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, input_px, out, progress):
+    """The model's (Q, N) scores with each query's top ``cfg.refine_top`` re-ranked by the best
+    window of their cells (``planet_nn.search.refine``), the (Q, 2) position of each query's
+    refined top-1 window, and what results.json records of the refinement."""
+    import torch
+    from tqdm import tqdm
+
+    from planet_nn.models.modes import eval_mode
+    from planet_nn.search.grid import make_grid
+    from planet_nn.search.refine import cell_members, refine_top
+    from planet_nn.search.sliding import score_all
+    from planet_nn.search.torch_index import to_model_input
+
+    fine_grid = make_grid(zone.orbital_geo, grid.window_m, grid.step_m / cfg.refine_divisions, grid.region)
+    fine = _model_index(cfg, region, zone, fine_grid, scorer, input_px, out, progress, name="model_fine")
+    members = cell_members(grid.shape, fine_grid.shape, cfg.refine_divisions)
+    fine_proj = torch.from_numpy(fine.proj)
+    rows, top1_xy = [], []
+    with eval_mode(scorer), torch.inference_mode():
+        for k, q in enumerate(tqdm(queries, desc="model refine", disable=not progress)):
+            f_query = scorer.encode_query(to_model_input(zone.topdown[q : q + 1], input_px))
+
+            def fine_scores_of(ids, f_query=f_query):
+                proj = fine_proj[torch.from_numpy(ids)]
+                return score_all(scorer, f_query, proj, cfg.search.chunk_rows).numpy()
+
+            refined, best_fine = refine_top(coarse[k], members, fine_scores_of, cfg.refine_top)
+            rows.append(refined)
+            top1_xy.append(fine_grid.xy_m[best_fine[np.argmax(refined)]])
+    refined_xy = np.asarray(top1_xy, np.float64).reshape(-1, 2)
+    err = np.hypot(*(refined_xy - zone.xy_m[queries]).T)
+    record = {
+        "top_k": cfg.refine_top,
+        "divisions": cfg.refine_divisions,
+        "fine_step_m": fine_grid.step_m,
+        "fine_candidates": len(fine_grid),
+        "median_refined_top1_error_m": float(np.median(err)),
+    }
+    return np.stack(rows), refined_xy, record
 
 
 def map_crop(zone: Any, grid: Any) -> tuple[np.ndarray, tuple[float, float, float, float]]:

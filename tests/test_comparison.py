@@ -133,3 +133,16 @@ def test_the_command_prints_the_table_and_writes_json(pair, tmp_path):
     assert saved["rows"] == compare(args(a, b, draws=10000))
     bad = subprocess.run([*cmd[:4], str(a), str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("error:") and len(bad.stderr.splitlines()) == 1
+
+
+def test_rank_one_hits_count_every_query_and_who_gained_them(tmp_path):
+    """R@1 over all queries (none within d: a miss in that run); gained / lost count the
+    queries only B, or only A, ranks first."""
+    ones = [1.0] * 5
+    a = write(tmp_path / "a", results([1.0, 1.0, 3.0, None, 1.0], ones, n_candidates=100))
+    b = write(tmp_path / "b", results([1.0, 2.0, 1.0, 1.0, 1.0], [*ones[:4], 2.0], n_candidates=100))
+    five, ten = compare(args(a, b))
+    assert five["recall1_a"] == pytest.approx(3 / 5) and five["recall1_b"] == pytest.approx(4 / 5)
+    assert (five["rank1_gained"], five["rank1_lost"]) == (2, 1)
+    assert five["n_queries"] == 4  # the shares still pair only queries found in both
+    assert (ten["recall1_a"], ten["recall1_b"], ten["rank1_gained"], ten["rank1_lost"]) == (1.0, 0.8, 0, 1)

@@ -136,6 +136,8 @@ class EvalConfig:
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
     keep_scores: bool = True  # write scores_<region>.npz: every method's (Q, N) scores, 4 bytes each
+    refine_top: int = 0  # re-rank the model's top K places by the best window in each cell; 0 = off
+    refine_divisions: int = 3  # sub-cell windows per cell side (odd): a fine grid at grid.step_m / this
 
     # added after results were published: left out of the saved config while at their default
     LATER_DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -143,6 +145,8 @@ class EvalConfig:
         "v0_model": None,
         "keep_scores": True,
         "mirror": False,
+        "refine_top": 0,
+        "refine_divisions": 3,
     }
 
     def __post_init__(self) -> None:
@@ -161,3 +165,8 @@ class EvalConfig:
         require(self.overlay_queries >= 0, "overlay_queries must be >= 0")
         require(self.overlay_top_n >= 1, "overlay_top_n must be at least 1")
         require(self.zone_margin_m is None or self.zone_margin_m >= 0, "zone_margin_m must be >= 0")
+        require(self.refine_top >= 0, f"refine_top must be >= 0 (0 = off), got {self.refine_top}")
+        require(
+            self.refine_divisions >= 3 and self.refine_divisions % 2 == 1,
+            f"refine_divisions must be odd and at least 3, got {self.refine_divisions}",
+        )
