@@ -282,9 +282,10 @@ def evaluate_region(
             cfg, scorer, index, zone, queries, input_px, progress
         )
         if cfg.refine_top:
-            scores["model"], refined_xy, refine_record = _refined_model_scores(
+            scores["model"], refined_xy, refine_record, extra = _refined_model_scores(
                 cfg, region, zone, grid, scorer, scores["model"], queries, input_px, out, progress
             )
+            seconds["model"] = [a + b for a, b in zip(seconds["model"], extra, strict=True)]
     for method in [m for m in cfg.methods if m != "model"]:
         rows, times = [], []
         for k, q in enumerate(tqdm(queries, desc=f"{region.name} {method}", disable=not progress)):
@@ -405,7 +406,9 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
 def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, input_px, out, progress):
     """The model's (Q, N) scores with each query's top ``cfg.refine_top`` re-ranked by the best
     window of their cells (``planet_nn.search.refine``), the (Q, 2) position of each query's
-    refined top-1 window, and what results.json records of the refinement."""
+    refined top-1 window, what results.json records of the refinement, and each query's
+    refinement seconds (its query encoded again, the fine windows scored, the re-ranking),
+    which the model's seconds per query then include."""
     import torch
     from tqdm import tqdm
 
@@ -419,9 +422,10 @@ def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, inpu
     fine = _model_index(cfg, region, zone, fine_grid, scorer, input_px, out, progress, name="model_fine")
     members = cell_members(grid.shape, fine_grid.shape, cfg.refine_divisions)
     fine_proj = torch.from_numpy(fine.proj)
-    rows, top1_xy = [], []
+    rows, top1_xy, seconds = [], [], []
     with eval_mode(scorer), torch.inference_mode():
         for k, q in enumerate(tqdm(queries, desc="model refine", disable=not progress)):
+            t0 = time.perf_counter()
             f_query = scorer.encode_query(to_model_input(zone.topdown[q : q + 1], input_px))
 
             def fine_scores_of(ids, f_query=f_query):
@@ -431,6 +435,7 @@ def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, inpu
             refined, best_fine = refine_top(coarse[k], members, fine_scores_of, cfg.refine_top)
             rows.append(refined)
             top1_xy.append(fine_grid.xy_m[best_fine[np.argmax(refined)]])
+            seconds.append(time.perf_counter() - t0)
     refined_xy = np.asarray(top1_xy, np.float64).reshape(-1, 2)
     err = np.hypot(*(refined_xy - zone.xy_m[queries]).T)
     record = {
@@ -440,7 +445,7 @@ def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, inpu
         "fine_candidates": len(fine_grid),
         "median_refined_top1_error_m": float(np.median(err)),
     }
-    return np.stack(rows), refined_xy, record
+    return np.stack(rows), refined_xy, record, seconds
 
 
 def map_crop(zone: Any, grid: Any) -> tuple[np.ndarray, tuple[float, float, float, float]]:
