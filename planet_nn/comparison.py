@@ -123,7 +123,8 @@ def paired_shares(ra: dict, rb: dict, args: argparse.Namespace, label: str) -> d
             a = _shares(a_reg, args.method, d, f"{label} A".strip())
             b = _shares(b_reg, method_b, d, f"{label} B".strip())
             both = np.isfinite(a) & np.isfinite(b)
-            first = 100.0 / a_reg["n_candidates"] + 1e-9  # the share of rank 1
+            # rank 1 as a share, NaN a miss: metrics.recall_at's rule, kept per query here
+            first = 100.0 / a_reg["n_candidates"] + 1e-9
             out[(name, float(d))] = (a[both], b[both], int(a_reg["n_candidates"]), a <= first, b <= first)
     return out
 

@@ -278,12 +278,12 @@ def evaluate_region(
     seconds: dict[str, list[float]] = {}
     if "model" in cfg.methods:
         index = _model_index(cfg, region, zone, grid, scorer, input_px, out, progress)
-        scores["model"], seconds["model"] = _model_scores(
+        scores["model"], seconds["model"], features = _model_scores(
             cfg, scorer, index, zone, queries, input_px, progress
         )
         if cfg.refine_top:
             scores["model"], refined_xy, refine_record, extra = _refined_model_scores(
-                cfg, region, zone, grid, scorer, scores["model"], queries, input_px, out, progress
+                cfg, region, zone, grid, scorer, scores["model"], features, queries, input_px, out, progress
             )
             seconds["model"] = [a + b for a, b in zip(seconds["model"], extra, strict=True)]
     for method in [m for m in cfg.methods if m != "model"]:
@@ -389,26 +389,31 @@ def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress, name:
 
 
 def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
+    """The model's (Q, N) scores, each query's seconds and its encoded features (1, Dq)."""
     from tqdm import tqdm
 
     from planet_nn.search.sliding import sliding_search
     from planet_nn.search.torch_index import to_model_input
 
-    rows, times = [], []
+    rows, times, features = [], [], []
     for q in tqdm(queries, desc="model queries", disable=not progress):
         query = to_model_input(zone.topdown[q : q + 1], input_px)
         r = sliding_search(scorer, query, index, top_n=1, chunk_rows=cfg.search.chunk_rows)
         rows.append(r.all_scores)
         times.append(r.seconds)
-    return np.stack(rows), times
+        features.append(r.query_features)
+    return np.stack(rows), times, features
 
 
-def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, input_px, out, progress):
-    """The model's (Q, N) scores with each query's top ``cfg.refine_top`` re-ranked by the best
-    window of their cells (``planet_nn.search.refine``), the (Q, 2) position of each query's
-    refined top-1 window, what results.json records of the refinement, and each query's
-    refinement seconds (its query encoded again, the fine windows scored, the re-ranking),
-    which the model's seconds per query then include."""
+def _refined_model_scores(
+    cfg, region, zone, grid, scorer, coarse, features, queries, input_px, out, progress
+):
+    """The model's (Q, N) ``coarse`` scores with each query's top ``cfg.refine_top`` re-ranked by
+    the best window of their cells (``planet_nn.search.refine``), scored with the query
+    ``features`` the coarse pass encoded; returns those scores, the (Q, 2) position of each
+    query's refined top-1 window, what results.json records of the refinement, and each
+    query's refinement seconds (the fine windows scored, the re-ranking), which the model's
+    seconds per query then include."""
     import torch
     from tqdm import tqdm
 
@@ -416,7 +421,6 @@ def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, inpu
     from planet_nn.search.grid import make_grid
     from planet_nn.search.refine import cell_members, refine_top
     from planet_nn.search.sliding import score_all
-    from planet_nn.search.torch_index import to_model_input
 
     fine_grid = make_grid(zone.orbital_geo, grid.window_m, grid.step_m / cfg.refine_divisions, grid.region)
     fine = _model_index(cfg, region, zone, fine_grid, scorer, input_px, out, progress, name="model_fine")
@@ -424,9 +428,8 @@ def _refined_model_scores(cfg, region, zone, grid, scorer, coarse, queries, inpu
     fine_proj = torch.from_numpy(fine.proj)
     rows, top1_xy, seconds = [], [], []
     with eval_mode(scorer), torch.inference_mode():
-        for k, q in enumerate(tqdm(queries, desc="model refine", disable=not progress)):
+        for k, f_query in enumerate(tqdm(features, desc="model refine", disable=not progress)):
             t0 = time.perf_counter()
-            f_query = scorer.encode_query(to_model_input(zone.topdown[q : q + 1], input_px))
 
             def fine_scores_of(ids, f_query=f_query):
                 proj = fine_proj[torch.from_numpy(ids)]

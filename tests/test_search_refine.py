@@ -102,3 +102,14 @@ def test_the_evaluation_config_refuses_a_negative_top_k_and_an_even_or_single_di
 
     with pytest.raises(ConfigError, match="refine_"):
         from_dict(EvalConfig, bad)
+
+
+def test_refinement_scores_with_the_query_the_coarse_pass_encoded(tmp_path, model, texture, monkeypatch):  # noqa: F811
+    """Each query is encoded once, refined or not: the fine windows reuse its features."""
+    one_region = {"regions": [{"name": "zone", "size_m": None, "num_queries": 5}], "methods": ["model"]}
+    encoded = []
+    real = model.encode_query
+    monkeypatch.setattr(model, "encode_query", lambda q: encoded.append(len(q)) or real(q))
+    cfg = config(tmp_path, **one_region, refine_top=3)
+    evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
+    assert encoded == [1] * 5

@@ -32,6 +32,7 @@ class SearchResult:
     all_scores: np.ndarray  # (N,) float32 every candidate's score, grid row-major
     grid_shape: tuple[int, int] | None  # (rows, cols) when the index is a full grid
     seconds: float  # wall time of the query (encode + score + ranking)
+    query_features: Any = None  # (1, Dq) the encoded query: a second pass scores more windows with it
 
     def score_map(self) -> np.ndarray:
         """(rows, cols) north-up score map."""
@@ -97,6 +98,7 @@ def sliding_search(
         all_scores=scores,
         grid_shape=index.grid_shape,
         seconds=seconds,
+        query_features=f_query,
     )
 
 
