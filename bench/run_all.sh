@@ -22,3 +22,5 @@ run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch-size 16 -
 run rover_views bench/rover_views.py --repeats 20
 run twin_windows bench/twin_windows.py --zone-size 1050 --locations 8
 run block_cost bench/block_cost.py --config configs/data/luna.yaml --zone train device=cpu
+planet-nn demo --out "$out/demo" > "$out/demo.log" 2>&1
+run localise_refine bench/localise_refine.py --map "$out/demo/orbital_test.png" --query "$out/demo/query_topdown.png"

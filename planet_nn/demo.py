@@ -63,6 +63,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: as the model card's held-out results were measured)",
     )
     parser.add_argument(
+        "--refine-top",
+        type=int,
+        default=None,
+        metavar="K",
+        help="v0: re-rank the top K cells by their best sub-cell window (0 = off; default: as the model "
+        "card's held-out results were measured)",
+    )
+    parser.add_argument(
         "overrides",
         nargs="*",
         metavar="key=value",
@@ -157,6 +165,8 @@ def run(args: argparse.Namespace) -> int:
     v1 = model_kind(open_exported(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
     if v1 and args.mirror:
         raise InputError("--mirror mirrors orbital windows (v0); a v1 model searches twin-world views")
+    if v1 and args.refine_top:
+        raise InputError("--refine-top re-ranks orbital windows (v0); a v1 model searches twin-world views")
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
     out = Path(args.out)
     t_start = time.perf_counter()
@@ -204,6 +214,7 @@ def run(args: argparse.Namespace) -> int:
         out_dir=out,
         nms_m=args.nms_m,
         mirror=args.mirror,
+        refine_top=args.refine_top,
     )
     turns = result["sun_align"].get("quarter_turns", 0)
     if turns:
@@ -215,6 +226,12 @@ def run(args: argparse.Namespace) -> int:
         m = result["mirror"]
         line = f"{m['across_deg']:g} deg: two looks, chosen by {m['chosen_by']}"
         print(f"      test-time mirror across the line to {line}")
+    if result["refine"]:
+        r = result["refine"]
+        print(
+            f"      sub-cell refinement: the top {r['top_k']} cells re-ranked by their best of "
+            f"{r['divisions']} x {r['divisions']} windows, chosen by {r['chosen_by']}"
+        )
     print(
         f"[4/4] {result['candidates']} candidates, index {result['index_seconds']:.2f} s "
         f"({'built' if result['index_built'] else 'cached'}), query {result['query_seconds'] * 1e3:.1f} ms"

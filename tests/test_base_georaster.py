@@ -18,7 +18,12 @@ from planet_nn.base.georaster import GeoRaster, open_dtm, read_geotiff, sample_h
 from planet_nn.base.mapgeo import MapGeo  # noqa: E402
 from planet_nn.errors import InputError  # noqa: E402
 from planet_nn.search.grid import make_grid, orbital_windows  # noqa: E402
-from planet_nn.search.raster_windows import kept_windows, raster_windows, scan_windows  # noqa: E402
+from planet_nn.search.raster_windows import (  # noqa: E402
+    checked_raster_windows,
+    kept_windows,
+    raster_windows,
+    scan_windows,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 MODEL = REPO / "models" / "v0_tiny"
@@ -145,8 +150,12 @@ def test_scan_counts_nodata_of_every_window_and_tiles_read_the_same_windows(tmp_
         keep, skipped = kept_windows(nodata, "m")
         assert skipped == int((want > 0.5).sum()) > 0 and len(keep) + skipped == len(grid)
         tiles = raster_windows(r, grid, keep, (32, 32))(np.arange(len(keep)))
-    whole = orbital_windows(np.where(holes, 0, data).astype(np.float32) / 255.0, grid, (32, 32))(keep)
-    np.testing.assert_allclose(tiles, whole, atol=1e-6)
+        some = np.array([len(grid) - 1, 0, int(np.argmax(want))])  # any windows, the skipped included
+        checked, fractions = checked_raster_windows(r, grid, (32, 32))(some)
+    whole = orbital_windows(np.where(holes, 0, data).astype(np.float32) / 255.0, grid, (32, 32))
+    np.testing.assert_allclose(tiles, whole(keep), atol=1e-6)
+    np.testing.assert_allclose(checked, whole(some), atol=1e-6)
+    np.testing.assert_allclose(fractions, want[some])
     with pytest.raises(InputError, match="more than 50% no-data"):
         kept_windows(np.ones(4), "the map x")
 
@@ -198,6 +207,14 @@ def test_localise_on_a_lunar_geotiff_gives_crs_and_lat_lon(tmp_path, crs):
         assert t["lat_deg"] == pytest.approx(math.degrees(t["y_m"] / R_MOON), rel=1e-9)
     for key in ("model", "map", "query", "window_m", "step_m", "index", "candidates", "top", "nms_m"):
         assert key in geo  # the older fields stay
+    # refined, every scored cell: no sub-cell window more than half no-data is chosen either
+    n = geo["candidates"]
+    fine = localise(MODEL, tmp_path / "m.tif", tmp_path / "q.png", step_m=5.0, top=n, out_dir=tmp_path / "o3",
+                    refine_top=n, mirror=False)  # fmt: skip
+    assert fine["refine"]["fine_step_m"] == pytest.approx(5.0 / 3) and len(fine["top"]) == n
+    refined_x = np.array([t["refined_x_m"] for t in fine["top"]])
+    assert refined_x.max() <= 1065.0 + 1e-6  # a window centred east of 1065 m is > 50% no-data
+    assert (refined_x != [t["x_m"] for t in fine["top"]]).any()
 
 
 def test_localise_with_a_dtm_gives_heights(tmp_path):

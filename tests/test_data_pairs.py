@@ -94,6 +94,31 @@ class TestV0:
         assert np.array_equal(orbital_square(zone, x, y, 64), zone.orbital[i])
         assert orbital_square(zone, x, y, 32).shape == (32, 32)
 
+    def test_positive_offset_moves_only_the_positives_within_the_half_cell(self, zone):
+        cfg = PairConfig(pairs_per_location=10, near_fraction=0.3, lookalike_fraction=0.2)
+        exact = sample_pairs(zone, "v0", cfg, seed=4, epoch=1)
+        moved = sample_pairs(zone, "v0", dataclasses.replace(cfg, positive_offset_m=2.5), seed=4, epoch=1)
+        pos = moved.label == 1
+        assert np.array_equal(moved.label, exact.label) and np.array_equal(moved.kind, exact.kind)
+        assert np.array_equal(moved.cand_xy_m[~pos], exact.cand_xy_m[~pos])  # negatives untouched
+        shift = moved.cand_xy_m[pos] - zone.xy_m[moved.query[pos]]
+        assert np.abs(shift).max() <= 2.5 and np.abs(shift).max() > 2.3  # U(-2.5, 2.5) per axis
+        assert abs(shift.mean()) < 0.1 and 1.3 < shift.std() < 1.6  # uniform: std 2.5 / sqrt(3)
+        np.testing.assert_allclose(moved.offset_m[pos], -shift, atol=1e-5)
+        again = sample_pairs(zone, "v0", dataclasses.replace(cfg, positive_offset_m=2.5), seed=4, epoch=1)
+        assert np.array_equal(again.cand_xy_m, moved.cand_xy_m)
+        k = int(np.flatnonzero(pos)[np.abs(shift).max(axis=1).argmax()])  # the square moved most
+        x, y = moved.cand_xy_m[k]
+        assert not np.array_equal(orbital_square(zone, x, y, 64), zone.orbital[moved.query[k]])
+
+    def test_positive_offset_errors(self, zone):
+        with pytest.raises(ConfigError, match="positive_offset_m must be >= 0"):
+            PairConfig(positive_offset_m=-1.0)
+        with pytest.raises(ConfigError, match="positive_from_map"):
+            PairConfig(positive_offset_m=2.5, positive_from_map=False)
+        with pytest.raises(ConfigError, match="quarter"):
+            sample_pairs(zone, "v0", PairConfig(positive_offset_m=zone.square_m / 4), seed=0)
+
     def test_bad_fractions_are_config_errors(self):
         with pytest.raises(ConfigError, match="positive_fraction"):
             PairConfig(positive_fraction=1.5)

@@ -56,8 +56,13 @@ def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
     assert "closest of the top 3" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
     assert [r["rank"] for r in result["top"]] == [1, 2, 3]
-    # the default model is searched as its card's held-out results were measured: mirrored
+    # the default model is searched as its card's held-out results were measured: mirrored, refined
     assert result["mirror"]["chosen_by"] == "the model card"
+    refine = {"chosen_by": "the model card", "top_k": 5, "divisions": 3, "fine_step_m": 5 / 3}
+    assert result["refine"] == refine
+    assert "sub-cell refinement: the top 5 cells" in proc.stdout
+    assert all(max(abs(r["refined_x_m"] - r["x_m"]), abs(r["refined_y_m"] - r["y_m"])) <= 5 / 3 + 1e-6
+               for r in result["top"])  # fmt: skip
     xy = np.array([[r["x_m"], r["y_m"]] for r in result["top"]])
     gaps = [np.hypot(*(xy[i] - xy[j])) for i in range(3) for j in range(i + 1, 3)]
     assert min(gaps) >= 10.0  # --nms-m 10 by default: three distinct places
@@ -71,8 +76,9 @@ def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
     assert cv2.imread(str(tmp_path / "localised.png")) is not None
 
 
-def test_demo_with_the_test_time_mirror(tmp_path):
-    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", "--mirror")
+def test_demo_with_the_test_time_mirror_and_no_refinement(tmp_path):
+    flags = ("--mirror", "--refine-top", "0")
+    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", *flags)
     assert proc.returncode == 0, proc.stderr
     assert "test-time mirror across the line to 90 deg" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
@@ -80,6 +86,7 @@ def test_demo_with_the_test_time_mirror(tmp_path):
 
     sun = json.loads((DEFAULT_MODEL / "model_card.json").read_text())["training_sun"]["azimuth_deg"]
     assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": sun, "chosen_by": "--mirror"}
+    assert result["refine"] is None and "refined_x_m" not in result["top"][0]
     assert len(result["top"]) == 3
 
 

@@ -12,12 +12,12 @@ REPO = Path(__file__).resolve().parents[1]
 TABLE = "| set | method | R@1 5 m |\n|---|---|---|\n| unseen world | model | 0.42 |"
 
 
-def evaluation_folder(tmp_path: Path) -> Path:
+def evaluation_folder(tmp_path: Path, overrides: tuple[str, ...] = ("sun_align=true",)) -> Path:
     """A sets evaluation as evaluate.py writes it: results.json and table.md."""
     folder = tmp_path / "eval"
     folder.mkdir(parents=True)
     results = {
-        "config": {"base_overrides": ["sun_align=true"], "sets": []},
+        "config": {"base_overrides": list(overrides), "sets": []},
         "sets": {"unseen world": {"dataset": "d", "methods": {"model": {"recall@1_5m": 0.42}}}},
         "targets": {"unseen world": {"all_ok": False, "recall_ratio": 0.7}},
     }
@@ -47,6 +47,7 @@ def test_card_takes_the_heldout_table_and_leaves_the_graphs_as_they_were(tmp_pat
     assert held["sets"]["unseen world"]["model"]["recall@1_5m"] == 0.42
     assert held["targets"]["unseen world"]["recall_ratio"] == 0.7
     assert held["sun_align"] is True and held["command"] == command
+    assert held["mirror"] is False and (held["refine_top"], held["refine_divisions"]) == (0, 3)
     md = (model / "model_card.md").read_text()
     assert (
         md.count("## Held-out worlds and suns") == 1 and TABLE in md and "Seen by no training config." in md
@@ -87,3 +88,17 @@ def test_the_family_table_goes_beside_the_heldout_one(tmp_path):
     assert md.index("## Held-out worlds and suns") < md.index("## Held-out families") and TABLE in md
     bad = card_command(str(model), "--heldout", str(tmp_path / "eval"), "--command", "c", "--section", "x")
     assert bad.returncode == 2 and "--section" in bad.stderr
+
+
+def test_a_refined_evaluation_sets_the_runtime_s_refinement(tmp_path):
+    from planet_nn.search.refine import measured_refinement
+
+    model = tmp_path / "model"
+    shutil.copytree(REPO / "models" / "v0_tiny", model)
+    refined = ("sun_align=true", "mirror=true", "refine_top=5", "refine_divisions=5")
+    evaluation = evaluation_folder(tmp_path, refined)
+    proc = card_command(str(model), "--heldout", str(evaluation), "--command", "c")
+    assert proc.returncode == 0, proc.stderr
+    card = json.loads((model / "model_card.json").read_text())
+    assert card["heldout"]["mirror"] is True and measured_refinement(card) == (5, 5)
+    assert measured_refinement({}) == (0, 3)  # a card without held-out results: no refinement

@@ -424,3 +424,68 @@ def test_a_candidate_file_in_the_layout_of_planet_nn_candidates_is_read(tmp_path
     np.savez(tmp_path / "old.npz", views=views, xy_m=xy, meta=np.array(json.dumps({**meta, "format": "x/9"})))
     with pytest.raises(DataError, match="has format 'x/9'; this runtime reads planet_nn.candidates/1"):
         read_candidates(tmp_path / "old.npz", (72, 128))
+
+
+def test_refine_top_rescores_the_top_cells_by_their_best_sub_cell_window(world, tmp_path):
+    """``--refine-top 20`` on a 10 m grid: each of the 20 best cells takes the best of the eager
+    model's scores on the 3 x 3 windows 3.33 m apart around its centre (the fine grid from the
+    map's north-west corner), every other cell keeps its own score; no torch in the process;
+    a card measured with refinement turns it on by default."""
+    root = tmp_path
+    shutil.copytree(world["root"] / "model", root / "model")
+    for name in ("map.png", "map.json"):
+        shutil.copy(world["root"] / name, root / name)
+    model, geo = world["model"], world["geo"]
+    off_grid = geo.crop(world["image"], 1025.0 + 7 * 10 / 3, 1975.0 - 13 * 10 / 3, 50.0)  # between centres
+    cv2.imwrite(str(root / "query.png"), off_grid)
+    plain_run = localise_cmd(root, "--top", 64, "--step-m", 10)
+    assert plain_run.returncode == 0, plain_run.stderr
+    plain = json.loads((root / "out" / "localise.json").read_text())
+    assert plain["refine"] is None and "refined_x_m" not in plain["top"][0]
+    res = localise_cmd(root, "--top", 64, "--step-m", 10, "--refine-top", 20)
+    assert res.returncode == 0, res.stderr
+    assert "TORCH_IMPORTED False" in res.stdout and "the top 20 cells re-ranked" in res.stdout
+    out = json.loads((root / "out" / "localise.json").read_text())
+    assert out["refine"] == {"chosen_by": "--refine-top", "top_k": 20, "divisions": 3, "fine_step_m": 10 / 3}
+    grey = world["image"].astype(np.float32) / 255.0
+    query = cv2.imread(str(root / "query.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    query = torch.from_numpy(cv2.resize(query, (64, 64), interpolation=cv2.INTER_AREA))[None, None]
+
+    def eager(centres):
+        crops = [geo.crop(grey, x, y, 50.0) for x, y in centres]
+        w = torch.from_numpy(np.stack([cv2.resize(c, (64, 64), interpolation=cv2.INTER_AREA) for c in crops]))
+        with torch.no_grad():
+            return model.match_score(model(query.expand(len(w), -1, -1, -1), w[:, None])).numpy()
+
+    coarse = {(t["x_m"], t["y_m"]): t["score"] for t in plain["top"]}
+    best = sorted(coarse, key=coarse.get, reverse=True)[:20]
+    refined = {(t["x_m"], t["y_m"]): t for t in out["top"]}
+    step = 10 / 3
+    for x, y in best:
+        subs = [(x + i * step, y + j * step) for j in (1, 0, -1) for i in (-1, 0, 1)]
+        subs = [(a, b) for a, b in subs if geo.contains_window(a, b, 50.0)]
+        scores = eager(subs)
+        row = refined[(x, y)]
+        assert row["score"] == pytest.approx(max(float(scores.max()), coarse[(x, y)]), abs=1e-4)
+        assert row["score"] >= coarse[(x, y)] - 1e-6
+        if scores.max() > coarse[(x, y)] + 1e-4:
+            np.testing.assert_allclose((row["refined_x_m"], row["refined_y_m"]), subs[int(scores.argmax())])
+    for place, row in refined.items():
+        if place not in best:
+            assert row["score"] == pytest.approx(coarse[place], abs=1e-6)
+            assert (row["refined_x_m"], row["refined_y_m"]) == place
+    assert any(refined[p]["score"] > coarse[p] + 1e-4 for p in best)  # some cell found a better window
+    # a card whose held-out results were measured with refinement gets it by default; --refine-top 0 is off
+    card_path = root / "model" / "model_card.json"
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "heldout": {"refine_top": 20, "refine_divisions": 3}}))
+    res = localise_cmd(root, "--top", 64, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    by_card = json.loads((root / "out" / "localise.json").read_text())
+    assert by_card["refine"]["chosen_by"] == "the model card" and by_card["top"] == out["top"]
+    res = localise_cmd(root, "--top", 64, "--step-m", 10, "--refine-top", 0)
+    assert res.returncode == 0, res.stderr
+    off = json.loads((root / "out" / "localise.json").read_text())
+    assert off["refine"] is None and [t["score"] for t in off["top"]] == [t["score"] for t in plain["top"]]
+    bad = localise_cmd(root, "--refine-top", -1)
+    assert bad.returncode == 2 and "--refine-top must be >= 0" in bad.stderr

@@ -2,8 +2,11 @@
 
 v0 (thesis 4.3.1.2): a fraction ``positive_fraction`` (thesis 50%) of queries get their own
 orbital square (an exact match); the others a square of the same zone's orbital map that does
-not overlap the query's square. Optional hard negatives, because the thesis's main failure
-was similar-looking places:
+not overlap the query's square. ``positive_offset_m`` > 0 moves each positive's square by an
+offset drawn uniformly in [-a, a] m per axis: a grid search with step s scores the rover at the
+nearest window centre, up to s / 2 away on each axis, so a = s / 2 trains the match it meets.
+
+Optional hard negatives, because the thesis's main failure was similar-looking places:
 
 - *near*: a square close to the query but not overlapping it (its centre's Chebyshev
   distance from the query's centre in ``[square_m, near_max_m]``);
@@ -39,7 +42,7 @@ from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import DataError
 
 # PairTable.kind codes
-KIND_EXACT = 0  # v0 positive: the query's own square
+KIND_EXACT = 0  # v0 positive: the query's own square (moved by up to positive_offset_m)
 KIND_RANDOM = 1  # v0 negative: random non-overlapping square
 KIND_NEAR = 2  # v0 negative: near but not overlapping
 KIND_LOOKALIKE = 3  # v0 negative: most NCC-similar of K random squares
@@ -62,6 +65,7 @@ class PairConfig:
     lookalike_fraction: float = 0.0  # v0: fraction of the negatives that are NCC look-alikes
     lookalike_candidates: int = 16  # v0: random squares searched for each look-alike negative
     positive_from_map: bool = True  # v0: cut positives from the zone map like negatives (no shortcut)
+    positive_offset_m: float = 0.0  # v0: positives' squares moved by U(-a, a) m per axis (0: exact)
     v1_offset_sigma_m: float = 5.0  # v1: std of the Gaussian offset per axis, metres
     v1_far_fraction: float = 0.2  # v1: fraction of candidates drawn uniformly far away
     v1_far_min_m: float = 50.0  # v1: far candidates lie at least this far from the rover, metres
@@ -79,6 +83,15 @@ class PairConfig:
         require(self.lookalike_candidates >= 1, "data.pairs.lookalike_candidates must be >= 1")
         require(self.near_max_m > 0, "data.pairs.near_max_m must be positive")
         require(self.v1_offset_sigma_m >= 0, "data.pairs.v1_offset_sigma_m must be >= 0")
+        require(
+            self.positive_offset_m >= 0,
+            f"data.pairs.positive_offset_m must be >= 0 m (half a 5 m grid step: 2.5), "
+            f"got {self.positive_offset_m}",
+        )
+        require(
+            self.positive_offset_m == 0 or self.positive_from_map,
+            "data.pairs.positive_offset_m needs positive_from_map: true (a moved square is cut from the map)",
+        )
         require(self.v1_far_min_m >= 0, "data.pairs.v1_far_min_m must be >= 0")
         require(self.match_radius_m > 0, "data.pairs.match_radius_m must be positive")
 
@@ -225,7 +238,8 @@ def sample_pairs_v0(
     ``mined``: (L, K, 2) float centres, metres, of K mined negatives of each of the zone's L
     locations (NaN rows where fewer were found). Each positive pair then draws one of its
     query's K uniformly as ``hard_xy_m``; negative pairs get NaN. The draw comes from its own
-    random stream, so the rest of the table is the same with or without ``mined``.
+    random stream, so the rest of the table is the same with or without ``mined``; so does the
+    positives' offset (``cfg.positive_offset_m``), whose ``offset_m`` is then nonzero.
     """
     rng = _rng(seed, epoch, 0)
     query = _queries(zone, cfg)
@@ -253,6 +267,13 @@ def sample_pairs_v0(
         cand_xy[near] = _random_far_squares(zone, xy[near], rng, max_dist_m=cfg.near_max_m)
     if look.any():
         cand_xy[look] = _lookalike_squares(zone, xy[look], cfg.lookalike_candidates, rng)
+    if cfg.positive_offset_m > 0:
+        require(
+            cfg.positive_offset_m < zone.square_m / 4,
+            f"data.pairs.positive_offset_m ({cfg.positive_offset_m:g} m) must be under a quarter of the "
+            f"{zone.square_m:g} m square, so a moved positive still shows mostly its query's ground",
+        )
+        cand_xy[positive] = _moved_positives(zone, xy[positive], cfg.positive_offset_m, seed, epoch)
     cand_row = np.where(positive, query, -1).astype(np.int64)
     return PairTable(
         query=query,
@@ -263,6 +284,14 @@ def sample_pairs_v0(
         kind=kind,
         hard_xy_m=None if mined is None else _draw_mined(zone, mined, query, positive, seed, epoch),
     )
+
+
+def _moved_positives(zone: ZoneArrays, xy: np.ndarray, offset_m: float, seed: int, epoch: int) -> np.ndarray:
+    """(n, 2) the positives' centres ``xy`` each moved by U(-offset_m, offset_m) per axis, kept
+    inside the map; its own random stream, drawn for every positive."""
+    shift = _rng(seed, epoch, 8).uniform(-offset_m, offset_m, (len(xy), 2))
+    bx0, by0, bx1, by1 = centre_bounds(zone)
+    return np.clip(xy + shift, (bx0, by0), (bx1, by1))
 
 
 def _draw_mined(

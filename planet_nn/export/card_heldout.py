@@ -8,8 +8,9 @@ writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align,
 "Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.onnx.card_markdown`).
 ``--section heldout_family`` writes the held-out families' evaluation
 (``configs/search/eval_heldout_family_tiny.yaml``) beside it instead. ``heldout`` stays the
-primary: its ``mirror`` is how the runtime searches the model by default. The graphs and
-their sha256 are not touched.
+primary: its ``mirror`` and ``refine_top`` / ``refine_divisions`` (from the evaluation's
+``base_overrides``) are how the runtime searches the model by default. The graphs and their
+sha256 are not touched.
 """
 
 from __future__ import annotations
@@ -48,10 +49,13 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
     if not isinstance(results.get("sets"), dict):
         raise DataError(f"{folder} is not a sets evaluation (no 'sets'); evaluate with a sets config")
     overrides = results.get("config", {}).get("base_overrides") or []
+    settings = dict(o.split("=", 1) for o in overrides if "=" in o)
     return {
         "command": command,
         "sun_align": "sun_align=true" in overrides,
         "mirror": "mirror=true" in overrides,
+        "refine_top": int(settings.get("refine_top", 0)),
+        "refine_divisions": int(settings.get("refine_divisions", 3)),
         "sets": {name: s["methods"] for name, s in results["sets"].items()},
         "targets": results.get("targets", {}),
         "summary": summary,

@@ -9,7 +9,9 @@
    the cached ``OUT/index_<fingerprint>.npz`` (``planet_nn.search.index``);
 3. encode the query (the square top-down reprojection of the rover's views, resized to the
    model input), score every candidate through ``head.onnx``, print the top N as
-   (x, y, score) in map metres and write ``OUT/localise.json``.
+   (x, y, score) in map metres and write ``OUT/localise.json``; with ``--refine-top K`` (or a
+   card measured with it) the top K cells first take the best score of a few windows inside
+   them (``runtime/sub_cells.py``).
 
 v1 (MatchOffsetNet): the map side is views rendered in the twin world, and the renderer is
 torch code that does not run here, so the candidates come pre-rendered (thesis 4.4.1.4:
@@ -40,12 +42,14 @@ from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
+from planet_nn.runtime.sub_cells import Refiner, sub_cell_refiner
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
 from planet_nn.search.mirrored import measured_with_mirror, mirrored_for_model
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
+from planet_nn.search.refine import measured_refinement
 from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
 
 SUN_ALIGN_MODES = ("auto", "on", "off")
@@ -147,21 +151,32 @@ def rank(
     xy_m: np.ndarray,
     top: int,
     nms_m: float = 0.0,
+    refine: Refiner | None = None,
 ) -> dict[str, Any]:
-    """Encode the query, score every candidate, the top N (with offsets for v1 models)."""
+    """Encode the query, score every candidate, the top N (with offsets for v1 models).
+
+    ``refine`` (v0, ``runtime/sub_cells.py``): re-rank the top K cells by their best sub-cell
+    window before the top N are taken; each place then also gets that window's centre
+    (``refined_x_m``, ``refined_y_m``) and the query time includes the refinement.
+    """
     t0 = time.perf_counter()
     f_q = scorer.encode_query(query)
     if scorer.has_offset:
         scores, offsets = scorer.score_and_offset(f_q, proj)
     else:
         scores, offsets = scorer.score_projected(f_q, proj), None
-    t_query = time.perf_counter() - t0
     if not np.isfinite(scores).all() or (offsets is not None and not np.isfinite(offsets).all()):
         raise DataError(f"the model gives non-finite scores (NaN or inf) for this query; {NONFINITE_HINT}")
+    refined_xy = None
+    if refine is not None:
+        scores, refined_xy = refine(f_q, np.asarray(scores, np.float32))
+    t_query = time.perf_counter() - t0
     best = top_places(scores, xy_m, top, nms_m)
     rows = []
     for r, i in enumerate(best):
         row = {"rank": r + 1, "x_m": float(xy_m[i, 0]), "y_m": float(xy_m[i, 1]), "score": float(scores[i])}
+        if refined_xy is not None:  # the best sub-cell window of the place's cell
+            row.update({"refined_x_m": float(refined_xy[i, 0]), "refined_y_m": float(refined_xy[i, 1])})
         if offsets is not None:  # candidate + predicted offset = the rover's estimated position
             dx, dy = float(offsets[i, 0]), float(offsets[i, 1])
             row.update({"dx_m": dx, "dy_m": dy, "est_x_m": row["x_m"] + dx, "est_y_m": row["y_m"] + dy})
@@ -186,6 +201,7 @@ def localise(
     map_sun_azimuth_deg: float | None = None,
     rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
     mirror: bool | None = None,
+    refine_top: int | None = None,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -199,12 +215,20 @@ def localise(
     ``mirror``: also score the query and every window mirrored across the line to the model's
     training sun and rank by the mean (``planet_nn.search.mirrored``; twice the encoder cost);
     None: as the model card's held-out results were measured (``measured_with_mirror``).
+    ``refine_top`` K > 0: re-rank the top K cells by the best of ``divisions x divisions``
+    windows inside each (``runtime/sub_cells.py``; divisions from the card, default 3); 0: off;
+    None: as the model card's held-out results were measured (``measured_refinement``).
     ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
     reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
+    if refine_top is not None and refine_top < 0:
+        raise InputError(f"--refine-top must be >= 0 (0 = off), got {refine_top}")
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
     check_model_kind(scorer.card, model_dir, "v0")
+    card_top, divisions = measured_refinement(scorer.card)
+    refine_record = {"chosen_by": "--refine-top" if refine_top is not None else "the model card"}
+    refine_top = card_top if refine_top is None else refine_top
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
@@ -229,7 +253,11 @@ def localise(
         proj, index_path, built, t_index = cached_index(
             scorer, out, maps.pixels, grid, xy_m, maps.windows, meta, batch_size
         )
-        ranked = rank(scorer, query, proj, xy_m, top, nms_m)
+        refiner = None
+        if refine_top:
+            refiner, record = sub_cell_refiner(scorer, maps, scorer.input_hw, refine_top, divisions)
+            refine_record.update(record)
+        ranked = rank(scorer, query, proj, xy_m, top, nms_m, refiner)
         coordinates = add_map_coordinates(ranked["top"], maps)
     finally:
         maps.close()
@@ -249,6 +277,7 @@ def localise(
     }
     result["sun_align"] = sun
     result["mirror"] = mirror_record
+    result["refine"] = refine_record if refine_top else None
     result["frame"].update(coordinates)
     if dtm_path is not None:
         result["dtm"] = str(dtm_path)
@@ -427,6 +456,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "default: as the model card's held-out results were measured",
     )
     parser.add_argument(
+        "--refine-top",
+        type=int,
+        default=None,
+        metavar="K",
+        help="v0: re-rank the top K cells by the best of 3 x 3 windows inside each (README 'Re-ranking "
+        "the top five within their cells'; 0 = off); default: as the model card's held-out results "
+        "were measured",
+    )
+    parser.add_argument(
         "--map-sun-azimuth-deg",
         type=float,
         default=None,
@@ -446,7 +484,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     card = read_model_card(Path(args.model))  # which search the flags must fit: v0 or v1
     v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm, args.window_m, args.map_sun_azimuth_deg]
-    if model_kind(card) == "v1" and (any(f is not None for f in v0_flags) or args.mirror):
+    if model_kind(card) == "v1" and (any(f is not None for f in v0_flags) or args.mirror or args.refine_top):
         check_model_kind(card, args.model, "v0")
     if model_kind(card) == "v0" and args.candidates is not None:
         check_model_kind(card, args.model, "v1")
@@ -505,6 +543,7 @@ def run(args: argparse.Namespace) -> int:
             map_sun_azimuth_deg=args.map_sun_azimuth_deg,
             rover_query=rover_query,
             mirror=args.mirror,
+            refine_top=args.refine_top,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
@@ -527,21 +566,31 @@ def run(args: argparse.Namespace) -> int:
                 f"test-time mirror across the line to {across:g} deg: ranked by the mean of two looks "
                 f"(chosen by {result['mirror']['chosen_by']})"
             )
+        if result["refine"]:
+            r = result["refine"]
+            print(
+                f"sub-cell refinement: the top {r['top_k']} cells re-ranked by the best of "
+                f"{r['divisions']} x {r['divisions']} windows {r['fine_step_m']:g} m apart inside each "
+                f"(chosen by {r['chosen_by']})"
+            )
     built = "built" if result["index_built"] else "cached"
     print(
         f"{where}, index {built} in {result['index_seconds']:.2f} s, "
         f"query {result['query_seconds'] * 1000:.1f} ms"
     )
-    has_est, has_ll = "est_x_m" in result["top"][0], "lat_deg" in result["top"][0]
+    first = result["top"][0]
+    has_est, has_ll, has_ref = "est_x_m" in first, "lat_deg" in first, "refined_x_m" in first
     print(
         "rank      x_m        y_m      score"
+        + ("  refined_x  refined_y" if has_ref else "")
         + ("       dx_m       dy_m      est_x      est_y" if has_est else "")
         + ("     lat_deg     lon_deg" if has_ll else "")
     )
     for t in result["top"]:
+        ref = f" {t['refined_x_m']:10.2f} {t['refined_y_m']:10.2f}" if has_ref else ""
         est = "".join(f" {t[k]:10.2f}" for k in ("dx_m", "dy_m", "est_x_m", "est_y_m")) if has_est else ""
         ll = f" {t['lat_deg']:11.6f} {t['lon_deg']:11.6f}" if has_ll else ""
-        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{est}{ll}")
+        print(f"{t['rank']:4d} {t['x_m']:10.2f} {t['y_m']:10.2f} {t['score']:10.4f}{ref}{est}{ll}")
     if has_est:
         print("est = candidate + predicted offset (first pass + offset correction)")
     print(f"wrote {Path(args.out) / 'localise.json'}")

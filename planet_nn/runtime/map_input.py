@@ -26,6 +26,7 @@ from planet_nn.base.mapgeo import MapGeo
 from planet_nn.search.grid import CandidateGrid, make_grid, orbital_windows
 from planet_nn.search.raster_windows import (
     NODATA_MAX_FRACTION,
+    checked_raster_windows,
     kept_windows,
     raster_windows,
     resampling,
@@ -48,11 +49,25 @@ class MapCandidates:
     skipped: int  # windows more than NODATA_MAX_FRACTION no-data, not scored
     raster: Any = None  # the open GeoRaster of a GeoTIFF map (None for a PNG)
     dtm: Any = None  # the open GeoRaster of the DTM beside it (None without one)
+    kept: np.ndarray | None = None  # (N,) grid numbers of the scored windows (None: every one)
 
     def close(self) -> None:
         for raster in (self.raster, self.dtm):
             if raster is not None:
                 raster.close()
+
+    def fine_windows(
+        self, divisions: int, size_hw: tuple[int, int]
+    ) -> tuple[CandidateGrid, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]]:
+        """The grid at ``step_m / divisions`` over the same map (every ``divisions``-th row and
+        column the candidates' own) and its source: fine grid numbers (k,) -> ((k, 1, H, W)
+        model inputs, (k,) no-data fractions). Only coordinates are made here; windows are
+        read when asked for (``search/refine.py`` asks for a few cells' worth per query)."""
+        fine = make_grid(self.geo, self.cand.window_m, self.cand.step_m / divisions)
+        if self.raster is not None:
+            return fine, checked_raster_windows(self.raster, fine, size_hw)
+        windows = orbital_windows(self.pixels, fine, size_hw)
+        return fine, lambda ids: (windows(ids), np.zeros(len(ids)))
 
     @property
     def crs(self) -> Any:
@@ -109,7 +124,8 @@ def map_candidates(
             "nodata_max_fraction": NODATA_MAX_FRACTION,
         }
         windows = raster_windows(raster, cand, keep, size_hw)
-        return MapCandidates(raster.geo, cand, grid, cand.xy_m[keep], sha, windows, skipped, raster, dtm)
+        xy_m = cand.xy_m[keep]
+        return MapCandidates(raster.geo, cand, grid, xy_m, sha, windows, skipped, raster, dtm, keep)
     from planet_nn.base.pixels import read_map
 
     image, geo = read_map(map_path, geo_path)

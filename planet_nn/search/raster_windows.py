@@ -9,7 +9,8 @@ A *raster* is anything with ``geo`` (``MapGeo``), ``shape`` (H, W), ``read(i0, j
 2. windows with more than ``NODATA_MAX_FRACTION`` of no-data are skipped, not scored;
 3. :func:`raster_windows` is the candidate source of the kept windows: a batch is read as one
    box per grid row of windows, then each window is shrunk to the model input
-   (``cv2.INTER_AREA`` in :func:`planet_nn.search.grid.model_inputs`).
+   (``cv2.INTER_AREA`` in :func:`planet_nn.search.grid.model_inputs`);
+   :func:`checked_raster_windows` reads any window of a grid with its no-data fraction.
 
 Peak memory is a strip (256 x W by default) plus a batch's boxes, whatever the map's size.
 """
@@ -80,23 +81,44 @@ def kept_windows(
     return keep, int(len(nodata) - keep.size)
 
 
+def _read_windows(raster: Any, grid: CandidateGrid, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k, n, n) float32 native-resolution crops of grid windows ``idx`` (no-data read as 0) and
+    their (k,) no-data fractions; one box read per grid row of windows."""
+    i0, j0, n = window_pixels(grid)
+    crops = np.empty((len(idx), n, n), np.float32)
+    nodata = np.empty(len(idx), np.float64)
+    for row in np.unique(i0[idx]):
+        k = np.flatnonzero(i0[idx] == row)
+        c0, c1 = int(j0[idx[k]].min()), int(j0[idx[k]].max()) + n
+        box, valid = raster.read(int(row), c0, n, c1 - c0)
+        for m in k:
+            cols = slice(j0[idx[m]] - c0, j0[idx[m]] - c0 + n)
+            crops[m], nodata[m] = box[:, cols], 1.0 - valid[:, cols].mean()
+    return crops, nodata
+
+
 def raster_windows(
     raster: Any, grid: CandidateGrid, keep: np.ndarray, size_hw: tuple[int, int]
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A candidate source over the kept windows: positions (k,) in ``keep`` -> (k, 1, H, W)
     float32 model inputs; no-data pixels read as 0."""
-    i0, j0, n = window_pixels(grid)
 
     def candidates(positions: np.ndarray) -> np.ndarray:
-        idx = keep[positions]
-        crops = np.empty((len(idx), n, n), np.float32)
-        for row in np.unique(i0[idx]):  # one box per grid row of windows in the batch
-            k = np.flatnonzero(i0[idx] == row)
-            c0, c1 = int(j0[idx[k]].min()), int(j0[idx[k]].max()) + n
-            box, _ = raster.read(int(row), c0, n, c1 - c0)
-            for m in k:
-                crops[m] = box[:, j0[idx[m]] - c0 : j0[idx[m]] - c0 + n]
-        return model_inputs(crops, size_hw)
+        return model_inputs(_read_windows(raster, grid, keep[positions])[0], size_hw)
+
+    return candidates
+
+
+def checked_raster_windows(
+    raster: Any, grid: CandidateGrid, size_hw: tuple[int, int]
+) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """A source over every window of ``grid``, for windows chosen after the scan (the sub-cell
+    windows of ``search/refine.py``): indices (k,) -> ((k, 1, H, W) model inputs, (k,) no-data
+    fractions), so the caller can skip what the scan would have skipped."""
+
+    def candidates(indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        crops, nodata = _read_windows(raster, grid, np.asarray(indices, np.int64))
+        return model_inputs(crops, size_hw), nodata
 
     return candidates
 

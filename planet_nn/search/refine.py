@@ -59,7 +59,8 @@ def refine_top(
     """Re-rank one query's top ``top_k`` candidates by the best score in their cells.
 
     ``scores`` (N,) the coarse scores; ``members`` (N, S) from :func:`cell_members`;
-    ``fine_scores_of(fine_ids)`` returns the (M,) scores of those fine candidates for this query.
+    ``fine_scores_of(fine_ids)`` returns the (M,) scores of those fine candidates for this query
+    (every member of the top K cells but their centres, whose coarse scores stand).
     Returns the refined (N,) float32 scores (the top K's raised to their cells' best, the rest as
     they were) and the (N,) fine candidate number of each candidate's best window (its own
     centre's for those not refined).
@@ -73,6 +74,7 @@ def refine_top(
     top = top_order(scores, min(top_k, len(scores)))
     cells = members[top]  # (K, S)
     valid = cells >= 0
+    valid[:, half] = False  # the centre keeps its score as ranked: not scored again
     fine = fine_scores_of(cells[valid])
     grid = np.full(cells.shape, -np.inf, np.float32)
     grid[valid] = fine
@@ -81,3 +83,10 @@ def refine_top(
     refined[top] = grid[np.arange(len(top)), pick]
     best_fine[top] = cells[np.arange(len(top)), pick]
     return refined, best_fine
+
+
+def measured_refinement(card: dict) -> tuple[int, int]:
+    """(top K, divisions) the model card's held-out results were measured with (``card["heldout"]``'s
+    ``refine_top`` and ``refine_divisions``; K = 0: no refinement): the search a runtime defaults to."""
+    heldout = card.get("heldout") or {}
+    return int(heldout.get("refine_top", 0)), int(heldout.get("refine_divisions", 3))
