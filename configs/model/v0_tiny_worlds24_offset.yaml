@@ -5,6 +5,7 @@
 # python train.py --config configs/model/v0_tiny_worlds24_offset.yaml --out runs/v0_worlds24_offset
 # Measured (README "Positives half a cell off", seeds 0 and 1): R@1 within 5 m up on every
 # held-out family, Best N worse on the unseen worlds; not adopted by the selection families.
+# data.pairs.positive_offset_m=1.25 (the README's second table): less R@1, a lighter tail.
 extends: configs/model/v0_tiny_worlds24.yaml   # its model, training and data; only the positives here
 data:
   pairs:
