@@ -81,10 +81,13 @@ def kept_windows(
     return keep, int(len(nodata) - keep.size)
 
 
-def _read_windows(raster: Any, grid: CandidateGrid, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _read_windows(
+    raster: Any, pixels: tuple[np.ndarray, np.ndarray, int], idx: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(k, n, n) float32 native-resolution crops of grid windows ``idx`` (no-data read as 0) and
-    their (k,) no-data fractions; one box read per grid row of windows."""
-    i0, j0, n = window_pixels(grid)
+    their (k,) no-data fractions; ``pixels`` is the grid's ``window_pixels``, computed once per
+    source. One box read per grid row of windows."""
+    i0, j0, n = pixels
     crops = np.empty((len(idx), n, n), np.float32)
     nodata = np.empty(len(idx), np.float64)
     for row in np.unique(i0[idx]):
@@ -102,9 +105,10 @@ def raster_windows(
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A candidate source over the kept windows: positions (k,) in ``keep`` -> (k, 1, H, W)
     float32 model inputs; no-data pixels read as 0."""
+    pixels = window_pixels(grid)
 
     def candidates(positions: np.ndarray) -> np.ndarray:
-        return model_inputs(_read_windows(raster, grid, keep[positions])[0], size_hw)
+        return model_inputs(_read_windows(raster, pixels, keep[positions])[0], size_hw)
 
     return candidates
 
@@ -115,9 +119,10 @@ def checked_raster_windows(
     """A source over every window of ``grid``, for windows chosen after the scan (the sub-cell
     windows of ``search/refine.py``): indices (k,) -> ((k, 1, H, W) model inputs, (k,) no-data
     fractions), so the caller can skip what the scan would have skipped."""
+    pixels = window_pixels(grid)
 
     def candidates(indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        crops, nodata = _read_windows(raster, grid, np.asarray(indices, np.int64))
+        crops, nodata = _read_windows(raster, pixels, np.asarray(indices, np.int64))
         return model_inputs(crops, size_hw), nodata
 
     return candidates
