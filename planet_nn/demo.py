@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.world.config import WorldConfig
 
     # every flag and the model before any work: building the world takes 10-25 s
-    check_search_flags(top=args.top, step_m=args.step_m, nms_m=args.nms_m)
+    check_search_flags(top=args.top, step_m=args.step_m, nms_m=args.nms_m, refine_top=args.refine_top)
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     model = Path(args.model)

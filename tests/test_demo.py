@@ -104,6 +104,7 @@ def test_demo_world_and_sun_options_are_checked_before_any_work(tmp_path):
         (["--crater-density", "-1"], "--crater-density"),
         (["--world-seed", "-3"], "--world-seed"),
         (["--sun-azimuth", "nan"], "--sun-azimuth"),
+        (["--refine-top", "-1"], "--refine-top must be >= 0"),
     ):
         out = tmp_path / "out"
         proc = run_cli("demo", "--out", str(out), *bad)

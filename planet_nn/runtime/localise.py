@@ -56,10 +56,14 @@ SUN_ALIGN_MODES = ("auto", "on", "off")
 NONFINITE_HINT = "the model is broken (a diverged run?): export it again from a finite checkpoint"
 
 
-def check_search_flags(top: int = 1, step_m: float = 1.0, nms_m: float = 0.0, threads: int = 0) -> None:
+def check_search_flags(
+    top: int = 1, step_m: float = 1.0, nms_m: float = 0.0, threads: int = 0, refine_top: int | None = None
+) -> None:
     """InputError for a flag of ``localise`` / ``demo`` out of range, before any work."""
     if top < 1:
         raise InputError(f"--top must be >= 1, got {top}")
+    if refine_top is not None and refine_top < 0:
+        raise InputError(f"--refine-top must be >= 0 (0 = off), got {refine_top}")
     if not step_m > 0 or not np.isfinite(step_m):
         raise InputError(f"--step-m must be positive (e.g. 5), got {step_m:g}")
     if not nms_m >= 0 or not np.isfinite(nms_m):
@@ -221,9 +225,7 @@ def localise(
     ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
     reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
     """
-    check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads)
-    if refine_top is not None and refine_top < 0:
-        raise InputError(f"--refine-top must be >= 0 (0 = off), got {refine_top}")
+    check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads, refine_top=refine_top)
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
     check_model_kind(scorer.card, model_dir, "v0")
     card_top, divisions = measured_refinement(scorer.card)

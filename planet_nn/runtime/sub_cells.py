@@ -4,8 +4,8 @@ The evaluation scores sub-cell windows from a cached fine index of the whole zon
 has hundreds of queries per map. ``planet-nn localise`` has one query per call, so only the top
 K cells' sub-cell windows are read from the map and encoded (K = 5, 3 divisions: 40 windows,
 the centres keeping their scores), and no fine index of the whole map (``divisions**2`` times
-the coarse one) is built. The fine grid is the one an evaluation indexes (``step / divisions`` from the
-same north-west corner), so a window is cut and scored here as it is there.
+the coarse one) is built. The fine grid is the one an evaluation indexes (``step / divisions``
+from the same north-west corner), so a window is cut and scored here as it is there.
 onnxruntime + numpy only.
 """
 
