@@ -4,7 +4,9 @@ v0 (thesis 4.3.1.2): a fraction ``positive_fraction`` (thesis 50%) of queries ge
 orbital square (an exact match); the others a square of the same zone's orbital map that does
 not overlap the query's square. ``positive_offset_m`` > 0 moves each positive's square by an
 offset drawn uniformly in [-a, a] m per axis: a grid search with step s scores the rover at the
-nearest window centre, up to s / 2 away on each axis, so a = s / 2 trains the match it meets.
+nearest window centre, up to s / 2 away on each axis, so a = s / 2 trains every match it meets;
+on the 5 m grid a = s / 4 (1.25 m) lost less of the tail and was chosen over three seeds
+(``configs/model/v0_tiny_worlds24_offset.yaml``; README "Positives half a cell off").
 
 Optional hard negatives, because the thesis's main failure was similar-looking places:
 
