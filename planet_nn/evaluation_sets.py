@@ -15,7 +15,10 @@ is welcome here, it is what it is for. Writes::
 Table 1, one row per set and method: Best N @ 5 m and @ 10 m (mean rank, and as % of the
 candidates), R@1 within 5 m, median top-1 error, and for the model whether it meets the
 held-out targets (R@1 at least ``target_recall_ratio`` x the in-distribution set's, Best N @
-10 m at most ``target_best_n_10m_pct`` % of candidates, better than NCC and random).
+10 m at most ``target_best_n_10m_pct`` % of candidates, better than NCC and random). The first
+set is the in-distribution reference of the verdict; sets marked ``reference`` after it are
+more references (no targets of their own), and a table after table 1 gives each held-out
+set's R@1 as a ratio of each reference's.
 Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``), table 3 by
 how far the rover's sun azimuth lies from its map's (``sun_offset_bins_deg``: the orbiter and
 the rover see a place at different times of day); table 4, for a set of several worlds, gives
@@ -50,6 +53,9 @@ class EvalSetConfig:
     zone: str = "test"  # zone of each member to evaluate on
     members: list[str] | None = None  # a suite's members to evaluate, e.g. [w000, w001]; null = all
     num_queries: int | None = None  # this set's test locations; null = the config's num_queries
+    # an in-distribution reference beside the first set: no targets of its own, and every
+    # held-out R@1 is also given as a ratio of its R@1 (the first set is always a reference)
+    reference: bool = False
 
     def __post_init__(self) -> None:
         require(bool(self.name.strip()), "sets[].name must not be empty")
@@ -79,6 +85,11 @@ class EvalSetsConfig:
         names = [s.name for s in self.sets]
         require(len(set(names)) == len(names), f"sets[].name must be unique, got {names}")
         require(self.num_queries >= 1, "num_queries must be >= 1")
+        flags = [True] + [s.reference for s in self.sets[1:]]
+        require(
+            flags == sorted(flags, reverse=True),
+            "sets[].reference: the in-distribution references come first, before every held-out set",
+        )
         for key in ("sun_bins_deg", "sun_offset_bins_deg"):
             b = getattr(self, key)
             require(len(b) >= 2 and all(np.diff(b) > 0), f"{key} must be increasing edges")
@@ -318,17 +329,29 @@ def _per_world(dataset: str, names: list[str], model: dict, distances: list[floa
     return rows
 
 
+def reference_names(cfg: EvalSetsConfig) -> list[str]:
+    """The in-distribution references: the first set and every set marked ``reference``."""
+    return [s.name for i, s in enumerate(cfg.sets) if i == 0 or s.reference]
+
+
 def _targets(cfg: EvalSetsConfig, pooled: dict) -> dict[str, dict[str, Any]]:
-    """Per held-out set: does the model meet the issue's targets? (None without a model row)."""
-    names = list(pooled)
-    ref = pooled[names[0]]["methods"].get("model")
+    """Per held-out set: does the model meet the issue's targets? (None without a model row)
+
+    The verdict divides R@1 by the first set's, as the issue defines it; with more references,
+    ``recall_ratio_by_reference`` gives the ratio against each (None where a reference's R@1 is 0)."""
+    refs = reference_names(cfg)
+    ref_model = {r: pooled[r]["methods"].get("model") for r in refs}
     out = {}
-    for name in names[1:]:
+    for name in [n for n in pooled if n not in refs]:
         methods = pooled[name]["methods"]
         m = methods.get("model")
-        if m is None or ref is None:
+        if m is None or ref_model[refs[0]] is None:
             continue
-        ratio = m["recall@1_5m"] / ref["recall@1_5m"] if ref["recall@1_5m"] else None
+        by_ref = {
+            r: m["recall@1_5m"] / v["recall@1_5m"] if v is not None and v["recall@1_5m"] else None
+            for r, v in ref_model.items()
+        }
+        ratio = by_ref[refs[0]]
         beats = {
             b: m["best_n_10m"] < methods[b]["best_n_10m"] and m["recall@1_5m"] >= methods[b]["recall@1_5m"]
             for b in ("ncc", "random")
@@ -341,6 +364,8 @@ def _targets(cfg: EvalSetsConfig, pooled: dict) -> dict[str, dict[str, Any]]:
             "beats": beats,
         }
         checks["all_ok"] = checks["recall_ok"] and checks["best_n_10m_ok"] and all(beats.values())
+        if len(refs) > 1:
+            checks["recall_ratio_by_reference"] = by_ref
         out[name] = checks
     return out
 
@@ -370,6 +395,7 @@ def format_tables(results: dict) -> str:
                 f"{_num(m['best_n_10m_pct'], '.1f')} | {_num(m['recall@1_5m'], '.2f')} | "
                 f"{_num(m['top1_error_median_m'], '.1f')} m | {verdict} |"
             )
+    lines += _reference_table(targets)
     lines += _slice_table(results, "sun_slice", "sun_elevation_deg", "rover sun elevation")
     offsets = [row for s in results["sets"].values() for row in s.get("sun_offset_slice", [])]
     if any(row["n_queries"] for row in offsets):  # none for data without the suns' azimuths
@@ -425,6 +451,27 @@ def _slice_table(results: dict, slice_key: str, bin_key: str, heading: str) -> l
                 f"{_num(row['recall@1_5m_vs_world'], '+.2f')} | "
                 f"{_num(row['best_n_10m_pct'], '.1f')} | {_num(row['top1_error_median_m'], '.1f')} m |"
             )
+    return lines
+
+
+def _reference_table(targets: dict) -> list[str]:
+    """The Markdown lines of the R@1 ratios of each held-out set against each in-distribution
+    reference (a blank line first); none with one reference."""
+    rows = {
+        name: t["recall_ratio_by_reference"]
+        for name, t in targets.items()
+        if "recall_ratio_by_reference" in t
+    }
+    if not rows:
+        return []
+    refs = list(next(iter(rows.values())))
+    lines = [
+        "",
+        "| set | " + " | ".join(f"R@1 5 m / {r}'s" for r in refs) + " |",
+        "|---|" + "---|" * len(refs),
+    ]
+    for name, by_ref in rows.items():
+        lines.append(f"| {name} | " + " | ".join(_num(by_ref[r], ".2f") for r in refs) + " |")
     return lines
 
 

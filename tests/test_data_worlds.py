@@ -359,6 +359,15 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
         highest_map = cfg.worlds.orbital_sun.elevation_deg[1]
         assert highest_map < lowest_trained and highest_map + cfg.rover_sun.elevation_deg[1] <= lowest_trained
     assert _lowest_sun_deg(fam["heldout_world"]) == 30.0 and fam["heldout_world"].rover_sun is None
+    # the in-range family: unseen worlds drawn inside the training ranges, under the training sun
+    inrange = heldout["heldout_inrange_family_tiny"]
+    onesun = configs["luna_worlds_onesun_tiny"]
+    k_onesun = [k for _, k in _worlds(onesun)]
+    assert inrange.worlds.count == 4 and inrange.rover_sun is None
+    for seed, k in _worlds(inrange):
+        assert seed not in train_seeds and min(k_onesun) <= k <= max(k_onesun), f"inrange: seed {seed}, K {k}"
+    assert inrange.worlds.crater_density == onesun.worlds.crater_density
+    assert inrange.worlds.orbital_sun == onesun.worlds.orbital_sun
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)
     # the selection families are for choosing: no train zone, worlds of their own, suns off

@@ -54,6 +54,32 @@ def test_targets_compare_each_held_out_set_with_the_first():
     assert "| out_a | model | 10 |" in text and "met" in text and "missed: R@1 ratio 0.50" in text
 
 
+def test_a_second_reference_gets_no_targets_and_divides_every_held_out_r_at_1():
+    cfg = EvalSetsConfig(
+        sets=[EvalSetConfig("in"), EvalSetConfig("in4", reference=True), EvalSetConfig("out")]
+    )
+    ones = np.ones(10)
+    pooled = {
+        "in": {"methods": {"model": _summary(ones, ones)}},  # R@1 1.0
+        "in4": {"methods": {"model": _summary(np.r_[np.ones(5), 9 * np.ones(5)], ones)}},  # R@1 0.5
+        "out": {"methods": {"model": _summary(np.r_[np.ones(4), 9 * np.ones(6)], 2 * ones)}},  # R@1 0.4
+    }
+    t = _targets(cfg, pooled)
+    assert set(t) == {"out"}  # a reference is not judged
+    assert t["out"]["recall_ratio"] == pytest.approx(0.4) and not t["out"]["recall_ok"]  # against the first
+    assert t["out"]["recall_ratio_by_reference"] == {"in": pytest.approx(0.4), "in4": pytest.approx(0.8)}
+    text = format_tables({"sets": {k: {**v, "sun_slice": []} for k, v in pooled.items()}, "targets": t})
+    assert "| set | R@1 5 m / in's | R@1 5 m / in4's |" in text and "| out | 0.40 | 0.80 |" in text
+    assert "| in4 | model | 10 | 5.0 | 1.0 | 5.0 | 1.0 | 0.50 | 3.0 m |  |" in text  # a row, no verdict
+    # with one reference there is no ratio table
+    one = EvalSetsConfig(sets=[EvalSetConfig("in"), EvalSetConfig("out")])
+    t1 = _targets(one, {k: pooled[k] for k in ("in", "out")})
+    assert "recall_ratio_by_reference" not in t1["out"]
+    assert "R@1 5 m / in's" not in format_tables({"sets": {}, "targets": t1})
+    with pytest.raises(ConfigError, match="references come first"):
+        EvalSetsConfig(sets=[EvalSetConfig("in"), EvalSetConfig("out"), EvalSetConfig("in4", reference=True)])
+
+
 def test_sun_slice_bins_by_elevation():
     best = np.stack([np.zeros(4), [1.0, 1.0, 1.0, 9.0], [1.0, 1.0, 1.0, 9.0]], 1)
     err = np.array([1.0, 2.0, 3.0, 40.0])

@@ -9,6 +9,8 @@ out: runs/eval_heldout_family_tiny
 num_queries: 800                      # per family: 200 test locations on each of its 4 maps
 sets:                                 # the first is the in-distribution reference of the targets
   - {name: in-distribution (luna_tiny test), dataset: data/luna_tiny, zone: test, num_queries: 200}
+  # four unseen worlds inside the training ranges, the training sun: the same reference on four maps
+  - {name: in-range worlds (4 worlds), dataset: data/heldout_inrange_family_tiny, zone: test, reference: true}
   - {name: unseen sun (4 suns), dataset: data/heldout_sun_family_tiny, zone: test}
   - {name: unseen world (4 worlds), dataset: data/heldout_world_family_tiny, zone: test}
   - {name: unseen world + sun (4 worlds), dataset: data/heldout_world_sun_family_tiny, zone: test}

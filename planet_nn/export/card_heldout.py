@@ -52,8 +52,8 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
     settings = dict(o.split("=", 1) for o in overrides if "=" in o)
     return {
         "command": command,
-        "sun_align": "sun_align=true" in overrides,
-        "mirror": "mirror=true" in overrides,
+        "sun_align": settings.get("sun_align") == "true",
+        "mirror": settings.get("mirror") == "true",
         "refine_top": int(settings.get("refine_top", 0)),
         "refine_divisions": int(settings.get("refine_divisions", 3)),
         "sets": {name: s["methods"] for name, s in results["sets"].items()},
