@@ -7,6 +7,9 @@
 #   planet-nn export --checkpoint runs/v0_worlds24_offset125/best.pt --out runs/export_v0_worlds24_offset125            # and _s1, _s2
 #   planet-nn ensemble runs/export_v0_worlds24_offset125 runs/export_v0_worlds24_offset125_s1 runs/export_v0_worlds24_offset125_s2 --out runs/ens_offset125
 # python train.py --config configs/model/v0_tiny_distil24_offset_mirror.yaml --out runs/v0_distil24_offset_mirror train.threads=1
+# Measured (README "A teacher on disk", seeds 0 and 1): not shipped; R@1 within 5 m below the
+# default's on the selection family under both seeds; better than the default in distribution,
+# worse under the unseen suns: shown one light, the student loses the other.
 extends: configs/model/v0_tiny_distil24.yaml   # its model, training, data and distillation weight
 train:
   distill:
