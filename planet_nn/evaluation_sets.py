@@ -85,9 +85,9 @@ class EvalSetsConfig:
         names = [s.name for s in self.sets]
         require(len(set(names)) == len(names), f"sets[].name must be unique, got {names}")
         require(self.num_queries >= 1, "num_queries must be >= 1")
-        flags = [True] + [s.reference for s in self.sets[1:]]
+        refs = reference_names(self)
         require(
-            flags == sorted(flags, reverse=True),
+            names[: len(refs)] == refs,
             "sets[].reference: the in-distribution references come first, before every held-out set",
         )
         for key in ("sun_bins_deg", "sun_offset_bins_deg"):
