@@ -249,12 +249,13 @@ def evaluate(
         res, panel = evaluate_region(cfg, region, zone, picked, scorer, input_px, out, progress)
         results["regions"][region.name] = res
         panels.append(panel)
-    from planet_nn.viz import plot_best_n
+    if cfg.figures:
+        from planet_nn.viz import plot_best_n
 
-    plot_best_n(panels, out / "best_n.png", title=f"Best N within distance d — zone {zone.zone}")
+        plot_best_n(panels, out / "best_n.png", title=f"Best N within distance d — zone {zone.zone}")
     write_json_atomic(out / "results.json", results)
     print(format_table(results))
-    print(f"wrote {out / 'results.json'} and figures in {out}")
+    print(f"wrote {out / 'results.json'}{' and figures' if cfg.figures else ''} in {out}")
     return results
 
 
@@ -334,7 +335,8 @@ def evaluate_region(
         "n_candidates": len(grid),
         "curves": curves,
     }
-    _figures(cfg, region, zone, grid, queries, scores, out)
+    if cfg.figures:
+        _figures(cfg, region, zone, grid, queries, scores, out)
     # Keep what a reader needs to redo the ranking of the overlay queries.
     shown = "model" if "model" in scores else next(iter(scores))
     res["overlay_method"] = shown

@@ -110,15 +110,16 @@ def evaluate_v1(
         res["per_query"] = per_query
         if grid_res:
             res["grid_protocol"] = grid_res  # the v0 protocol's results of v0 and the baselines
-        _figures(cfg, region, zone, picked, res, out)
+        if cfg.figures:
+            _figures(cfg, region, zone, picked, res, out)
         results["regions"][region.name] = res
-    if panels:
+    if panels and cfg.figures:
         from planet_nn.viz import plot_best_n
 
         title = f"Best N within distance d (v0 and baselines on the orbital grid) — zone {zone.zone}"
         plot_best_n(panels, out / "best_n.png", title=title)
     write_results(out, results, format_table(results))
-    print(f"wrote {out / 'results.json'}, {out / 'table.md'} and figures in {out}")
+    print(f"wrote {out / 'results.json'}, {out / 'table.md'}{' and figures' if cfg.figures else ''} in {out}")
     return results
 
 

@@ -18,8 +18,9 @@ from planet_nn.errors import InputError
 
 def model_only(mirror: bool = False) -> str:
     """The ``base_overrides`` of a selection evaluation: the model alone, sun-aligned, and with
-    the test-time mirror when ``mirror``."""
-    parts = ['"sun_align=true"', *(['"mirror=true"'] if mirror else []), '"methods=[model]"']
+    the test-time mirror when ``mirror``; no figures (a selection reads results.json only)."""
+    mirrored = ['"mirror=true"'] if mirror else []
+    parts = ['"sun_align=true"', *mirrored, '"methods=[model]"', '"figures=false"']
     return f"base_overrides=[{','.join(parts)}]"
 
 

@@ -70,9 +70,10 @@ def write_suite(root: Path, members: dict[str, int], eval_only: bool = False, **
 
 def small_eval_base(**extra) -> dict:
     """A v0 evaluation base config for these datasets: the model alone, 50 m windows every
-    5 m, one overlay query; ``extra`` keys added or replaced."""
+    5 m, no figures (test_search_evaluate draws them); ``extra`` keys added or replaced."""
     return {
         "methods": ["model"],
+        "figures": False,
         "grid": {"window_m": 50.0, "step_m": 5.0},
         "zone_margin_m": 25.0,
         "overlay_queries": 1,

@@ -50,8 +50,15 @@ def test_shipped_model_is_small_and_documented(shipped):
     assert abs(sun["azimuth_deg"] - 90.0) <= 15
 
 
-def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
-    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2")
+@pytest.fixture(scope="module")
+def default_demo(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    """One run of the demo on its own world and sun (rover seed 2), and its output folder."""
+    out = tmp_path_factory.mktemp("demo_default")
+    return run_cli("demo", "--out", str(out), "--top", "3", "--seed", "2"), out
+
+
+def test_demo_localises_a_rover_with_the_shipped_model(default_demo):
+    proc, tmp_path = default_demo
     assert proc.returncode == 0, proc.stderr
     assert "closest of the top 3" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
@@ -74,20 +81,6 @@ def test_demo_localises_a_rover_with_the_shipped_model(tmp_path):
         view = cv2.imread(str(tmp_path / f"view_{name}.png"), cv2.IMREAD_UNCHANGED)
         assert view.shape == (144, 256) and view.std() > 5  # the tiny rig, and not blank
     assert cv2.imread(str(tmp_path / "localised.png")) is not None
-
-
-def test_demo_with_the_test_time_mirror_and_no_refinement(tmp_path):
-    flags = ("--mirror", "--refine-top", "0")
-    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", *flags)
-    assert proc.returncode == 0, proc.stderr
-    assert "test-time mirror across the line to 90 deg" in proc.stdout
-    result = json.loads((tmp_path / "localise.json").read_text())
-    from planet_nn.demo import DEFAULT_MODEL
-
-    sun = json.loads((DEFAULT_MODEL / "model_card.json").read_text())["training_sun"]["azimuth_deg"]
-    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": sun, "chosen_by": "--mirror"}
-    assert result["refine"] is None and "refined_x_m" not in result["top"][0]
-    assert len(result["top"]) == 3
 
 
 def test_demo_without_a_model_is_one_line_exit_2(tmp_path):
@@ -113,18 +106,27 @@ def test_demo_world_and_sun_options_are_checked_before_any_work(tmp_path):
         assert not out.exists()  # nothing rendered, nothing written
 
 
-@pytest.mark.slow
-def test_demo_on_a_world_and_sun_of_the_users_choosing(tmp_path):
+def test_demo_on_a_world_and_sun_of_the_users_choosing_with_its_search_flags(tmp_path, default_demo):
     args = ["--world-seed", "7", "--crater-density", "2", "--sun-elevation", "20", "--sun-azimuth", "200"]
-    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", *args)
+    flags = ("--mirror", "--refine-top", "0")  # the card's search options set by hand instead
+    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", *args, *flags)
     assert proc.returncode == 0, proc.stderr
     assert "seed 7" in proc.stdout and "rover sun 20/200 deg" in proc.stdout
-    default = run_cli("demo", "--out", str(tmp_path / "default"), "--top", "3")
+    assert "test-time mirror across the line to 90 deg" in proc.stdout
+    result = json.loads((tmp_path / "localise.json").read_text())
+    from planet_nn.demo import DEFAULT_MODEL
+
+    sun = json.loads((DEFAULT_MODEL / "model_card.json").read_text())["training_sun"]["azimuth_deg"]
+    assert result["mirror"] == {"across_deg": 90.0, "model_sun_azimuth_deg": sun, "chosen_by": "--mirror"}
+    assert result["refine"] is None and "refined_x_m" not in result["top"][0]
+    assert len(result["top"]) == 3
+    default, default_out = default_demo
     assert default.returncode == 0, default.stderr
-    # another world and another light: other pixels in the rover's views and on the map
+    assert "seed 7" not in default.stdout
+    # the same rover seed on another world under another light: other pixels in its views and on the map
     for name in ("view_front.png", "orbital_test.png"):
         a = cv2.imread(str(tmp_path / name), cv2.IMREAD_UNCHANGED)
-        b = cv2.imread(str(tmp_path / "default" / name), cv2.IMREAD_UNCHANGED)
+        b = cv2.imread(str(default_out / name), cv2.IMREAD_UNCHANGED)
         assert a.shape == b.shape and np.abs(a.astype(int) - b.astype(int)).mean() > 5, name
 
 

@@ -154,8 +154,7 @@ def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_c
         "methods": ["model", "ncc", "random"],
         "grid": {"window_m": 50.0, "step_m": 25.0},
         "zone_margin_m": 25.0,
-        "overlay_queries": 1,
-        "overlay_top_n": 2,
+        "figures": False,
     }
     (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
     sets = {

@@ -54,6 +54,7 @@ def config(tmp_path, **extra) -> EvalConfig:
         ],
         "grid": {"window_m": 50.0, "step_m": 10.0},
         "overlay_queries": 1,
+        "figures": False,  # drawn in test_evaluate_writes_results_and_figures only
         **extra,
     }
     return from_dict(EvalConfig, d)
@@ -66,7 +67,7 @@ def model():
 
 
 def test_evaluate_writes_results_and_figures(tmp_path, model, capsys, texture):
-    cfg = config(tmp_path)
+    cfg = config(tmp_path, figures=True)
     res = evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
     out = tmp_path / "eval"
     for name in (
@@ -94,9 +95,12 @@ def test_evaluate_writes_results_and_figures(tmp_path, model, capsys, texture):
     table = capsys.readouterr().out
     assert "BestN@5m" in table and "random" in table
     assert res["regions"]["zone"]["query_ids"] == saved["regions"]["zone"]["query_ids"]
-    # Second run: the map indexes are reused, and the numbers are the same.
-    again = evaluate(cfg, scorer=model, zone=make_zone(texture), progress=False)
+    # Second run, figures off: the map indexes are reused, the numbers are the same, no PNG drawn.
+    for png in out.glob("*.png"):
+        png.unlink()
+    again = evaluate(config(tmp_path, figures=False), scorer=model, zone=make_zone(texture), progress=False)
     assert "reused" in capsys.readouterr().out
+    assert not list(out.glob("*.png")) and (out / "results.json").is_file()
     assert (
         again["regions"]["zone"]["methods"]["model"]["best_n_mean"]
         == saved["regions"]["zone"]["methods"]["model"]["best_n_mean"]

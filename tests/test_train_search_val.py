@@ -54,7 +54,7 @@ def test_the_record_is_what_planet_nn_evaluate_reports_on_the_same_zone(zones, t
         methods=["model"],
         distances_m=[5.0, 10.0],
         zone_margin_m=0.0,
-        overlay_queries=1,
+        figures=False,
     )
     ev = from_dict(
         EvalConfig,

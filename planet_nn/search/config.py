@@ -138,6 +138,7 @@ class EvalConfig:
     keep_scores: bool = True  # write scores_<region>.npz: every method's (Q, N) scores, 4 bytes each
     refine_top: int = 0  # re-rank the model's top K places by the best window in each cell; 0 = off
     refine_divisions: int = 3  # sub-cell windows per cell side (odd): a fine grid at grid.step_m / this
+    figures: bool = True  # draw the PNG figures; false where only results.json is read (selection)
 
     # added after results were published: left out of the saved config while at their default
     LATER_DEFAULTS: ClassVar[dict[str, Any]] = {
@@ -147,6 +148,7 @@ class EvalConfig:
         "mirror": False,
         "refine_top": 0,
         "refine_divisions": 3,
+        "figures": True,
     }
 
     def __post_init__(self) -> None:
