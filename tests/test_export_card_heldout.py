@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 TABLE = "| set | method | R@1 5 m |\n|---|---|---|\n| unseen world | model | 0.42 |"
 
@@ -72,20 +74,29 @@ def test_card_without_an_evaluation_is_one_line_exit_2(tmp_path):
     assert (model / "model_card.json").read_bytes() == before  # nothing written
 
 
-def test_the_family_table_goes_beside_the_heldout_one(tmp_path):
+@pytest.mark.parametrize(
+    ("section", "config", "title"),
+    [
+        ("heldout_family", "eval_heldout_family_tiny", "## Held-out families"),
+        ("real", "eval_real_pit", "## Real terrain and texture"),
+    ],
+)
+def test_another_table_goes_beside_the_heldout_one(tmp_path, section, config, title):
     model = tmp_path / "model"
     shutil.copytree(REPO / "models" / "v0_tiny_distil48_mirror", model)
-    before = json.loads((model / "model_card.json").read_text())["heldout"]
-    command = "python evaluate.py --config configs/search/eval_heldout_family_tiny.yaml --onnx MODEL"
+    before = json.loads((model / "model_card.json").read_text())
+    command = f"python evaluate.py --config configs/search/{config}.yaml --onnx MODEL"
     proc = card_command(str(model), "--heldout", str(evaluation_folder(tmp_path)), "--command", command,
-                        "--section", "heldout_family")  # fmt: skip
+                        "--section", section)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     card = json.loads((model / "model_card.json").read_text())
-    assert card["heldout"] == before  # the primary table, and its mirror, stay
-    assert card["heldout_family"]["command"] == command and card["heldout_family"]["mirror"] is False
+    assert card["heldout"] == before["heldout"]  # the primary table, and its mirror, stay
+    assert card[section]["command"] == command and card[section]["mirror"] is False
+    others = {k: v for k, v in before.items() if k != section}
+    assert {k: v for k, v in card.items() if k != section} == others  # every other key as it was
     md = (model / "model_card.md").read_text()
-    assert md.count("## Held-out worlds and suns") == 1 and md.count("## Held-out families") == 1
-    assert md.index("## Held-out worlds and suns") < md.index("## Held-out families") and TABLE in md
+    assert md.count("## Held-out worlds and suns") == 1 and md.count(title) == 1
+    assert md.index("## Held-out worlds and suns") < md.index(title) and TABLE in md
     bad = card_command(str(model), "--heldout", str(tmp_path / "eval"), "--command", "c", "--section", "x")
     assert bad.returncode == 2 and "--section" in bad.stderr
 

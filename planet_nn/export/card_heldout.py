@@ -7,7 +7,8 @@ writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align,
 {method: metrics}}, targets, summary, table_md}) and into ``model_card.md`` as its section
 "Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.onnx.card_markdown`).
 ``--section heldout_family`` writes the held-out families' evaluation
-(``configs/search/eval_heldout_family_tiny.yaml``) beside it instead. ``heldout`` stays the
+(``configs/search/eval_heldout_family_tiny.yaml``) beside it instead, ``--section real`` the
+real-terrain one (``configs/search/eval_real_pit.yaml``). ``heldout`` stays the
 primary: its ``mirror`` and ``refine_top`` / ``refine_divisions`` (from the evaluation's
 ``base_overrides``) are how the runtime searches the model by default. The graphs and their
 sha256 are not touched.
@@ -34,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--section",
         default="heldout",
         choices=sorted(HELDOUT_SECTIONS),
-        help="the card key to write (default heldout; heldout_family: the held-out families' table)",
+        help="the card key to write (default heldout; heldout_family: the held-out families' table; "
+        "real: the real-terrain table)",
     )
 
 

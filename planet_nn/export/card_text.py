@@ -8,6 +8,7 @@ from typing import Any
 HELDOUT_SECTIONS = {
     "heldout": "Held-out worlds and suns (issue 10)",
     "heldout_family": "Held-out families: four maps per condition (issue 10)",
+    "real": "Real terrain and texture: the Tranquillitatis pit (evaluation only)",
 }
 
 
