@@ -5,7 +5,7 @@ configs/search/eval_heldout_tiny.yaml --onnx MODEL``), so it can only be written
 export. This command reads that sets evaluation (``EVAL/results.json`` and ``table.md``) and
 writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align, sets: {set:
 {method: metrics}}, targets, summary, table_md}) and into ``model_card.md`` as its section
-"Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.onnx.card_markdown`).
+"Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.card_text.card_markdown`).
 ``--section heldout_family`` writes the held-out families' evaluation
 (``configs/search/eval_heldout_family_tiny.yaml``) beside it instead, ``--section real`` the
 real-terrain one (``configs/search/eval_real_pit.yaml``). ``heldout`` stays the
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from planet_nn.errors import DataError
-from planet_nn.export.card_text import HELDOUT_SECTIONS
+from planet_nn.export.card_text import HELDOUT_SECTIONS, card_markdown
 from planet_nn.fileio import atomic_open, write_json_atomic
 
 
@@ -71,7 +71,6 @@ def attach_heldout(
     """Write the held-out evaluation into the model's card (JSON and Markdown) under ``section``
     (a key of ``HELDOUT_SECTIONS``); returns the folder."""
     from planet_nn.export.ensemble import ensemble_markdown
-    from planet_nn.export.onnx import card_markdown
     from planet_nn.search.ensemble import is_ensemble_card
 
     model_dir = Path(model_dir)
