@@ -115,8 +115,10 @@ def test_a_refined_evaluation_sets_the_runtime_s_refinement(tmp_path):
     assert measured_refinement({}) == (0, 3)  # a card without held-out results: no refinement
 
 
-def test_the_card_command_needs_no_torch():
-    """Writing a card is JSON and Markdown: the command stays clear of torch's 2 s import."""
-    code = "import sys, planet_nn.export.card_heldout; print('torch' in sys.modules)"
+def test_card_and_validate_without_a_checkpoint_need_no_torch():
+    """Writing a card is JSON and Markdown, checking an export is onnx and onnxruntime: both
+    commands stay clear of torch's 2 s import (validate takes it for --checkpoint only)."""
+    modules = "planet_nn.export.card_heldout, planet_nn.export.validate"
+    code = f"import sys, {modules}; print('torch' in sys.modules)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0 and proc.stdout.strip() == "False", proc.stderr

@@ -33,10 +33,9 @@ from planet_nn.errors import DataError, PlanetNNError
 from planet_nn.export.card_text import card_markdown
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 from planet_nn.models.modes import eval_mode
-from planet_nn.search.onnx_scorer import GRAPHS
+from planet_nn.search.onnx_scorer import FILES
 
 CARD_FORMAT = 1
-FILES = tuple(f"{name}.onnx" for name in GRAPHS)  # the graphs the runtime loads
 OPSETS = (13, 20)  # opsets the exporter is run with here (torch's TorchScript exporter stops at 20)
 
 

@@ -6,8 +6,9 @@ For the folder written by ``planet-nn export`` (see :mod:`planet_nn.export.onnx`
 2. ``onnx.checker`` accepts each of ``query_tower.onnx``, ``map_tower.onnx``, ``head.onnx``;
 3. onnxruntime runs each graph on the shapes the card declares (``input`` channels, height,
    width; ``query_dim``; ``projected_dim``) and every output has the declared shape and is finite;
-4. with ``--checkpoint``, :func:`planet_nn.export.onnx.validate_onnx` compares onnxruntime
-   with eager torch, and every max abs difference must be at most ``--atol``.
+4. with ``--checkpoint`` (the one check that imports torch),
+   :func:`planet_nn.export.onnx.validate_onnx` compares onnxruntime with eager torch, and every
+   max abs difference must be at most ``--atol``.
 
 A folder that fails is a :class:`DataError`: the CLI prints one line and exits 2.
 """
@@ -23,10 +24,8 @@ from typing import Any
 import numpy as np
 
 from planet_nn.errors import DataError, InputError
-from planet_nn.export.onnx import FILES, validate_onnx
-from planet_nn.models.checkpoint import load_checkpoint_model
 from planet_nn.search.ensemble import is_ensemble_card
-from planet_nn.search.onnx_scorer import check_graph_sha, graph_path, read_model_card, session_options
+from planet_nn.search.onnx_scorer import FILES, check_graph_sha, graph_path, read_model_card, session_options
 
 # ONNX vs eager bound of the export tests (tests/test_export_onnx.py): float32 rounding only
 PARITY_ATOL = 1e-4
@@ -102,6 +101,10 @@ def validate_folder(
     report["sha256"] = check_graphs(folder, card)
     report["output_shapes"] = run_declared_shapes(folder, card)
     if checkpoint is not None:
+        # torch only for the parity check: without --checkpoint the check runs where torch is not
+        from planet_nn.export.onnx import validate_onnx
+        from planet_nn.models.checkpoint import load_checkpoint_model
+
         model, _ = load_checkpoint_model(checkpoint)
         if (model.query_dim, model.projected_dim) != (int(card["query_dim"]), int(card["projected_dim"])):
             raise DataError(f"{checkpoint} is another model than {folder} (query / map-index dims differ)")

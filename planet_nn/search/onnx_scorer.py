@@ -26,6 +26,7 @@ from planet_nn.fileio import sha256_file
 SCORE_CHUNK_ROWS = 2048  # rows per head.onnx call: keeps temporaries in cache (docs/design.md)
 CHUNK_FLOATS = 2**21  # and at most this many input floats per call (wide rows: v1 feature maps)
 GRAPHS = ("query_tower", "map_tower", "head")
+FILES = tuple(f"{name}.onnx" for name in GRAPHS)  # the graph files of an exported model folder
 
 
 def session_options(threads: int = 0) -> ort.SessionOptions:
