@@ -120,7 +120,6 @@ def test_a_set_takes_some_members_of_a_suite_in_its_order(tmp_path):
         EvalSetConfig("a", members=[])
 
 
-@pytest.mark.slow
 def test_evaluate_py_over_sets_pools_a_suite_and_slices_by_sun(tmp_path, write_checkpoint):
     """``evaluate.py`` with a ``sets:`` config, on real dataset folders and a real checkpoint."""
     import json
