@@ -25,7 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "planet_nn.data.merge",
         "check the manifests of 'generate --shard K/N' runs and merge them into one manifest.json",
     ),
-    "train": ("planet_nn.train.loop", "train a Siamese model (plain loop)"),
+    "train": ("planet_nn.train.command", "train a Siamese model (plain loop)"),
     "curves": ("planet_nn.train.curves", "redraw a run's training curves (curves.png) from metrics.jsonl"),
     "index": ("planet_nn.search.index_command", "build, merge and query map indexes"),
     "candidates": (

@@ -14,7 +14,7 @@ import dataclasses
 from typing import Literal
 
 from planet_nn.config import require
-from planet_nn.data.augment import AugmentConfig
+from planet_nn.data.augment_config import AugmentConfig
 from planet_nn.data.pairs import PairConfig
 from planet_nn.data.twin_offsets import TwinOffsetConfig
 from planet_nn.models.config import ModelConfig

@@ -1,4 +1,4 @@
-"""The plain training loop and the ``planet-nn train`` command.
+"""The plain training loop (``planet-nn train``: :mod:`planet_nn.train.command`).
 
 One readable loop (nanoGPT style): AdamW, the learning rate from a pure function of the
 step, gradient clipping, autocast passed in as a context, validation every N steps (loss,
@@ -26,11 +26,9 @@ validation; ``planet-nn curves RUN`` redraws it), ``last.pt``, ``best.pt``, and 
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import math
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -40,12 +38,11 @@ import torch
 from tqdm import tqdm
 
 import planet_nn
-from planet_nn.config import load_config, require, save_config, to_dict
+from planet_nn.config import require, save_config, to_dict
 from planet_nn.data.datasets import make_loader, pair_dataset, set_loader_epoch, synthetic_zone
 from planet_nn.data.roots import training_roots
 from planet_nn.data.zone_arrays import ZoneArrays
 from planet_nn.errors import ConfigError, TrainingError
-from planet_nn.fileio import check_out_dir
 from planet_nn.models import checkpoint as ckpt_io
 from planet_nn.models.modes import eval_mode
 from planet_nn.models.weights import load_state_dict_checked
@@ -54,32 +51,6 @@ from planet_nn.train.curves import plot_run
 from planet_nn.train.distributed import DistInfo, barrier, init_distributed, mean_over_ranks, shutdown
 from planet_nn.train.metrics_log import MetricsLog, accuracy, roc_auc
 from planet_nn.train.schedule import lr_at
-
-# ----------------------------------------------------------------------------- command line
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", required=True, help="run config YAML, e.g. configs/model/v0_tiny.yaml")
-    parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>)")
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
-    parser.add_argument(
-        "--stop-at-step", type=int, default=None, help="stop this process after step N (resumable later)"
-    )
-    parser.add_argument(
-        "overrides", nargs="*", metavar="key=value", help="config overrides, e.g. train.steps=50"
-    )
-
-
-def run(args: argparse.Namespace) -> int:
-    cfg = load_config(RunConfig, args.config, args.overrides)
-    if args.stop_at_step is not None and args.stop_at_step < 1:
-        raise ConfigError(f"--stop-at-step must be at least 1, got {args.stop_at_step}")
-    out = check_out_dir(Path(args.out) if args.out else Path("runs") / Path(args.config).stem)
-    path = train(cfg, out, resume=args.resume, stop_at_step=args.stop_at_step)
-    if int(os.environ.get("RANK", "0")) == 0:
-        print(path)
-    return 0
-
 
 # ----------------------------------------------------------------------------- pieces
 
