@@ -113,12 +113,3 @@ def test_a_refined_evaluation_sets_the_runtime_s_refinement(tmp_path):
     card = json.loads((model / "model_card.json").read_text())
     assert card["heldout"]["mirror"] is True and measured_refinement(card) == (5, 5)
     assert measured_refinement({}) == (0, 3)  # a card without held-out results: no refinement
-
-
-def test_card_and_validate_without_a_checkpoint_need_no_torch():
-    """Writing a card is JSON and Markdown, checking an export is onnx and onnxruntime: both
-    commands stay clear of torch's 2 s import (validate takes it for --checkpoint only)."""
-    modules = "planet_nn.export.card_heldout, planet_nn.export.validate"
-    code = f"import sys, {modules}; print('torch' in sys.modules)"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
-    assert proc.returncode == 0 and proc.stdout.strip() == "False", proc.stderr

@@ -1,0 +1,24 @@
+"""Command modules that can answer without torch stay clear of its import (2 s here), so a
+mistake is one line at once and a card or an integrity check runs where torch is not."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.parametrize(
+    "module",
+    [
+        "planet_nn.export.card_heldout",  # a card is JSON and Markdown
+        "planet_nn.export.validate",  # onnx and onnxruntime; torch only for --checkpoint parity
+        "planet_nn.train.command",  # config, run folder and training data checked first
+    ],
+)
+def test_the_command_module_does_not_import_torch(module):
+    code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", f"{module} imports {proc.stdout.strip()}"
