@@ -64,7 +64,12 @@ def test_train_writes_run_folder_then_resume_and_errors(tmp_path, one_line_error
 def test_unknown_model_name_and_missing_dataset(tmp_path, one_line_error):
     err = one_line_error(
         run_train(
-            "--config", "configs/model/v0_tiny.yaml", "--out", str(tmp_path / "a"), "model.name=matchnot"
+            "--config",
+            "configs/model/v0_tiny.yaml",
+            "--out",
+            str(tmp_path / "a"),
+            "model.name=matchnot",
+            "data.synthetic=true",  # no dataset needed: the data is checked before the model is built
         )
     )
     assert "matchnot" in err and "matchnet" in err
