@@ -5,6 +5,8 @@
 - ``one_line_error``: ``one_line_error(proc, *words)`` asserts that a finished subprocess
   failed the way the CLI promises (exit 2, one line ``error: ...`` naming ``words``, no
   traceback) and returns that line;
+- ``heavy_imports(module)``: which of torch and kornia importing a module pulls in, in a
+  fresh process (a plain function: ``from conftest import heavy_imports``);
 - ``write_checkpoint``: ``write_checkpoint(path, model, step=3)`` saves a training checkpoint
   of ``model`` as the training loop does (config, state dict, step, best, val).
 """
@@ -12,6 +14,7 @@
 from __future__ import annotations
 
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -40,6 +43,15 @@ def check_one_line_error(proc: subprocess.CompletedProcess, *words: str) -> str:
     for w in words:
         assert w in lines[0], lines[0]
     return lines[0]
+
+
+def heavy_imports(module: str) -> str:
+    """Which of torch and kornia importing ``module`` pulls in, in a fresh process: the printed
+    list, ``[]`` when neither (a failed import fails the calling test)."""
+    code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip()
 
 
 def save_tiny_checkpoint(path, model: torch.nn.Module, step: int = 3) -> None:

@@ -3,10 +3,8 @@ mistake is one line at once and a card or an integrity check runs where torch is
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+from conftest import heavy_imports
 
 
 @pytest.mark.parametrize(
@@ -18,7 +16,5 @@ import pytest
     ],
 )
 def test_the_command_module_does_not_import_torch(module):
-    code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "[]", f"{module} imports {proc.stdout.strip()}"
+    heavy = heavy_imports(module)
+    assert heavy == "[]", f"{module} imports {heavy}"

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from conftest import heavy_imports
 
 from planet_nn.base.mapgeo import MapGeo
 from planet_nn.export.onnx import export_onnx
@@ -72,10 +73,8 @@ def test_runtime_and_every_module_it_imports_never_import_torch():
     assert "planet_nn.runtime.localise" in modules and "planet_nn.search.index" in modules
     assert "planet_nn.runtime.rover_views" in modules and "planet_nn.geometry.ground" in modules
     for module in modules:
-        code = f"import sys, {module}; print([m for m in ('torch', 'kornia') if m in sys.modules])"
-        one = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        assert one.returncode == 0, one.stderr
-        assert one.stdout.strip() == "[]", f"{module} imports {one.stdout.strip()}"
+        heavy = heavy_imports(module)
+        assert heavy == "[]", f"{module} imports {heavy}"
 
 
 def test_localise_end_to_end_and_cached_index(world):
