@@ -56,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nms-m", type=float, default=10.0, help="top N at least this far apart, metres")
     parser.add_argument("--zone", default="test", help="zone to drop the rover in (default test)")
     parser.add_argument(
+        "--yaw-deg",
+        type=float,
+        default=None,
+        help="v0: the rover's heading, degrees clockwise from north; localised from its views with the "
+        "heading alignment (README 'Rovers that do not face north'; default: facing north, as in training)",
+    )
+    parser.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -152,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(DataConfig, args.config, args.overrides)
     base = load_config(WorldConfig, resolve_path(cfg.world, "world config"), cfg.world_overrides)
     extra = world_overrides(args, base.craters.K)  # the world and sun options, before the slow imports
+    if args.yaw_deg is not None and not math.isfinite(args.yaw_deg):
+        raise InputError(f"--yaw-deg must be a finite heading in degrees from north, not {args.yaw_deg}")
     cfg = dataclasses.replace(cfg, world_overrides=[*cfg.world_overrides, *extra])
 
     import torch
@@ -165,6 +174,8 @@ def run(args: argparse.Namespace) -> int:
     v1 = model_kind(open_exported(model, threads=1).card) == "v1"  # a corrupt graph or card is refused here
     if v1 and args.mirror:
         raise InputError("--mirror mirrors orbital windows (v0); a v1 model searches twin-world views")
+    if v1 and args.yaw_deg is not None:
+        raise InputError("--yaw-deg turns a v0 rover's query; the v1 demo's twin candidates face north")
     if v1 and args.refine_top:
         raise InputError("--refine-top re-ranks orbital windows (v0); a v1 model searches twin-world views")
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
@@ -196,19 +207,31 @@ def run(args: argparse.Namespace) -> int:
     print(f"[2/4] orbital map {geo.width_px} x {geo.height_px} px at {geo.res_m:.3f} m/px -> {map_path}")
 
     rng = np.random.default_rng(args.seed)
-    (x, y), yaw = zone.sample_positions(1, rng, pipe.cfg.location_margin_m)[0], 0.0
+    yaw_deg = 0.0 if args.yaw_deg is None else float(args.yaw_deg)
+    (x, y) = zone.sample_positions(1, rng, pipe.cfg.location_margin_m)[0]
     x, y = float(x), float(y)
     terrain = prepare_terrain(pipe.world.rover_terrain(x, y), sun, pipe.render_api.rover_cfg)
-    views, topdown, _ = pipe.render_api.rover(terrain, x, y, yaw, args.seed, sun)
-    for name, view in zip(("front", "right", "rear", "left"), views, strict=True):
-        save_image_atomic(out / f"view_{name}.png", view)
+    views, topdown, _ = pipe.render_api.rover(terrain, x, y, math.radians(yaw_deg), args.seed, sun)
+    view_paths = [
+        str(save_image_atomic(out / f"view_{name}.png", view))
+        for name, view in zip(("front", "right", "rear", "left"), views, strict=True)
+    ]
     query_path = save_image_atomic(out / "query_topdown.png", topdown)
-    print(f"[3/4] rover at ({x:.1f}, {y:.1f}) m: 4 views rendered and reprojected -> {query_path}")
+    print(
+        f"[3/4] rover at ({x:.1f}, {y:.1f}) m heading {yaw_deg:g} deg: 4 views rendered and reprojected "
+        f"-> {query_path}"
+    )
+    rover_query = None  # with --yaw-deg the runtime reprojects the views itself, turned as it needs
+    if args.yaw_deg is not None:
+        from planet_nn.runtime.rover_views import make_rover_query
+
+        rover_query = make_rover_query(view_paths, resolve_path(cfg.rig, "rig config"), yaw_deg, out)
 
     result = localise(
         model,
         map_path,
         query_path,
+        rover_query=rover_query,
         top=args.top,
         step_m=args.step_m,
         out_dir=out,
@@ -216,8 +239,13 @@ def run(args: argparse.Namespace) -> int:
         mirror=args.mirror,
         refine_top=args.refine_top,
     )
-    turns = result["sun_align"].get("quarter_turns", 0)
-    if turns:
+    turns, heading = result["sun_align"].get("quarter_turns", 0), result["heading_align"]
+    if heading["applied"]:
+        print(
+            f"      heading alignment: query and windows turned {heading['turn_deg']:g} deg, the cameras "
+            "on the image axes as in training"
+        )
+    elif turns:
         print(
             f"      sun alignment: the map's sun ({o.azimuth_deg:g} deg) is turned {turns} quarter turn(s) "
             f"toward the model's ({result['sun_align']['model_sun_azimuth_deg']:g} deg)"

@@ -224,7 +224,7 @@ def evaluate(
     results: dict[str, Any] = {"config": to_dict(cfg), "zone": zone.zone, "regions": {}}
     if scorer is not None:  # before sun alignment wraps it
         results["model"] = model_record(scorer, model_source)
-    from planet_nn.search.sun_align import align, map_sun_azimuth
+    from planet_nn.search.sun_align import map_sun_azimuth
 
     sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
     # the orbital map's sun, where its sidecar records one: what the rover's sun is offset from
@@ -233,20 +233,13 @@ def evaluate(
         from planet_nn.search.mirrored import mirrored_for_model
 
         scorer, results["mirror"] = mirrored_for_model(scorer, cfg.model_sun_azimuth_deg)
-    if cfg.sun_align and scorer is not None:
-        scorer, turn = align(
-            scorer, results["map_sun_azimuth_deg"], cfg.model_sun_azimuth_deg, f"zone {zone.zone} ({sidecar})"
-        )
-        results["sun_align"] = turn
-        print(
-            f"sun alignment: map sun from {turn['map_sun_azimuth_deg']:g} deg, {turn['quarter_turns']} "
-            f"quarter turn(s) -> {turn['seen_sun_azimuth_deg']:g} deg "
-            f"(model: {turn['model_sun_azimuth_deg']:g} deg)"
-        )
+    turned = None  # queries and windows turned per location: exact or heading alignment
+    if scorer is not None and (cfg.sun_align or cfg.heading_align):
+        scorer, turned, results = _turn_for_model(cfg, scorer, zone, results, f"zone {zone.zone} ({sidecar})")
     panels = []
     for region in cfg.regions:
         picked = region_queries(cfg, region, zone, zone_bounds)
-        res, panel = evaluate_region(cfg, region, zone, picked, scorer, input_px, out, progress)
+        res, panel = evaluate_region(cfg, region, zone, picked, scorer, input_px, out, progress, turned)
         results["regions"][region.name] = res
         panels.append(panel)
     if cfg.figures:
@@ -259,12 +252,53 @@ def evaluate(
     return results
 
 
+def _turn_for_model(cfg: EvalConfig, scorer: Any, zone: Any, results: dict, what: str):
+    """The scorer, the ``TurnedZone`` (None for plain quarter turns, which wrap the scorer) and
+    the results with the turn recorded, for ``sun_align`` / ``heading_align``."""
+    from planet_nn.search.sun_align import align, exact_turn, known_azimuths
+
+    map_az = results["map_sun_azimuth_deg"]
+    if cfg.sun_align and cfg.sun_align_rotation == "quarter" and not cfg.heading_align:
+        scorer, turn = align(scorer, map_az, cfg.model_sun_azimuth_deg, what)
+        results["sun_align"] = turn
+        print(
+            f"sun alignment: map sun from {turn['map_sun_azimuth_deg']:g} deg, {turn['quarter_turns']} "
+            f"quarter turn(s) -> {turn['seen_sun_azimuth_deg']:g} deg "
+            f"(model: {turn['model_sun_azimuth_deg']:g} deg)"
+        )
+        return scorer, None, results
+    from planet_nn.search.sun_rotation import TurnedZone, dataset_projector, query_turns_deg
+
+    rotation, model_az = "none", None
+    if cfg.sun_align:
+        rotation = cfg.sun_align_rotation
+        map_az, model_az = known_azimuths(scorer, map_az, cfg.model_sun_azimuth_deg, what)
+        if rotation == "exact":
+            results["sun_align"] = exact_turn(scorer, map_az, model_az, what)
+        else:  # quarter turns chosen per query, after its heading's turn
+            results["sun_align"] = {
+                "rotation": "heading",
+                "map_sun_azimuth_deg": map_az,
+                "model_sun_azimuth_deg": model_az,
+            }
+    turns = query_turns_deg(zone.yaw_rad, cfg.heading_align, rotation, map_az, model_az)
+    if cfg.heading_align:
+        results["heading_align"] = {"turn_range_deg": [float(turns.min()), float(turns.max())]}
+    print(
+        f"queries and windows turned {turns.min():g} to {turns.max():g} deg "
+        f"({'heading' if cfg.heading_align else 'exact sun'} alignment)"
+    )
+    return scorer, TurnedZone(zone, turns, dataset_projector(cfg.dataset)), results
+
+
 def evaluate_region(
-    cfg, region: RegionConfig, zone, picked, scorer, input_px: int, out: Path, progress: bool
+    cfg, region: RegionConfig, zone, picked, scorer, input_px: int, out: Path, progress: bool, turned=None
 ) -> tuple[dict, dict]:
     """The v0 protocol on one region: (results of each method, Best-N panel); figures written.
 
-    ``picked`` is :func:`region_queries`'s (bounds, grid, queries).
+    ``picked`` is :func:`region_queries`'s (bounds, grid, queries). ``turned``: a
+    ``search.sun_rotation.TurnedZone`` whose windows and queries the model sees instead of the
+    zone's own (exact sun alignment; the pixel baselines keep the zone's).
     """
     from tqdm import tqdm
 
@@ -278,13 +312,12 @@ def evaluate_region(
     scores: dict[str, np.ndarray] = {}
     seconds: dict[str, list[float]] = {}
     if "model" in cfg.methods:
-        index = _model_index(cfg, region, zone, grid, scorer, input_px, out, progress)
-        scores["model"], seconds["model"], features = _model_scores(
-            cfg, scorer, index, zone, queries, input_px, progress
+        scores["model"], seconds["model"], features, fine_grid, fine_scores = _coarse_model_scores(
+            cfg, region, zone, grid, scorer, queries, input_px, out, progress, turned
         )
         if cfg.refine_top:
             scores["model"], refined_xy, refine_record, extra = _refined_model_scores(
-                cfg, region, zone, grid, scorer, scores["model"], features, queries, input_px, out, progress
+                cfg, zone, grid, fine_grid, scorer, scores["model"], features, queries, fine_scores, progress
             )
             seconds["model"] = [a + b for a, b in zip(seconds["model"], extra, strict=True)]
     for method in [m for m in cfg.methods if m != "model"]:
@@ -324,11 +357,14 @@ def evaluate_region(
         "query_sun_azimuth_deg": [
             None if zone.sun_rad is None else float(np.degrees(zone.sun_rad[q, 1])) for q in queries
         ],
+        "query_heading_deg": [float(np.degrees(zone.yaw_rad[q])) for q in queries],
         "methods": summary,
         "per_query": per_query,
     }
     if "model" in scores and cfg.refine_top:
         res["refine"] = refine_record
+    if "model" in scores and turned is not None:  # the model's turn of each query, degrees
+        res["query_turn_deg"] = [float(turned.turns_deg[q]) for q in queries]
     panel = {
         "title": f"region {region.name}",
         "region_length_m": x1 - x0,
@@ -362,12 +398,21 @@ def save_scores(
         )
 
 
-def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress, name: str = "model"):
+def _model_index(
+    cfg, region, zone, grid, scorer, input_px, out, progress, name: str = "model", turned=None, turn=0.0
+):
+    """The map index of the grid's windows (turned by ``turn`` deg when ``turned`` is given),
+    built or reused from the index folder."""
     from planet_nn.search.index import array_hash, load_or_build, make_fingerprint
-    from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash
+    from planet_nn.search.torch_index import build_index, orbital_candidates, scorer_hash, tensor_source
 
     input_shape = (1, input_px, input_px)
-    fp = make_fingerprint(scorer_hash(scorer), array_hash(zone.orbital_map), grid.params(), input_shape)
+    params = grid.params() if turned is None else {**grid.params(), "turn_deg": turn}
+    fp = make_fingerprint(scorer_hash(scorer), array_hash(zone.orbital_map), params, input_shape)
+    if turned is None:
+        candidates = orbital_candidates(zone.orbital_map, grid, input_px)
+    else:
+        candidates = tensor_source(turned.windows(grid, input_px, turn))
     index_dir = Path(cfg.index_dir) if cfg.index_dir else out / "index"
     path = index_dir / f"{region.name}_{name}.npz"
 
@@ -375,7 +420,7 @@ def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress, name:
         t0 = time.perf_counter()
         idx = build_index(
             scorer,
-            orbital_candidates(zone.orbital_map, grid, input_px),
+            candidates,
             grid.xy_m,
             fp,
             meta={"grid": grid.params(), "zone": zone.zone},
@@ -390,8 +435,9 @@ def _model_index(cfg, region, zone, grid, scorer, input_px, out, progress, name:
     return index
 
 
-def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
-    """The model's (Q, N) scores, each query's seconds and its encoded features (1, Dq)."""
+def _model_scores(cfg, scorer, index, query_of, queries, input_px, progress):
+    """The model's (Q, N) scores, each query's seconds and its encoded features (1, Dq);
+    ``query_of(q)`` is location row ``q``'s (S, S) uint8 top-down query."""
     from tqdm import tqdm
 
     from planet_nn.search.sliding import sliding_search
@@ -399,7 +445,7 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
 
     rows, times, features = [], [], []
     for q in tqdm(queries, desc="model queries", disable=not progress):
-        query = to_model_input(zone.topdown[q : q + 1], input_px)
+        query = to_model_input(query_of(q)[None], input_px)
         r = sliding_search(scorer, query, index, top_n=1, chunk_rows=cfg.search.chunk_rows)
         rows.append(r.all_scores)
         times.append(r.seconds)
@@ -407,35 +453,90 @@ def _model_scores(cfg, scorer, index, zone, queries, input_px, progress):
     return np.stack(rows), times, features
 
 
+def _coarse_model_scores(cfg, region, zone, grid, scorer, queries, input_px, out, progress, turned):
+    """The model's (Q, N) scores on the grid, each query's seconds, its encoded features, and
+    for the refinement the fine grid and ``fine_scores(k, f_query, ids)``: query ``k``'s scores
+    of fine windows ``ids``.
+
+    One map index serves every query, unless ``turned`` turns the queries by different angles
+    (heading alignment): then each turn's queries get an index of windows turned as they are,
+    built in memory, and fine windows are turned and encoded when a query asks for them.
+    """
+    import torch
+
+    from planet_nn.search.grid import make_grid
+    from planet_nn.search.index import array_hash, make_fingerprint
+    from planet_nn.search.sliding import score_all
+    from planet_nn.search.torch_index import build_index, tensor_source
+
+    fine_grid = make_grid(zone.orbital_geo, grid.window_m, grid.step_m / cfg.refine_divisions, grid.region)
+    groups = {0.0: np.arange(len(queries))} if turned is None else turned.groups(queries)
+    query_of = (lambda q: zone.topdown[q]) if turned is None else turned.query
+    if len(groups) == 1:
+        turn = next(iter(groups))
+        index = _model_index(
+            cfg, region, zone, grid, scorer, input_px, out, progress, turned=turned, turn=turn
+        )
+        coarse, seconds, features = _model_scores(cfg, scorer, index, query_of, queries, input_px, progress)
+        fine_proj = None
+        if cfg.refine_top:
+            fine = _model_index(
+                cfg, region, zone, fine_grid, scorer, input_px, out, progress, "model_fine", turned, turn
+            )
+            fine_proj = torch.from_numpy(fine.proj)
+
+        def fine_scores(k, f_query, ids):
+            return score_all(scorer, f_query, fine_proj[torch.from_numpy(ids)], cfg.search.chunk_rows).numpy()
+
+        return coarse, seconds, features, fine_grid, fine_scores
+    from tqdm import tqdm
+
+    coarse = np.empty((len(queries), len(grid)), np.float32)
+    seconds, features = [0.0] * len(queries), [None] * len(queries)
+    turn_of = np.empty(len(queries))
+    fp = make_fingerprint("in memory", array_hash(zone.orbital_map), grid.params(), (1, input_px, input_px))
+    for turn, ks in tqdm(groups.items(), desc="model, per turn", disable=not progress):
+        index = build_index(
+            scorer, tensor_source(turned.windows(grid, input_px, turn)), grid.xy_m, fp, progress=False
+        )
+        rows, times, feats = _model_scores(cfg, scorer, index, query_of, queries[ks], input_px, False)
+        coarse[ks] = rows
+        turn_of[ks] = turn
+        for j, k in enumerate(ks):
+            seconds[k], features[k] = times[j], feats[j]
+
+    def fine_scores(k, f_query, ids):
+        windows = tensor_source(turned.windows(fine_grid, input_px, turn_of[k]))(ids)
+        with torch.inference_mode():
+            proj = scorer.project_map(scorer.encode_map(windows))
+        return score_all(scorer, f_query, proj, cfg.search.chunk_rows).numpy()
+
+    return coarse, seconds, features, fine_grid, fine_scores
+
+
 def _refined_model_scores(
-    cfg, region, zone, grid, scorer, coarse, features, queries, input_px, out, progress
+    cfg, zone, grid, fine_grid, scorer, coarse, features, queries, fine_scores, progress
 ):
     """The model's (Q, N) ``coarse`` scores with each query's top ``cfg.refine_top`` re-ranked by
     the best window of their cells (``planet_nn.search.refine``), scored with the query
-    ``features`` the coarse pass encoded; returns those scores, the (Q, 2) position of each
-    query's refined top-1 window, what results.json records of the refinement, and each
-    query's refinement seconds (the fine windows scored, the re-ranking), which the model's
-    seconds per query then include."""
+    ``features`` the coarse pass encoded and ``fine_scores(k, f_query, ids)``; returns those
+    scores, the (Q, 2) position of each query's refined top-1 window, what results.json records
+    of the refinement, and each query's refinement seconds (the fine windows scored, the
+    re-ranking), which the model's seconds per query then include."""
     import torch
     from tqdm import tqdm
 
     from planet_nn.models.modes import eval_mode
-    from planet_nn.search.grid import make_grid
     from planet_nn.search.refine import cell_members, refine_top
-    from planet_nn.search.sliding import score_all
 
-    fine_grid = make_grid(zone.orbital_geo, grid.window_m, grid.step_m / cfg.refine_divisions, grid.region)
-    fine = _model_index(cfg, region, zone, fine_grid, scorer, input_px, out, progress, name="model_fine")
     members = cell_members(grid.shape, fine_grid.shape, cfg.refine_divisions)
-    fine_proj = torch.from_numpy(fine.proj)
     rows, top1_xy, seconds = [], [], []
     with eval_mode(scorer), torch.inference_mode():
         for k, f_query in enumerate(tqdm(features, desc="model refine", disable=not progress)):
             t0 = time.perf_counter()
 
-            def fine_scores_of(ids, f_query=f_query):
-                proj = fine_proj[torch.from_numpy(ids)]
-                return score_all(scorer, f_query, proj, cfg.search.chunk_rows).numpy()
+            def fine_scores_of(ids, k=k, f_query=f_query):
+                return fine_scores(k, f_query, ids)
 
             refined, best_fine = refine_top(coarse[k], members, fine_scores_of, cfg.refine_top)
             rows.append(refined)

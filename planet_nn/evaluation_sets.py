@@ -21,7 +21,9 @@ more references (no targets of their own), and a table after table 1 gives each 
 set's R@1 as a ratio of each reference's.
 Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``), table 3 by
 how far the rover's sun azimuth lies from its map's (``sun_offset_bins_deg``: the orbiter and
-the rover see a place at different times of day); table 4, for a set of several worlds, gives
+the rover see a place at different times of day), a table after it by how far the rover's
+cameras lie off the image axes (``heading_bins_deg``; shown where some rover does not face
+along them, every training set's rovers face north); table 4, for a set of several worlds, gives
 the model's result on each beside its orbital sun and crater density (from ``suite.json``), so
 a world's difficulty and its light can be told apart. A rover sun group shares one azimuth, so
 table 3's bins hold whole groups: a few suns per bin, not independent queries, often of a few
@@ -77,6 +79,9 @@ class EvalSetsConfig:
     sun_offset_bins_deg: list[float] = dataclasses.field(
         default_factory=lambda: [0.0, 10.0, 20.0, 30.0, 40.0, 90.0]
     )
+    # how far the rover's cameras lie off the image axes (its heading modulo 90 deg, folded to
+    # 0-45 deg: 0 for a rover facing north, as every training set's): table 4's bins
+    heading_bins_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 15.0, 30.0, 45.0])
     target_recall_ratio: float = 0.8  # held-out R@1 5 m >= this x the in-distribution R@1
     target_best_n_10m_pct: float = 2.5  # held-out Best N @ 10 m <= this % of the candidates
 
@@ -90,7 +95,7 @@ class EvalSetsConfig:
             names[: len(refs)] == refs,
             "sets[].reference: the in-distribution references come first, before every held-out set",
         )
-        for key in ("sun_bins_deg", "sun_offset_bins_deg"):
+        for key in ("sun_bins_deg", "sun_offset_bins_deg", "heading_bins_deg"):
             b = getattr(self, key)
             require(len(b) >= 2 and all(np.diff(b) > 0), f"{key} must be increasing edges")
 
@@ -199,6 +204,7 @@ def evaluate_sets(
         per_method: dict[str, dict[str, list]] = {}
         sun: list[float] = []
         offset: list[float] = []
+        heading: list[float] = []
         turns: list[int] = []
         evaluated: list[str] = []
         for member, n in zip(members, shares, strict=True):
@@ -211,9 +217,10 @@ def evaluate_sets(
             record = member_result.get("model", record)
             mirror = member_result.get("mirror", mirror)
             if "sun_align" in member_result:
-                turns.append(member_result["sun_align"]["quarter_turns"])
+                turns.append(member_result["sun_align"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
             offset.extend(_sun_offsets(region["query_sun_azimuth_deg"], member_result["map_sun_azimuth_deg"]))
+            heading.extend(_camera_axis_offsets(region["query_heading_deg"]))
             for method, pq in region["per_query"].items():
                 d = per_method.setdefault(method, {"best_n": [], "frac": [], "err": []})
                 best = np.asarray(pq["best_n"], np.float64)
@@ -231,9 +238,15 @@ def evaluate_sets(
             "sun_offset_slice": _sun_slice(
                 per_method.get("model"), np.asarray(offset), cfg.sun_offset_bins_deg, distances, OFFSET_KEY
             ),
+            "heading_slice": _sun_slice(
+                per_method.get("model"), np.asarray(heading), cfg.heading_bins_deg, distances, HEADING_KEY
+            ),
         }
-        if turns:
-            pooled[s.name]["sun_quarter_turns"] = turns
+        if turns:  # per member: quarter turns, or the exact turn's degrees
+            if turns[0].get("rotation") == "exact":
+                pooled[s.name]["sun_turn_deg"] = [t["angle_deg"] for t in turns]
+            elif "quarter_turns" in turns[0]:  # one turn per map; heading alignment turns per query
+                pooled[s.name]["sun_quarter_turns"] = [t["quarter_turns"] for t in turns]
         if len(evaluated) > 1 and "model" in per_method:
             pooled[s.name]["per_world"] = _per_world(s.dataset, evaluated, per_method["model"], distances)
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
@@ -266,6 +279,18 @@ def pool_queries(best: np.ndarray, frac: np.ndarray, err: np.ndarray, distances:
 
 
 OFFSET_KEY = "sun_azimuth_offset_deg"  # a sun_offset_slice row's bin
+
+
+HEADING_KEY = "camera_axis_off_deg"  # a heading_slice row's bin
+
+
+def _camera_axis_offsets(heading_deg: list) -> np.ndarray:
+    """(Q,) how far each rover's cameras lie off the image axes, [0, 45) degrees (a rover
+    exactly 45 deg off is counted in the last bin below 45)."""
+    from planet_nn.search.sun_rotation import camera_axis_turn_deg
+
+    off = np.abs(camera_axis_turn_deg(np.radians(np.asarray(heading_deg, np.float64))))
+    return np.minimum(off, np.nextafter(45.0, 0.0))
 
 
 def _sun_offsets(rover_azimuth_deg: list, map_azimuth_deg: float | None) -> np.ndarray:
@@ -400,6 +425,9 @@ def format_tables(results: dict) -> str:
     offsets = [row for s in results["sets"].values() for row in s.get("sun_offset_slice", [])]
     if any(row["n_queries"] for row in offsets):  # none for data without the suns' azimuths
         lines += _slice_table(results, "sun_offset_slice", OFFSET_KEY, "rover sun azimuth from the map's")
+    off_axes = [row for s in results["sets"].values() for row in s.get("heading_slice", [])[1:]]
+    if any(row["n_queries"] for row in off_axes):  # none where every rover faces along the axes
+        lines += _slice_table(results, "heading_slice", HEADING_KEY, "cameras off the image axes")
     per_world = [(name, row) for name, s in results["sets"].items() for row in s.get("per_world", [])]
     if per_world:
         lines += [
@@ -418,13 +446,17 @@ def format_tables(results: dict) -> str:
                 f"{_num(row['recall@1_5m'], '.2f')} | {_num(row['best_n_10m_pct'], '.1f')} | "
                 f"{_num(row['top1_error_median_m'], '.1f')} m |"
             )
-    turned = {name: s["sun_quarter_turns"] for name, s in results["sets"].items() if "sun_quarter_turns" in s}
-    if turned:
-        lines += [
-            "",
-            "Sun alignment (quarter turns of query and map windows, per world): "
-            + "; ".join(f"{name} {sorted(set(k))}" for name, k in turned.items()),
-        ]
+    for key, what, shown in (
+        ("sun_quarter_turns", "quarter turns", lambda k: str(sorted(set(k)))),
+        ("sun_turn_deg", "exact turns in degrees", lambda k: ", ".join(f"{a:.1f}" for a in k)),
+    ):
+        turned = {name: s[key] for name, s in results["sets"].items() if key in s}
+        if turned:
+            lines += [
+                "",
+                f"Sun alignment ({what} of query and map windows, per world): "
+                + "; ".join(f"{name} {shown(k)}" for name, k in turned.items()),
+            ]
     if "mirror" in results:
         lines += [
             "",

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.errors import DataError, InputError
+from planet_nn.search.sun_align import turn_name
 
 REGION = "zone"  # the one region a sets evaluation gives each member (evaluation_sets._member_config)
 
@@ -39,7 +40,7 @@ class MemberScores:
     query_ids: np.ndarray  # (Q,)
     candidate_xy_m: np.ndarray  # (N, 2)
     truth_xy_m: np.ndarray  # (Q, 2)
-    quarter_turns: int | None  # the sun alignment's turns, None when not aligned
+    turn: str | None  # the sun alignment's turn (``search.sun_align.turn_name``), None when not aligned
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ def _read_member(folder: Path) -> MemberScores:
         arrays["query_ids"],
         arrays["candidate_xy_m"],
         arrays["truth_xy_m"],
-        None if turn is None else int(turn["quarter_turns"]),
+        turn_name(turn),
     )
 
 
@@ -120,11 +121,11 @@ def ensemble_sets(evaluations: list[StoredEvaluation], weights: Any = None) -> d
         best, frac, err = [], [], []
         for member, ref in members.items():
             parts = [_same_queries(e, name, member, ref) for e in evaluations]
-            turns = {p.quarter_turns for p in parts}
+            turns = {p.turn for p in parts}
             if len(turns) > 1:
                 raise TurnsDiffer(
                     f"set {name!r} member {member}: the models turned the map by {sorted(turns, key=str)} "
-                    "quarter turns (their training suns differ); evaluate this ensemble itself"
+                    "(their training suns or sun alignments differ); evaluate this ensemble itself"
                 )
             scores = weighted_mean([p.scores for p in parts], w)  # one model: its own scores, exactly
             b = best_n_batch(scores, ref.candidate_xy_m, ref.truth_xy_m, first.distances_m)

@@ -98,6 +98,7 @@ def test_demo_world_and_sun_options_are_checked_before_any_work(tmp_path):
         (["--world-seed", "-3"], "--world-seed"),
         (["--sun-azimuth", "nan"], "--sun-azimuth"),
         (["--refine-top", "-1"], "--refine-top must be >= 0"),
+        (["--yaw-deg", "nan"], "--yaw-deg"),
     ):
         out = tmp_path / "out"
         proc = run_cli("demo", "--out", str(out), *bad)
@@ -109,9 +110,16 @@ def test_demo_world_and_sun_options_are_checked_before_any_work(tmp_path):
 def test_demo_on_a_world_and_sun_of_the_users_choosing_with_its_search_flags(tmp_path, default_demo):
     args = ["--world-seed", "7", "--crater-density", "2", "--sun-elevation", "20", "--sun-azimuth", "200"]
     flags = ("--mirror", "--refine-top", "0")  # the card's search options set by hand instead
-    proc = run_cli("demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", *args, *flags)
+    proc = run_cli(
+        "demo", "--out", str(tmp_path), "--top", "3", "--seed", "2", "--yaw-deg", "37", *args, *flags
+    )
     assert proc.returncode == 0, proc.stderr
     assert "seed 7" in proc.stdout and "rover sun 20/200 deg" in proc.stdout
+    # a rover facing 37 deg: localised from its views, turned so its cameras lie on the image axes
+    assert "heading 37 deg" in proc.stdout and "heading alignment: query and windows turned" in proc.stdout
+    heading = json.loads((tmp_path / "localise.json").read_text())["heading_align"]
+    assert heading["applied"] and heading["yaw_deg"] == 37.0 and heading["axis_turn_deg"] == 37.0
+    assert (heading["turn_deg"] - 37.0) % 90.0 == 0.0
     assert "test-time mirror across the line to 90 deg" in proc.stdout
     result = json.loads((tmp_path / "localise.json").read_text())
     from planet_nn.demo import DEFAULT_MODEL

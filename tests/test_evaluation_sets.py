@@ -243,4 +243,15 @@ def test_queries_are_sliced_by_their_suns_azimuth_from_the_maps(tmp_path):
     assert rows[0]["recall@1_5m_vs_world"] == rows[2]["recall@1_5m_vs_world"] == 0.0  # one world a bin
     table = (tmp_path / "out" / "table.md").read_text()
     assert "| fam | 30-40 deg | 3 | " in table and "rover sun azimuth from the map's" in table
+    # every rover faces north: all in the first heading bin, and no heading table
+    assert [r["n_queries"] for r in res["sets"]["fam"]["heading_slice"]] == [6, 0, 0]
+    assert "cameras off the image axes" not in table
     assert "| R@1 vs its world |" in table
+
+
+def test_cameras_off_the_axes_fold_the_heading_to_0_45_deg():
+    from planet_nn.evaluation_sets import _camera_axis_offsets
+
+    off = _camera_axis_offsets([0.0, 37.0, 120.0, 200.0, 315.0, -44.0, 90.0])
+    np.testing.assert_allclose(off, [0.0, 37.0, 30.0, 20.0, 45.0, 44.0, 0.0], atol=1e-9)
+    assert (off < 45.0).all()  # 45 deg off counts in the bin below 45

@@ -83,7 +83,7 @@ def test_evaluations_of_other_queries_or_turns_do_not_combine(evaluated, sets_co
     # the same model told its sun came from the west: every map turned twice, the stored scores not
     evaluate(sets_config, MEMBERS[1], tmp_path / "west", 'base_overrides=["model_sun_azimuth_deg=270"]')
     west = read_evaluation(tmp_path / "west")
-    assert {m.quarter_turns for m in west.sets["one"].values()} == {2}
+    assert {m.turn for m in west.sets["one"].values()} == {"2 quarter turns"}
     with pytest.raises(TurnsDiffer, match="evaluate this ensemble itself"):
         ensemble_sets([a, west])
     evaluate(sets_config, MEMBERS[1], tmp_path / "fewer", "num_queries=3")

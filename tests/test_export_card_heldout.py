@@ -79,6 +79,7 @@ def test_card_without_an_evaluation_is_one_line_exit_2(tmp_path):
     [
         ("heldout_family", "eval_heldout_family_tiny", "## Held-out families"),
         ("real", "eval_real_pit", "## Real terrain and texture"),
+        ("heading", "eval_heading_tiny", "## Rovers that do not face north"),
     ],
 )
 def test_another_table_goes_beside_the_heldout_one(tmp_path, section, config, title):

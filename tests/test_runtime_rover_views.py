@@ -37,6 +37,7 @@ from planet_nn.base.photometry import PhotometryConfig
 from planet_nn.base.raster import Raster
 from planet_nn.base.rig_config import load_rig_config
 from planet_nn.base.sun import SunConfig
+from planet_nn.errors import InputError
 from planet_nn.geometry.config import ReprojectConfig
 from planet_nn.geometry.ground import cached_projector
 from planet_nn.geometry.reproject import (
@@ -180,6 +181,7 @@ def test_localise_from_rover_images_equals_localise_from_the_reprojection(tmp_pa
     common = ["localise", "--model", str(ROOT / "models" / "v0_tiny"), "--map", str(tmp_path / "map.png")]
     common += ["--step-m", "10", "--top", "3", "--threads", "1"]
     rover = [*common, "--rig", str(RIG_PATH), "--views", *names, "--yaw-deg", str(heading_deg)]
+    rover += ["--heading-align", "off"]  # the query as reprojected at the heading (turned: below)
     res = subprocess.run(
         [sys.executable, "-c", code, *rover, "--out", str(tmp_path / "a")], capture_output=True, text=True
     )
@@ -197,3 +199,55 @@ def test_localise_from_rover_images_equals_localise_from_the_reprojection(tmp_pa
     assert res.returncode == 0, res.stderr
     b = json.loads((tmp_path / "b" / "localise.json").read_text())
     assert a["top"] == b["top"]
+
+
+def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
+    """A rover at 30 deg: its query is reprojected as if it faced north and every window is
+    turned by the same 30 deg, under an index of its own; at 90 deg nothing is turned."""
+    from planet_nn.runtime.localise import localise
+    from planet_nn.runtime.rover_views import make_rover_query
+
+    views = rendered_views(RIG, 4.0, -6.0, math.radians(30.0))
+    names = []
+    for name, img in zip(("f", "r", "b", "l"), views, strict=True):
+        names.append(str(tmp_path / f"{name}.png"))
+        cv2.imwrite(names[-1], np.round(img * 255).astype(np.uint8))
+    small = cv2.resize(albedo_raster().albedo.numpy(), (400, 400), interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(tmp_path / "map.png"), to_uint8(small / small.max()))
+    MapGeo(-80.0, 80.0, 0.4, 400, 400).save(tmp_path / "map.json")
+
+    def run(yaw_deg, mode, out):
+        query = make_rover_query(names, RIG_PATH, yaw_deg, tmp_path / out)
+        kw = {"step_m": 10.0, "top": 3, "threads": 1, "out_dir": tmp_path / out, "mirror": False}
+        return localise(
+            ROOT / "models" / "v0_tiny",
+            tmp_path / "map.png",
+            None,
+            rover_query=query,
+            heading_align=mode,
+            refine_top=0,
+            **kw,
+        )
+
+    turned, plain = run(30.0, "auto", "turned"), run(30.0, "off", "plain")
+    assert turned["heading_align"] == {
+        "applied": True,
+        "yaw_deg": 30.0,
+        "axis_turn_deg": 30.0,
+        "turn_deg": 30.0,
+    }
+    assert plain["heading_align"] == {"applied": False, "reason": "--heading-align off"}
+    # the turned query is the reprojection of a rover facing north; the index is the turned map's
+    query = cv2.imread(turned["query"], cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(query, training_side(views, RIG, 0.0))
+    assert turned["index"] != plain["index"] and turned["top"] != plain["top"]
+    at_90 = run(90.0, "auto", "at_90")
+    assert at_90["heading_align"] == {"applied": False, "reason": "auto: the heading is a multiple of 90 deg"}
+    with pytest.raises(InputError, match="needs the rover's views"):
+        localise(
+            ROOT / "models" / "v0_tiny",
+            tmp_path / "map.png",
+            turned["query"],
+            heading_align="on",
+            out_dir=tmp_path / "file",
+        )

@@ -8,7 +8,8 @@ writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align,
 "Held-out worlds and suns", redrawn from the card (:func:`planet_nn.export.card_text.card_markdown`).
 ``--section heldout_family`` writes the held-out families' evaluation
 (``configs/search/eval_heldout_family_tiny.yaml``) beside it instead, ``--section real`` the
-real-terrain one (``configs/search/eval_real_pit.yaml``). ``heldout`` stays the
+real-terrain one (``configs/search/eval_real_pit.yaml``), ``--section heading`` rovers that do not
+face north (``configs/search/eval_heading_tiny.yaml``). ``heldout`` stays the
 primary: its ``mirror`` and ``refine_top`` / ``refine_divisions`` (from the evaluation's
 ``base_overrides``) are how the runtime searches the model by default. The graphs and their
 sha256 are not touched.
@@ -36,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="heldout",
         choices=sorted(HELDOUT_SECTIONS),
         help="the card key to write (default heldout; heldout_family: the held-out families' table; "
-        "real: the real-terrain table)",
+        "real: the real-terrain table; heading: rovers that do not face north)",
     )
 
 

@@ -12,6 +12,7 @@ HELDOUT_SECTIONS = {
     "heldout": "Held-out worlds and suns (issue 10)",
     "heldout_family": "Held-out families: four maps per condition (issue 10)",
     "real": "Real terrain and texture: the Tranquillitatis pit (evaluation only)",
+    "heading": "Rovers that do not face north (evaluation only)",
 }
 
 

@@ -42,6 +42,7 @@ from planet_nn.base.pixels import read_grey, to_unit_float
 from planet_nn.errors import DataError, InputError
 from planet_nn.fileio import write_json_atomic
 from planet_nn.runtime.map_input import add_map_coordinates, map_candidates
+from planet_nn.runtime.rover_views import RoverQuery
 from planet_nn.runtime.sub_cells import Refiner, sub_cell_refiner
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
@@ -148,6 +149,34 @@ def sun_alignment(
     return turned, {"applied": True, **record}
 
 
+def heading_turn(
+    mode: str, yaw_deg: float, sun: dict[str, Any], tiled_map: bool
+) -> tuple[float, dict[str, Any]]:
+    """(the turn of query and windows in degrees, what was done for ``localise.json``).
+
+    Applied (``on``, or ``auto`` for a heading off the image axes on a map held in memory), the
+    turn is the rover's heading modulo 90 deg plus, when ``sun`` was applied, the quarter turns
+    that then bring the map's light nearest the model's; ``sun`` is updated to say so. Not
+    applied, the turn is 0 and the sun alignment's quarter turns (a wrapper) stand.
+    """
+    from planet_nn.search.sun_rotation import camera_axis_turn_deg, query_turns_deg
+
+    axis = float(camera_axis_turn_deg(np.array([np.radians(yaw_deg)]))[0])
+    if mode == "off":
+        return 0.0, {"applied": False, "reason": "--heading-align off"}
+    if mode == "auto" and (axis == 0.0 or tiled_map):
+        why = "the heading is a multiple of 90 deg" if axis == 0.0 else "the map is read by tiles"
+        return 0.0, {"applied": False, "reason": f"auto: {why}"}
+    if sun["applied"]:
+        map_az, model_az = sun["map_sun_azimuth_deg"], sun["model_sun_azimuth_deg"]
+        turn = float(query_turns_deg(np.array([np.radians(yaw_deg)]), True, "quarter", map_az, model_az)[0])
+        sun["quarter_turns"] = int(round((turn - axis) / 90.0)) % 4
+        sun["seen_sun_azimuth_deg"] = (map_az - turn) % 360.0
+    else:
+        turn = axis
+    return turn, {"applied": True, "yaw_deg": float(yaw_deg), "axis_turn_deg": axis, "turn_deg": turn}
+
+
 def rank(
     scorer: ExportedScorer,
     query: np.ndarray,
@@ -203,9 +232,10 @@ def localise(
     dtm_path: str | Path | None = None,
     sun_align: str = "auto",
     map_sun_azimuth_deg: float | None = None,
-    rover_query: Callable[[float], tuple[np.ndarray, dict[str, Any]]] | None = None,
+    rover_query: RoverQuery | None = None,
     mirror: bool | None = None,
     refine_top: int | None = None,
+    heading_align: str = "auto",
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -222,8 +252,12 @@ def localise(
     ``refine_top`` K > 0: re-rank the top K cells by the best of ``divisions x divisions``
     windows inside each (``runtime/sub_cells.py``; divisions from the card, default 3); 0: off;
     None: as the model card's held-out results were measured (``measured_refinement``).
-    ``rover_query(window_m) -> (image, info)`` replaces the query file: the rover's views
-    reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
+    ``rover_query(window_m, turn_deg) -> (image, info)`` replaces the query file: the rover's
+    views reprojected here (``runtime/rover_views.py``); ``info`` goes into the JSON.
+    ``heading_align`` (``auto``, ``on``, ``off``), for a query made from views: turn the query
+    and every window by the rover's heading modulo 90 deg (with the sun alignment's quarter
+    turns), so its cameras lie along the image axes as in training (``search/sun_rotation.py``);
+    ``auto`` does it when the heading is not a multiple of 90 deg and the map is held in memory.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads, refine_top=refine_top)
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
@@ -234,11 +268,17 @@ def localise(
     window_m = scorer.window_m if window_m is None else float(window_m)
     if not window_m > 0:
         raise InputError(f"--window-m must be positive, got {window_m:g}")
+    if heading_align not in SUN_ALIGN_MODES:
+        raise InputError(
+            f"--heading-align must be one of {', '.join(SUN_ALIGN_MODES)}, got {heading_align!r}"
+        )
+    if heading_align == "on" and rover_query is None:
+        raise InputError(
+            "--heading-align on turns the query by the rover's heading, so it needs the rover's views "
+            "(--rig RIG.yaml --views ... --yaw-deg): a query image cannot turn without losing its corners"
+        )
     if rover_query is None:
         query_image, query_info = read_grey(query_path, "query"), {"query": str(query_path)}
-    else:
-        query_image, query_info = rover_query(window_m)
-    query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     mirror_record = None
     chosen_by = "--mirror" if mirror is not None else "the model card"
     if mirror is None:
@@ -246,8 +286,16 @@ def localise(
     if mirror:  # inside the sun alignment: mirrored in the model's frame
         scorer, mirror_record = mirrored_for_model(scorer)
         mirror_record["chosen_by"] = chosen_by
+    unturned = scorer  # heading alignment turns by its own angle, the quarter turns included
     scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
+    heading = {"applied": False, "reason": "a query image (no views to turn)"}
+    if rover_query is not None:
+        turn, heading = heading_turn(heading_align, rover_query.yaw_deg, sun, maps.raster is not None)
+        if heading["applied"]:
+            scorer, maps = unturned, maps.turned(turn, scorer.input_hw)
+        query_image, query_info = rover_query(window_m, turn)
+    query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
     out = Path(out_dir)
     meta = {"grid": grid, "model": str(model_dir), "map": str(map_path)}
@@ -278,6 +326,7 @@ def localise(
         **maps.report(scorer.input_hw),
     }
     result["sun_align"] = sun
+    result["heading_align"] = heading
     result["mirror"] = mirror_record
     result["refine"] = refine_record if refine_top else None
     result["frame"].update(coordinates)
@@ -450,6 +499,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(auto: when both are known; default auto)",
     )
     parser.add_argument(
+        "--heading-align",
+        default="auto",
+        choices=SUN_ALIGN_MODES,
+        help="v0 with --rig --views: turn query and windows by the heading modulo 90 deg, so the cameras "
+        "lie along the image axes as in training (auto: for a heading off the axes; README 'Rovers that "
+        "do not face north'; default auto)",
+    )
+    parser.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -546,6 +603,7 @@ def run(args: argparse.Namespace) -> int:
             rover_query=rover_query,
             mirror=args.mirror,
             refine_top=args.refine_top,
+            heading_align=args.heading_align,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
@@ -555,8 +613,14 @@ def run(args: argparse.Namespace) -> int:
             + (f"; {skipped} windows skipped as mostly no-data" if skipped else "")
         )
         print(f"coordinates: {result['frame']['crs'] or result['frame']['axes']}")
-        sun = result["sun_align"]
-        if sun["applied"] and sun["quarter_turns"]:
+        sun, heading = result["sun_align"], result["heading_align"]
+        if heading["applied"]:
+            print(
+                f"heading alignment: rover heading {heading['yaw_deg']:g} deg: query and windows turned "
+                f"{heading['turn_deg']:g} deg counter-clockwise, its cameras on the image axes"
+                + (f", the map's light from {sun['seen_sun_azimuth_deg']:g} deg" if sun["applied"] else "")
+            )
+        elif sun["applied"] and sun["quarter_turns"]:
             print(
                 f"sun alignment: map sun from {sun['map_sun_azimuth_deg']:g} deg, model trained under "
                 f"{sun['model_sun_azimuth_deg']:g} deg: query and windows turned {sun['quarter_turns']} "

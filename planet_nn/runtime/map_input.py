@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
+from planet_nn.errors import InputError
 from planet_nn.search.grid import CandidateGrid, make_grid, orbital_windows
 from planet_nn.search.raster_windows import (
     NODATA_MAX_FRACTION,
@@ -32,6 +33,7 @@ from planet_nn.search.raster_windows import (
     resampling,
     scan_windows,
 )
+from planet_nn.search.sun_rotation import turned_orbital_windows
 
 PNG_FRAME = "the map's own frame from its JSON sidecar: x east, y north, metres (no CRS)"
 
@@ -50,6 +52,7 @@ class MapCandidates:
     raster: Any = None  # the open GeoRaster of a GeoTIFF map (None for a PNG)
     dtm: Any = None  # the open GeoRaster of the DTM beside it (None without one)
     kept: np.ndarray | None = None  # (N,) grid numbers of the scored windows (None: every one)
+    turn_deg: float = 0.0  # every window turned counter-clockwise by this (heading alignment)
 
     def close(self) -> None:
         for raster in (self.raster, self.dtm):
@@ -66,8 +69,28 @@ class MapCandidates:
         fine = make_grid(self.geo, self.cand.window_m, self.cand.step_m / divisions)
         if self.raster is not None:
             return fine, checked_raster_windows(self.raster, fine, size_hw)
-        windows = orbital_windows(self.pixels, fine, size_hw)
+        if self.turn_deg:
+            windows = turned_orbital_windows(self.pixels, fine, size_hw, self.turn_deg)
+        else:
+            windows = orbital_windows(self.pixels, fine, size_hw)
         return fine, lambda ids: (windows(ids), np.zeros(len(ids)))
+
+    def turned(self, turn_deg: float, size_hw: tuple[int, int]) -> MapCandidates:
+        """The same candidates with every window turned counter-clockwise by ``turn_deg`` about
+        its centre, resampled from the map (``search/sun_rotation.py``); the index fingerprint
+        names the turn. Only a map held in memory can be turned: a GeoTIFF read by tiles is an
+        InputError."""
+        if self.raster is not None:
+            raise InputError(
+                "heading alignment resamples turned windows from a map held in memory; this GeoTIFF is "
+                "read by tiles: give it a JSON sidecar (--geo) or use --heading-align off"
+            )
+        return dataclasses.replace(
+            self,
+            grid={**self.grid, "turn_deg": float(turn_deg)},
+            windows=turned_orbital_windows(self.pixels, self.cand, size_hw, turn_deg),
+            turn_deg=float(turn_deg),
+        )
 
     @property
     def crs(self) -> Any:

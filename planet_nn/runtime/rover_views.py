@@ -26,9 +26,10 @@ sampler the training side uses off CPU: bound max 5.1, mean 0.5; measured max 2,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -103,31 +104,48 @@ def reproject_rover_views(
     }
 
 
-def make_rover_query(
-    view_paths: Sequence[str], rig_path: str | Path, yaw_deg: float, out_dir: str | Path
-) -> Callable[[float], tuple[np.ndarray, dict[str, Any]]]:
-    """Check the rig, the images and the heading now; return ``make(window_m) -> (query, info)``.
+@dataclasses.dataclass(frozen=True)
+class RoverQuery:
+    """The rover's checked views, rig and heading; called as ``query(window_m, turn_deg=0) ->
+    (image, info)``.
 
-    ``query`` (224, 224) float32 in [0, 1] goes where ``--query``'s image would; ``info`` holds
-    the inputs and timings for ``localise.json``.
+    ``image`` (224, 224) float32 in [0, 1] goes where ``--query``'s image would, turned
+    counter-clockwise by ``turn_deg`` (reprojected at the heading ``yaw - turn``: heading
+    alignment, ``search/sun_rotation.py``) and saved as ``OUT/query.png``; ``info`` holds the
+    inputs and timings for ``localise.json``.
     """
-    if not math.isfinite(yaw_deg):
-        raise InputError(f"--yaw-deg must be a finite heading in degrees clockwise from north, got {yaw_deg}")
-    rig = load_rig_config(rig_path)
-    views = read_rover_views(view_paths, rig, rig_path)
 
-    def make(window_m: float) -> tuple[np.ndarray, dict[str, Any]]:
-        top, timing = reproject_rover_views(views, rig, math.radians(yaw_deg), window_m)
-        query_path = Path(out_dir) / QUERY_FILE
+    views: np.ndarray  # (V, H, W) float32 in [0, 1], in the rig's order
+    rig: RigConfig
+    view_paths: tuple[str, ...]
+    rig_path: str
+    yaw_deg: float  # the rover's heading, degrees clockwise from north
+    out_dir: Path
+
+    def __call__(self, window_m: float, turn_deg: float = 0.0) -> tuple[np.ndarray, dict[str, Any]]:
+        heading = math.radians(self.yaw_deg - turn_deg)
+        top, timing = reproject_rover_views(self.views, self.rig, heading, window_m)
+        query_path = self.out_dir / QUERY_FILE
         save_image_atomic(query_path, top)
         info = {
             "query": str(query_path),
-            "views": [str(p) for p in view_paths],
-            "rig": str(rig_path),
-            "yaw_deg": float(yaw_deg),
+            "views": list(self.view_paths),
+            "rig": self.rig_path,
+            "yaw_deg": float(self.yaw_deg),
             "reproject_maps_built": timing["rig_maps_built"],
             "reproject_seconds": timing["seconds"],
         }
         return top.astype(np.float32) / 255.0, info
 
-    return make
+
+def make_rover_query(
+    view_paths: Sequence[str], rig_path: str | Path, yaw_deg: float, out_dir: str | Path
+) -> RoverQuery:
+    """Check the rig, the images and the heading now (an InputError names what is wrong)."""
+    if not math.isfinite(yaw_deg):
+        raise InputError(f"--yaw-deg must be a finite heading in degrees clockwise from north, got {yaw_deg}")
+    rig = load_rig_config(rig_path)
+    views = read_rover_views(view_paths, rig, rig_path)
+    return RoverQuery(
+        views, rig, tuple(str(p) for p in view_paths), str(rig_path), float(yaw_deg), Path(out_dir)
+    )

@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 from planet_nn.config import require
 
 METHODS = ("model", "sad", "ssd", "ncc", "random")
+SUN_ALIGN_ROTATIONS = ("quarter", "exact")  # how sun alignment turns query and windows
 
 
 @dataclasses.dataclass
@@ -132,6 +133,12 @@ class EvalConfig:
     zone_margin_m: float | None = None  # map margin around the zone; null = DATA/config.yaml orbital_margin_m
     sun_align: bool = False  # turn query + map windows toward the model's sun (search/sun_align.py)
     model_sun_azimuth_deg: float | None = None  # the model's training sun azimuth; null = its model card
+    # quarter: np.rot90 turns (light within 45 deg of the model's); exact: turned by the angle
+    # itself, windows resampled from the map and queries reprojected (search/sun_rotation.py)
+    sun_align_rotation: str = "quarter"
+    # turn each query and its windows by the rover's heading modulo 90 deg, so its cameras lie
+    # along the image axes as in a training set of rovers facing north (search/sun_rotation.py)
+    heading_align: bool = False
     mirror: bool = False  # also score each pair mirrored across the model's sun line (search/mirrored.py)
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
@@ -149,6 +156,8 @@ class EvalConfig:
         "refine_top": 0,
         "refine_divisions": 3,
         "figures": True,
+        "sun_align_rotation": "quarter",
+        "heading_align": False,
     }
 
     def __post_init__(self) -> None:
@@ -167,6 +176,18 @@ class EvalConfig:
         require(self.overlay_queries >= 0, "overlay_queries must be >= 0")
         require(self.overlay_top_n >= 1, "overlay_top_n must be at least 1")
         require(self.zone_margin_m is None or self.zone_margin_m >= 0, "zone_margin_m must be >= 0")
+        require(
+            self.sun_align_rotation in SUN_ALIGN_ROTATIONS,
+            f"sun_align_rotation must be one of {list(SUN_ALIGN_ROTATIONS)}, got {self.sun_align_rotation!r}",
+        )
+        require(
+            self.sun_align or self.sun_align_rotation == "quarter",
+            "sun_align_rotation: exact turns the sun alignment's way of turning; set sun_align: true too",
+        )
+        require(
+            not (self.heading_align and self.sun_align_rotation == "exact"),
+            "heading_align turns by the rover's heading; it cannot go with sun_align_rotation: exact",
+        )
         require(self.refine_top >= 0, f"refine_top must be >= 0 (0 = off), got {self.refine_top}")
         require(
             self.refine_divisions >= 3 and self.refine_divisions % 2 == 1,

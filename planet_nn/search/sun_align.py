@@ -115,14 +115,11 @@ def model_sun_azimuth(scorer: Any) -> float | None:
     return None
 
 
-def align(
+def known_azimuths(
     scorer: Any, map_azimuth_deg: float | None, model_azimuth_deg: float | None, what: str
-) -> tuple[Any, dict[str, Any]]:
-    """``scorer`` wrapped for the map's sun, and a record of the turn for results files.
-
-    ``model_azimuth_deg`` None: read from the model card; either azimuth unknown is an
-    InputError that says how to give it (``what`` names the map in the message).
-    """
+) -> tuple[float, float]:
+    """(map, model) sun azimuths in degrees; ``model_azimuth_deg`` None: read from the model
+    card. Either unknown is an InputError that says how to give it (``what`` names the map)."""
     model_az = model_azimuth_deg if model_azimuth_deg is not None else model_sun_azimuth(scorer)
     if model_az is None:
         raise InputError(
@@ -134,11 +131,49 @@ def align(
             f"sun alignment needs the orbital sun of {what}: its sidecar has no sun.azimuth_deg; "
             "give it or turn sun alignment off"
         )
-    k = quarter_turns(map_azimuth_deg, model_az)
+    return float(map_azimuth_deg), float(model_az)
+
+
+def align(
+    scorer: Any, map_azimuth_deg: float | None, model_azimuth_deg: float | None, what: str
+) -> tuple[Any, dict[str, Any]]:
+    """``scorer`` wrapped for the map's sun, and a record of the turn for results files
+    (azimuths as :func:`known_azimuths`)."""
+    map_az, model_az = known_azimuths(scorer, map_azimuth_deg, model_azimuth_deg, what)
+    k = quarter_turns(map_az, model_az)
     record = {
-        "map_sun_azimuth_deg": map_azimuth_deg,
+        "map_sun_azimuth_deg": map_az,
         "model_sun_azimuth_deg": model_az,
         "quarter_turns": k,
-        "seen_sun_azimuth_deg": turned_azimuth(map_azimuth_deg, k),
+        "seen_sun_azimuth_deg": turned_azimuth(map_az, k),
     }
     return (SunAlignedScorer(scorer, k) if k else scorer), record
+
+
+def exact_turn(
+    scorer: Any, map_azimuth_deg: float | None, model_azimuth_deg: float | None, what: str
+) -> dict[str, Any]:
+    """The record of an exact turn (``search/sun_rotation.py``): both sides turned by
+    ``angle_deg`` counter-clockwise, so the map's light comes from the model's azimuth."""
+    from planet_nn.search.sun_rotation import alignment_angle_deg
+
+    map_az, model_az = known_azimuths(scorer, map_azimuth_deg, model_azimuth_deg, what)
+    return {
+        "rotation": "exact",
+        "map_sun_azimuth_deg": map_az,
+        "model_sun_azimuth_deg": model_az,
+        "angle_deg": alignment_angle_deg(map_az, model_az),
+        "seen_sun_azimuth_deg": model_az % 360.0,
+    }
+
+
+def turn_name(record: dict[str, Any] | None) -> str | None:
+    """What a results file's ``sun_align`` record turned by, as a comparable name (``"2 quarter
+    turns"``, ``"-31.5 deg"``), or None when nothing was aligned."""
+    if record is None:
+        return None
+    if record.get("rotation") == "exact":
+        return f"{record['angle_deg']:g} deg"
+    if record.get("rotation") == "heading":  # turned per query, toward the model's sun
+        return f"per heading, toward {record['model_sun_azimuth_deg']:g} deg"
+    return f"{int(record['quarter_turns'])} quarter turns"

@@ -29,7 +29,11 @@ def orbital_candidates(
     image: np.ndarray, grid: CandidateGrid, size_px: int
 ) -> Callable[[np.ndarray], torch.Tensor]:
     """A candidate source: indices (k,) -> (k, 1, size_px, size_px) windows of the map image."""
-    windows = orbital_windows(image, grid, (size_px, size_px))
+    return tensor_source(orbital_windows(image, grid, (size_px, size_px)))
+
+
+def tensor_source(windows: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], torch.Tensor]:
+    """A numpy candidate source (indices -> float32 windows) as one of torch tensors."""
     return lambda indices: torch.from_numpy(windows(indices))
 
 
