@@ -255,7 +255,7 @@ def evaluate(
 def _turn_for_model(cfg: EvalConfig, scorer: Any, zone: Any, results: dict, what: str):
     """The scorer, the ``TurnedZone`` (None for plain quarter turns, which wrap the scorer) and
     the results with the turn recorded, for ``sun_align`` / ``heading_align``."""
-    from planet_nn.search.sun_align import align, exact_turn, known_azimuths
+    from planet_nn.search.sun_align import align, known_azimuths
 
     map_az = results["map_sun_azimuth_deg"]
     if cfg.sun_align and cfg.sun_align_rotation == "quarter" and not cfg.heading_align:
@@ -267,7 +267,7 @@ def _turn_for_model(cfg: EvalConfig, scorer: Any, zone: Any, results: dict, what
             f"(model: {turn['model_sun_azimuth_deg']:g} deg)"
         )
         return scorer, None, results
-    from planet_nn.search.sun_rotation import TurnedZone, dataset_projector, query_turns_deg
+    from planet_nn.search.sun_rotation import TurnedZone, dataset_projector, exact_turn, query_turns_deg
 
     rotation, model_az = "none", None
     if cfg.sun_align:
@@ -298,7 +298,7 @@ def evaluate_region(
 
     ``picked`` is :func:`region_queries`'s (bounds, grid, queries). ``turned``: a
     ``search.sun_rotation.TurnedZone`` whose windows and queries the model sees instead of the
-    zone's own (exact sun alignment; the pixel baselines keep the zone's).
+    zone's own (exact sun or heading alignment; the pixel baselines keep the zone's).
     """
     from tqdm import tqdm
 

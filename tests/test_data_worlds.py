@@ -345,6 +345,10 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
         # touching at most: luna_worlds_suns_tiny's lowest draw is 20 deg, the rover's highest here
         assert cfg.rover_sun.elevation_deg[1] <= lowest_trained
         assert _world(cfg).sun.elevation_deg < lowest_trained
+    # rovers at any heading: the training terrain under its own sun, only the heading drawn
+    heading = heldout["heldout_heading_tiny"]
+    assert heading.random_yaw and not tiny.random_yaw and heading.rover_sun is None
+    assert _worlds(heading) == _worlds(tiny) and _lowest_sun_deg(heading) == _lowest_sun_deg(tiny)
     # the held-out families: four maps per condition, drawn by the same rules
     fam = {n: heldout[n + "_family_tiny"] for n in ("heldout_sun", "heldout_world", "heldout_world_sun")}
     assert all(c.worlds is not None and c.worlds.count == 4 for c in fam.values())

@@ -20,12 +20,13 @@ from planet_nn.geometry.config import ReprojectConfig
 from planet_nn.geometry.ground import GroundProjector
 from planet_nn.search.config import EvalConfig
 from planet_nn.search.grid import crop_windows, make_grid
-from planet_nn.search.sun_align import exact_turn, turn_name
+from planet_nn.search.sun_align import turn_name
 from planet_nn.search.sun_rotation import (
     TurnedZone,
     alignment_angle_deg,
     camera_axis_turn_deg,
     dataset_projector,
+    exact_turn,
     query_turns_deg,
     turned_crops,
     windows_beyond_map,

@@ -50,6 +50,11 @@ def to_unit_float(image: np.ndarray, what: str, bits: int | None = None) -> np.n
     return image.astype(np.float32)
 
 
+def to_uint8(image: np.ndarray) -> np.ndarray:
+    """float [0, 1] -> uint8, rounded half to even like the dataset's ``to_uint8``."""
+    return np.round(np.clip(image, 0.0, 1.0).astype(np.float32) * np.float32(255.0)).astype(np.uint8)
+
+
 def read_grey(path: str | Path, what: str) -> np.ndarray:
     """(H, W) float32 in [0, 1] from a grey or colour image file (PNG, TIFF, JPEG ...)."""
     path = Path(path)

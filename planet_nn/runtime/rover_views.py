@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from planet_nn.base.pixels import read_grey
+from planet_nn.base.pixels import read_grey, to_uint8
 from planet_nn.base.rig_config import RigConfig, load_rig_config
 from planet_nn.errors import InputError
 from planet_nn.fileio import save_image_atomic
@@ -80,11 +80,6 @@ def read_rover_views(paths: Sequence[str | Path], rig: RigConfig, rig_path: str 
             )
         images.append(img)
     return np.stack(images)
-
-
-def to_uint8(image: np.ndarray) -> np.ndarray:
-    """float [0, 1] -> uint8, rounded half to even like the dataset's ``to_uint8``."""
-    return np.round(np.clip(image, 0.0, 1.0).astype(np.float32) * np.float32(255.0)).astype(np.uint8)
 
 
 def reproject_rover_views(

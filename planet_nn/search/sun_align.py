@@ -150,23 +150,6 @@ def align(
     return (SunAlignedScorer(scorer, k) if k else scorer), record
 
 
-def exact_turn(
-    scorer: Any, map_azimuth_deg: float | None, model_azimuth_deg: float | None, what: str
-) -> dict[str, Any]:
-    """The record of an exact turn (``search/sun_rotation.py``): both sides turned by
-    ``angle_deg`` counter-clockwise, so the map's light comes from the model's azimuth."""
-    from planet_nn.search.sun_rotation import alignment_angle_deg
-
-    map_az, model_az = known_azimuths(scorer, map_azimuth_deg, model_azimuth_deg, what)
-    return {
-        "rotation": "exact",
-        "map_sun_azimuth_deg": map_az,
-        "model_sun_azimuth_deg": model_az,
-        "angle_deg": alignment_angle_deg(map_az, model_az),
-        "seen_sun_azimuth_deg": model_az % 360.0,
-    }
-
-
 def turn_name(record: dict[str, Any] | None) -> str | None:
     """What a results file's ``sun_align`` record turned by, as a comparable name (``"2 quarter
     turns"``, ``"-31.5 deg"``), or None when nothing was aligned."""

@@ -31,8 +31,10 @@ from typing import Any
 import cv2
 import numpy as np
 
+from planet_nn.base.pixels import to_uint8
 from planet_nn.errors import DataError, InputError
 from planet_nn.search.grid import CandidateGrid, model_inputs, window_pixels
+from planet_nn.search.sun_align import known_azimuths, quarter_turns
 
 
 def alignment_angle_deg(light_azimuth_deg: float, model_azimuth_deg: float) -> float:
@@ -88,6 +90,21 @@ def turned_orbital_windows(
         return model_inputs(turned_crops(image, grid, indices, angle_deg), size_hw)
 
     return candidates
+
+
+def exact_turn(
+    scorer: Any, map_azimuth_deg: float | None, model_azimuth_deg: float | None, what: str
+) -> dict[str, Any]:
+    """The record of an exact sun turn (``sun_align_rotation: exact``): both sides turned by
+    ``angle_deg`` counter-clockwise, so the map's light comes from the model's azimuth."""
+    map_az, model_az = known_azimuths(scorer, map_azimuth_deg, model_azimuth_deg, what)
+    return {
+        "rotation": "exact",
+        "map_sun_azimuth_deg": map_az,
+        "model_sun_azimuth_deg": model_az,
+        "angle_deg": alignment_angle_deg(map_az, model_az),
+        "seen_sun_azimuth_deg": model_az % 360.0,
+    }
 
 
 def windows_beyond_map(grid: CandidateGrid, angle_deg: float) -> int:
@@ -159,8 +176,6 @@ def query_turns_deg(
         return np.full(n, alignment_angle_deg(map_azimuth_deg, model_azimuth_deg))
     base = camera_axis_turn_deg(yaw_rad) if heading_align else np.zeros(n)
     if rotation == "quarter":
-        from planet_nn.search.sun_align import quarter_turns
-
         k = np.array([quarter_turns(map_azimuth_deg - b, model_azimuth_deg) for b in base])
         return base + 90.0 * k
     return base
@@ -177,11 +192,9 @@ class TurnedZone:
 
     def query(self, q: int) -> np.ndarray:
         """(S, S) uint8 top-down query of location row ``q``, turned by its turn."""
-        from planet_nn.runtime.rover_views import to_uint8  # rounded as the dataset's
-
         views = self.zone.views[q].astype(np.float32) / 255.0
         top, _ = self.projector(views, turned_heading_rad(self.zone.yaw_rad[q], self.turns_deg[q]))
-        return to_uint8(top)
+        return to_uint8(top)  # rounded as the dataset's
 
     def windows(
         self, grid: CandidateGrid, size_px: int, turn_deg: float
