@@ -114,3 +114,22 @@ def test_a_refined_evaluation_sets_the_runtime_s_refinement(tmp_path):
     card = json.loads((model / "model_card.json").read_text())
     assert card["heldout"]["mirror"] is True and measured_refinement(card) == (5, 5)
     assert measured_refinement({}) == (0, 3)  # a card without held-out results: no refinement
+
+
+def test_a_heading_aligned_evaluation_is_what_localise_auto_follows(tmp_path):
+    from planet_nn.export.card_heldout import heldout_section
+    from planet_nn.search.sun_rotation import measured_with_heading_alignment
+
+    aligned = heldout_section(
+        evaluation_folder(tmp_path / "a", ("sun_align=true", "heading_align=true")), "c", ""
+    )
+    plain = heldout_section(evaluation_folder(tmp_path / "p"), "c", "")
+    assert aligned["heading_align"] is True and "heading_align" not in plain  # older entries as they were
+    assert measured_with_heading_alignment({"heldout": plain, "heading": aligned})
+    assert not measured_with_heading_alignment({"heldout": plain, "name": "m"})
+    shipped = json.loads((REPO / "models" / "v0_tiny_distil48_mirror" / "model_card.json").read_text())
+    assert measured_with_heading_alignment(shipped)
+    for name in ("v0_tiny", "v0_tiny_worlds"):  # measured facing north only: auto leaves them alone
+        assert not measured_with_heading_alignment(
+            json.loads((REPO / "models" / name / "model_card.json").read_text())
+        )

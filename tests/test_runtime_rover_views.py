@@ -203,7 +203,8 @@ def test_localise_from_rover_images_equals_localise_from_the_reprojection(tmp_pa
 
 def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
     """A rover at 30 deg: its query is reprojected as if it faced north and every window is
-    turned by the same 30 deg, under an index of its own; at 90 deg nothing is turned."""
+    turned by the same 30 deg, under an index of its own; ``auto`` does it for a model whose
+    card measured it, and at 90 deg nothing is turned."""
     from planet_nn.runtime.localise import localise
     from planet_nn.runtime.rover_views import make_rover_query
 
@@ -216,20 +217,13 @@ def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
     cv2.imwrite(str(tmp_path / "map.png"), to_uint8(small / small.max()))
     MapGeo(-80.0, 80.0, 0.4, 400, 400).save(tmp_path / "map.json")
 
-    def run(yaw_deg, mode, out):
+    def run(yaw_deg, mode, out, model="v0_tiny"):
         query = make_rover_query(names, RIG_PATH, yaw_deg, tmp_path / out)
         kw = {"step_m": 10.0, "top": 3, "threads": 1, "out_dir": tmp_path / out, "mirror": False}
-        return localise(
-            ROOT / "models" / "v0_tiny",
-            tmp_path / "map.png",
-            None,
-            rover_query=query,
-            heading_align=mode,
-            refine_top=0,
-            **kw,
-        )
+        return localise(ROOT / "models" / model, tmp_path / "map.png", None, rover_query=query,
+                        heading_align=mode, refine_top=0, **kw)  # fmt: skip
 
-    turned, plain = run(30.0, "auto", "turned"), run(30.0, "off", "plain")
+    turned, plain = run(30.0, "on", "turned"), run(30.0, "off", "plain")
     assert turned["heading_align"] == {
         "applied": True,
         "yaw_deg": 30.0,
@@ -241,13 +235,12 @@ def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
     query = cv2.imread(turned["query"], cv2.IMREAD_UNCHANGED)
     np.testing.assert_array_equal(query, training_side(views, RIG, 0.0))
     assert turned["index"] != plain["index"] and turned["top"] != plain["top"]
-    at_90 = run(90.0, "auto", "at_90")
+    # auto: v0_tiny's card measured no heading alignment; the default's did
+    assert "card has no evaluation measured" in run(30.0, "auto", "auto_tiny")["heading_align"]["reason"]
+    default = run(30.0, "auto", "auto_default", model="v0_tiny_distil48_mirror")
+    assert default["heading_align"]["applied"] and default["heading_align"]["axis_turn_deg"] == 30.0
+    at_90 = run(90.0, "auto", "at_90", model="v0_tiny_distil48_mirror")
     assert at_90["heading_align"] == {"applied": False, "reason": "auto: the heading is a multiple of 90 deg"}
     with pytest.raises(InputError, match="needs the rover's views"):
-        localise(
-            ROOT / "models" / "v0_tiny",
-            tmp_path / "map.png",
-            turned["query"],
-            heading_align="on",
-            out_dir=tmp_path / "file",
-        )
+        localise(ROOT / "models" / "v0_tiny", tmp_path / "map.png", turned["query"], heading_align="on",
+                 out_dir=tmp_path / "file")  # fmt: skip

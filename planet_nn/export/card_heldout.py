@@ -53,8 +53,11 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
         raise DataError(f"{folder} is not a sets evaluation (no 'sets'); evaluate with a sets config")
     overrides = results.get("config", {}).get("base_overrides") or []
     settings = dict(o.split("=", 1) for o in overrides if "=" in o)
+    # heading alignment only where it was on: older entries stay key for key as they were
+    heading = {"heading_align": True} if settings.get("heading_align") == "true" else {}
     return {
         "command": command,
+        **heading,
         "sun_align": settings.get("sun_align") == "true",
         "mirror": settings.get("mirror") == "true",
         "refine_top": int(settings.get("refine_top", 0)),

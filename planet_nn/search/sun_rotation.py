@@ -153,6 +153,14 @@ def camera_axis_turn_deg(yaw_rad: np.ndarray) -> np.ndarray:
     return (yaw_deg + 45.0) % 90.0 - 45.0
 
 
+def measured_with_heading_alignment(card: dict) -> bool:
+    """Whether one of the model card's held-out evaluations was measured with heading alignment
+    (``planet-nn card --section heading`` of an evaluation with ``heading_align=true``): what
+    ``localise --heading-align auto`` then does for that model. Not every model gains from it:
+    one trained on rovers at any heading needs no turn, and the turn moves the light."""
+    return any(isinstance(v, dict) and v.get("heading_align") is True for v in card.values())
+
+
 def query_turns_deg(
     yaw_rad: np.ndarray,
     heading_align: bool,
