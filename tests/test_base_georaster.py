@@ -273,3 +273,66 @@ def test_index_build_and_query_on_a_geotiff_skip_nodata(tmp_path, capsys):
     assert main([str(a) for a in [*ask, "--query", tmp_path / "q.png", "--top", 1]]) == 0
     ((x, y, _),) = json.loads(capsys.readouterr().out.splitlines()[-1])["top"]
     assert (x, y) == (1040.0, 1955.0)  # the query's own window: columns 30..130, rows 40..140
+
+
+def test_turned_windows_read_by_tiles_are_the_turned_windows_of_the_whole_map(tmp_path):
+    """Heading alignment on a GeoTIFF read by tiles: each turned window, read as one box, is
+    the in-memory turned window (inside the map), and its no-data fraction the turned mask's."""
+    from planet_nn.search.grid import crop_windows, window_pixels
+    from planet_nn.search.sun_rotation import (
+        turned_crops,
+        turned_raster_crops,
+        window_turn,
+        windows_beyond_map,
+    )
+
+    rng = np.random.default_rng(3)
+    data = smooth(200, seed=4)
+    data[data == 0] = 1
+    holes = rng.random((200, 200)) < 0.2
+    data[holes] = 0
+    path = write_tif(tmp_path / "m.tif", data, nodata=0)
+    image = np.where(holes, 0, data).astype(np.float32) / 255.0
+    with GeoRaster(path) as r:
+        grid = make_grid(r.geo, 25.0, 10.0)  # 50 px windows edge to edge of the map and inside
+        ids = np.arange(len(grid))
+        flat, flat_nodata = turned_raster_crops(r, grid, ids, 0.0)
+        quarter, _ = turned_raster_crops(r, grid, ids, 90.0)
+        turned, nodata = turned_raster_crops(r, grid, ids, 30.0)
+    plain = crop_windows(image, grid, ids)
+    np.testing.assert_allclose(flat, plain, atol=1e-6)  # no turn: the plain crops
+    np.testing.assert_allclose(quarter, np.rot90(plain, 1, axes=(1, 2)), atol=1e-6)
+    np.testing.assert_allclose(
+        flat_nodata, crop_windows(holes.astype(np.float32), grid, ids).mean(axis=(1, 2)), atol=1e-6
+    )
+    inside = np.array(
+        [windows_beyond_map(make_grid(grid.geo, 25.0, 10.0, _square(grid, k)), 30.0) == 0 for k in ids]
+    )
+    assert 0 < inside.sum() < len(ids)  # some windows reach beyond the map when turned, some do not
+    np.testing.assert_allclose(turned[inside], turned_crops(image, grid, ids[inside], 30.0), atol=1e-5)
+    i0, j0, n = window_pixels(grid)  # the no-data mask turned about the same centres, nearest
+    valid = (~holes).astype(np.float32)
+    c = (n - 1) / 2
+    turn_of = [window_turn((i0[k] + c, j0[k] + c), n, 30.0) for k in ids[inside]]
+    seen = [cv2.warpAffine(valid, m, (n, n), flags=cv2.INTER_NEAREST) for m in turn_of]
+    np.testing.assert_allclose(nodata[inside], 1.0 - np.array([m.mean() for m in seen]), atol=1e-6)
+    assert (nodata[~inside] > nodata[inside].mean()).all()  # beyond the map counts as no-data
+    # localise's map side turned alike: the scan's kept windows, each read turned
+    from planet_nn.runtime.map_input import map_candidates
+    from planet_nn.search.grid import model_inputs
+
+    maps = map_candidates(path, None, 25.0, 10.0, (32, 32), progress=False)
+    try:
+        turned_maps = maps.turned(30.0, (32, 32))
+        got = turned_maps.windows(np.arange(len(maps.xy_m)))
+        assert turned_maps.grid["turn_deg"] == 30.0 and "turn_deg" not in maps.grid
+    finally:
+        maps.close()
+    np.testing.assert_allclose(got, model_inputs(turned[maps.kept], (32, 32)), atol=1e-6)
+
+
+def _square(grid, k):
+    """The region of candidate ``k``'s own window (a grid of that one window)."""
+    x, y = grid.xy_m[k]
+    h = grid.window_m / 2
+    return (x - h, y - h, x + h, y + h)

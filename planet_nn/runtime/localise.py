@@ -150,12 +150,12 @@ def sun_alignment(
 
 
 def heading_turn(
-    mode: str, yaw_deg: float, sun: dict[str, Any], tiled_map: bool, card: dict[str, Any]
+    mode: str, yaw_deg: float, sun: dict[str, Any], card: dict[str, Any]
 ) -> tuple[float, dict[str, Any]]:
     """(the turn of query and windows in degrees, what was done for ``localise.json``).
 
-    Applied (``on``, or ``auto`` for a model whose card measured it, a heading off the image
-    axes and a map held in memory), the
+    Applied (``on``, or ``auto`` for a model whose card measured it and a heading off the image
+    axes), the
     turn is the rover's heading modulo 90 deg plus, when ``sun`` was applied, the quarter turns
     that then bring the map's light nearest the model's; ``sun`` is updated to say so. Not
     applied, the turn is 0 and the sun alignment's quarter turns (a wrapper) stand.
@@ -175,8 +175,6 @@ def heading_turn(
             why = "the model card has no evaluation measured with heading alignment"
         elif axis == 0.0:
             why = "the heading is a multiple of 90 deg"
-        elif tiled_map:
-            why = "the map is read by tiles"
         if why:
             return 0.0, {"applied": False, "reason": f"auto: {why}"}
     if sun["applied"]:
@@ -269,8 +267,8 @@ def localise(
     ``heading_align`` (``auto``, ``on``, ``off``), for a query made from views: turn the query
     and every window by the rover's heading modulo 90 deg (with the sun alignment's quarter
     turns), so its cameras lie along the image axes as in training (``search/sun_rotation.py``);
-    ``auto`` does it for a model whose card measured it (``measured_with_heading_alignment``),
-    a heading that is not a multiple of 90 deg and a map held in memory.
+    ``auto`` does it for a model whose card measured it (``measured_with_heading_alignment``)
+    and a heading that is not a multiple of 90 deg.
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads, refine_top=refine_top)
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
@@ -304,9 +302,7 @@ def localise(
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     heading = {"applied": False, "reason": "a query image (no views to turn)"}
     if rover_query is not None:
-        turn, heading = heading_turn(
-            heading_align, rover_query.yaw_deg, sun, maps.raster is not None, unturned.card
-        )
+        turn, heading = heading_turn(heading_align, rover_query.yaw_deg, sun, unturned.card)
         if heading["applied"]:
             scorer, maps = unturned, maps.turned(turn, scorer.input_hw)
         query_image, query_info = rover_query(window_m, turn)

@@ -23,8 +23,7 @@ from typing import Any
 import numpy as np
 
 from planet_nn.base.mapgeo import MapGeo
-from planet_nn.errors import InputError
-from planet_nn.search.grid import CandidateGrid, make_grid, orbital_windows
+from planet_nn.search.grid import CandidateGrid, make_grid, model_inputs, orbital_windows
 from planet_nn.search.raster_windows import (
     NODATA_MAX_FRACTION,
     checked_raster_windows,
@@ -33,7 +32,7 @@ from planet_nn.search.raster_windows import (
     resampling,
     scan_windows,
 )
-from planet_nn.search.sun_rotation import turned_orbital_windows
+from planet_nn.search.sun_rotation import turned_orbital_windows, turned_raster_crops
 
 PNG_FRAME = "the map's own frame from its JSON sidecar: x east, y north, metres (no CRS)"
 
@@ -67,6 +66,14 @@ class MapCandidates:
         model inputs, (k,) no-data fractions). Only coordinates are made here; windows are
         read when asked for (``search/refine.py`` asks for a few cells' worth per query)."""
         fine = make_grid(self.geo, self.cand.window_m, self.cand.step_m / divisions)
+        if self.raster is not None and self.turn_deg:
+            raster, turn = self.raster, self.turn_deg
+
+            def turned(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                crops, nodata = turned_raster_crops(raster, fine, np.asarray(ids, np.int64), turn)
+                return model_inputs(crops, size_hw), nodata
+
+            return fine, turned
         if self.raster is not None:
             return fine, checked_raster_windows(self.raster, fine, size_hw)
         if self.turn_deg:
@@ -77,19 +84,19 @@ class MapCandidates:
 
     def turned(self, turn_deg: float, size_hw: tuple[int, int]) -> MapCandidates:
         """The same candidates with every window turned counter-clockwise by ``turn_deg`` about
-        its centre, resampled from the map (``search/sun_rotation.py``); the index fingerprint
-        names the turn. Only a map held in memory can be turned: a GeoTIFF read by tiles is an
-        InputError."""
-        if self.raster is not None:
-            raise InputError(
-                "heading alignment resamples turned windows from a map held in memory; this GeoTIFF is "
-                "read by tiles: give it a JSON sidecar (--geo) or use --heading-align off"
-            )
+        its centre, resampled from the map (``search/sun_rotation.py``; a GeoTIFF read by tiles
+        one box per window); the index fingerprint names the turn. The scored windows stay those
+        the unturned scan kept."""
+        if self.raster is None:
+            windows = turned_orbital_windows(self.pixels, self.cand, size_hw, turn_deg)
+        else:
+            raster, cand, keep = self.raster, self.cand, self.kept
+
+            def windows(positions: np.ndarray) -> np.ndarray:
+                return model_inputs(turned_raster_crops(raster, cand, keep[positions], turn_deg)[0], size_hw)
+
         return dataclasses.replace(
-            self,
-            grid={**self.grid, "turn_deg": float(turn_deg)},
-            windows=turned_orbital_windows(self.pixels, self.cand, size_hw, turn_deg),
-            turn_deg=float(turn_deg),
+            self, grid={**self.grid, "turn_deg": float(turn_deg)}, windows=windows, turn_deg=float(turn_deg)
         )
 
     @property

@@ -80,6 +80,42 @@ def turned_crops(image: np.ndarray, grid: CandidateGrid, indices: np.ndarray, an
     return out
 
 
+def turned_raster_crops(
+    raster: Any, grid: CandidateGrid, indices: np.ndarray, angle_deg: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(k, n, n) float32 windows of a map read by tiles (``base.georaster.GeoRaster``) at
+    candidates ``indices``, each turned counter-clockwise by ``angle_deg`` about the centre
+    ``turned_crops`` uses, and their (k,) no-data fractions.
+
+    Each window reads the box its turned square reaches (clipped to the raster); what lies
+    beyond the raster or is no-data reads as 0 and counts as no-data, as a window at the edge
+    of such a map does unturned."""
+    i0, j0, n = window_pixels(grid)
+    half = (n - 1) / 2.0
+    a = math.radians(angle_deg)
+    reach = int(math.ceil(half * (abs(math.cos(a)) + abs(math.sin(a))))) + 2
+    height, width = raster.shape
+    crops = np.empty((len(indices), n, n), np.float32)
+    nodata = np.empty(len(indices), np.float64)
+    for k, c in enumerate(np.asarray(indices, np.int64)):
+        ci, cj = i0[c] + half, j0[c] + half
+        r0, c0 = int(math.floor(ci)) - reach, int(math.floor(cj)) - reach
+        side = 2 * reach + 2
+        box = np.zeros((side, side), np.float32)
+        valid = np.zeros((side, side), np.float32)
+        rr0, cc0 = max(r0, 0), max(c0, 0)
+        rr1, cc1 = min(r0 + side, height), min(c0 + side, width)
+        if rr1 > rr0 and cc1 > cc0:
+            pixels, ok = raster.read(rr0, cc0, rr1 - rr0, cc1 - cc0)
+            box[rr0 - r0 : rr1 - r0, cc0 - c0 : cc1 - c0] = pixels
+            valid[rr0 - r0 : rr1 - r0, cc0 - c0 : cc1 - c0] = ok
+        m = window_turn((ci - r0, cj - c0), n, angle_deg)
+        crops[k] = cv2.warpAffine(box, m, (n, n), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+        seen = cv2.warpAffine(valid, m, (n, n), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT)
+        nodata[k] = 1.0 - float(seen.mean())
+    return crops, nodata
+
+
 def turned_orbital_windows(
     image: np.ndarray, grid: CandidateGrid, size_hw: tuple[int, int], angle_deg: float
 ) -> Callable[[np.ndarray], np.ndarray]:
