@@ -20,6 +20,7 @@ run train bench/train.py --threads 2
 run search_v0 bench/search.py --preset v0 --repeat 3 --batch-size 4
 run search_v0_tiny bench/search.py --preset v0_tiny --repeat 5 --batch-size 16 --no-baselines
 run rover_views bench/rover_views.py --repeats 20
+run heading_align bench/heading_align.py --repeats 5
 run twin_windows bench/twin_windows.py --zone-size 1050 --locations 8
 run block_cost bench/block_cost.py --config configs/data/luna.yaml --zone train device=cpu
 planet-nn demo --out "$out/demo" > "$out/demo.log" 2>&1
