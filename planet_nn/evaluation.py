@@ -465,7 +465,6 @@ def _coarse_model_scores(cfg, region, zone, grid, scorer, queries, input_px, out
     import torch
 
     from planet_nn.search.grid import make_grid
-    from planet_nn.search.index import array_hash, make_fingerprint
     from planet_nn.search.sliding import score_all
     from planet_nn.search.torch_index import build_index, tensor_source
 
@@ -494,11 +493,9 @@ def _coarse_model_scores(cfg, region, zone, grid, scorer, queries, input_px, out
     coarse = np.empty((len(queries), len(grid)), np.float32)
     seconds, features = [0.0] * len(queries), [None] * len(queries)
     turn_of = np.empty(len(queries))
-    fp = make_fingerprint("in memory", array_hash(zone.orbital_map), grid.params(), (1, input_px, input_px))
     for turn, ks in tqdm(groups.items(), desc="model, per turn", disable=not progress):
-        index = build_index(
-            scorer, tensor_source(turned.windows(grid, input_px, turn)), grid.xy_m, fp, progress=False
-        )
+        source = tensor_source(turned.windows(grid, input_px, turn))
+        index = build_index(scorer, source, grid.xy_m, f"in memory, turned {turn:g} deg", progress=False)
         rows, times, feats = _model_scores(cfg, scorer, index, query_of, queries[ks], input_px, False)
         coarse[ks] = rows
         turn_of[ks] = turn

@@ -22,8 +22,8 @@ set's R@1 as a ratio of each reference's.
 Table 2 slices the model's queries by the rover's sun elevation (``sun_bins_deg``), table 3 by
 how far the rover's sun azimuth lies from its map's (``sun_offset_bins_deg``: the orbiter and
 the rover see a place at different times of day), a table after it by how far the rover's
-cameras lie off the image axes (``heading_bins_deg``; shown where some rover does not face
-along them, every training set's rovers face north); table 4, for a set of several worlds, gives
+cameras lie off the image axes (``heading_bins_deg``; shown where some query falls beyond the
+first bin: every training set's rovers face north); table 4, for a set of several worlds, gives
 the model's result on each beside its orbital sun and crater density (from ``suite.json``), so
 a world's difficulty and its light can be told apart. A rover sun group shares one azimuth, so
 table 3's bins hold whole groups: a few suns per bin, not independent queries, often of a few
@@ -80,7 +80,7 @@ class EvalSetsConfig:
         default_factory=lambda: [0.0, 10.0, 20.0, 30.0, 40.0, 90.0]
     )
     # how far the rover's cameras lie off the image axes (its heading modulo 90 deg, folded to
-    # 0-45 deg: 0 for a rover facing north, as every training set's): table 4's bins
+    # 0-45 deg: 0 for a rover facing north, as every training set's): the heading slice's bins
     heading_bins_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 15.0, 30.0, 45.0])
     target_recall_ratio: float = 0.8  # held-out R@1 5 m >= this x the in-distribution R@1
     target_best_n_10m_pct: float = 2.5  # held-out Best N @ 10 m <= this % of the candidates
@@ -426,7 +426,7 @@ def format_tables(results: dict) -> str:
     if any(row["n_queries"] for row in offsets):  # none for data without the suns' azimuths
         lines += _slice_table(results, "sun_offset_slice", OFFSET_KEY, "rover sun azimuth from the map's")
     off_axes = [row for s in results["sets"].values() for row in s.get("heading_slice", [])[1:]]
-    if any(row["n_queries"] for row in off_axes):  # none where every rover faces along the axes
+    if any(row["n_queries"] for row in off_axes):  # none where every query is in the first bin
         lines += _slice_table(results, "heading_slice", HEADING_KEY, "cameras off the image axes")
     per_world = [(name, row) for name, s in results["sets"].items() for row in s.get("per_world", [])]
     if per_world:

@@ -155,10 +155,10 @@ def heading_turn(
     """(the turn of query and windows in degrees, what was done for ``localise.json``).
 
     Applied (``on``, or ``auto`` for a model whose card measured it and a heading off the image
-    axes), the
-    turn is the rover's heading modulo 90 deg plus, when ``sun`` was applied, the quarter turns
-    that then bring the map's light nearest the model's; ``sun`` is updated to say so. Not
-    applied, the turn is 0 and the sun alignment's quarter turns (a wrapper) stand.
+    axes), the turn is the rover's heading modulo 90 deg plus, when ``sun`` was applied, the
+    quarter turns that then bring the map's light nearest the model's (``query_turns_deg``);
+    ``sun`` is updated to say so. Not applied, the turn is 0 and the sun alignment's quarter
+    turns (a wrapper) stand.
     """
     from planet_nn.search.sun_rotation import (
         camera_axis_turn_deg,

@@ -66,38 +66,44 @@ class MapCandidates:
         model inputs, (k,) no-data fractions). Only coordinates are made here; windows are
         read when asked for (``search/refine.py`` asks for a few cells' worth per query)."""
         fine = make_grid(self.geo, self.cand.window_m, self.cand.step_m / divisions)
-        if self.raster is not None and self.turn_deg:
-            raster, turn = self.raster, self.turn_deg
+        return fine, self.checked_windows(fine, size_hw)
 
-            def turned(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-                crops, nodata = turned_raster_crops(raster, fine, np.asarray(ids, np.int64), turn)
-                return model_inputs(crops, size_hw), nodata
+    def checked_windows(
+        self, grid: CandidateGrid, size_hw: tuple[int, int]
+    ) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """A source over every window of ``grid`` on this map, turned by ``turn_deg``: grid
+        numbers (k,) -> ((k, 1, H, W) model inputs, (k,) no-data fractions; 0 for a PNG map)."""
+        turn = self.turn_deg
+        if self.raster is None:
+            if turn:
+                windows = turned_orbital_windows(self.pixels, grid, size_hw, turn)
+            else:
+                windows = orbital_windows(self.pixels, grid, size_hw)
+            return lambda ids: (windows(ids), np.zeros(len(ids)))
+        if not turn:
+            return checked_raster_windows(self.raster, grid, size_hw)
+        raster = self.raster
 
-            return fine, turned
-        if self.raster is not None:
-            return fine, checked_raster_windows(self.raster, fine, size_hw)
-        if self.turn_deg:
-            windows = turned_orbital_windows(self.pixels, fine, size_hw, self.turn_deg)
-        else:
-            windows = orbital_windows(self.pixels, fine, size_hw)
-        return fine, lambda ids: (windows(ids), np.zeros(len(ids)))
+        def read(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            crops, nodata = turned_raster_crops(raster, grid, np.asarray(ids, np.int64), turn)
+            return model_inputs(crops, size_hw), nodata
+
+        return read
 
     def turned(self, turn_deg: float, size_hw: tuple[int, int]) -> MapCandidates:
         """The same candidates with every window turned counter-clockwise by ``turn_deg`` about
         its centre, resampled from the map (``search/sun_rotation.py``; a GeoTIFF read by tiles
         one box per window); the index fingerprint names the turn. The scored windows stay those
         the unturned scan kept."""
-        if self.raster is None:
-            windows = turned_orbital_windows(self.pixels, self.cand, size_hw, turn_deg)
-        else:
-            raster, cand, keep = self.raster, self.cand, self.kept
-
-            def windows(positions: np.ndarray) -> np.ndarray:
-                return model_inputs(turned_raster_crops(raster, cand, keep[positions], turn_deg)[0], size_hw)
-
-        return dataclasses.replace(
-            self, grid={**self.grid, "turn_deg": float(turn_deg)}, windows=windows, turn_deg=float(turn_deg)
+        turned = dataclasses.replace(
+            self, grid={**self.grid, "turn_deg": float(turn_deg)}, turn_deg=float(turn_deg)
         )
+        source, keep = turned.checked_windows(self.cand, size_hw), self.kept
+
+        def windows(positions: np.ndarray) -> np.ndarray:
+            return source(positions if keep is None else keep[positions])[0]
+
+        return dataclasses.replace(turned, windows=windows)
 
     @property
     def crs(self) -> Any:

@@ -41,6 +41,7 @@ from planet_nn.errors import InputError
 from planet_nn.fileio import save_image_atomic
 from planet_nn.geometry.config import ReprojectConfig
 from planet_nn.geometry.ground import cached_projector
+from planet_nn.search.sun_rotation import turned_heading_rad
 
 QUERY_FILE = "query_topdown.png"
 
@@ -118,7 +119,7 @@ class RoverQuery:
     out_dir: Path
 
     def __call__(self, window_m: float, turn_deg: float = 0.0) -> tuple[np.ndarray, dict[str, Any]]:
-        heading = math.radians(self.yaw_deg - turn_deg)
+        heading = turned_heading_rad(math.radians(self.yaw_deg), turn_deg)
         top, timing = reproject_rover_views(self.views, self.rig, heading, window_m)
         query_path = self.out_dir / QUERY_FILE
         save_image_atomic(query_path, top)

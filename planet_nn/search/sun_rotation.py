@@ -1,18 +1,24 @@
-"""Exact sun alignment: turn the query and every map window by any angle, not only by quarter
-turns (numpy and OpenCV; no torch, so the rover runtime can use it).
+"""Turns of the query and every map window by any angle, not only by quarter turns (numpy
+and OpenCV; no torch, so the rover runtime can use it): heading alignment, and exact sun
+alignment.
 
-Quarter turns (``search/sun_align.py``) bring the map's light to within 45 deg of the model's
-training sun, and a 45 deg rotation of a square loses nothing. Turning by the exact angle
-``psi`` puts the light *on* the model's azimuth, but a square turned by any other angle needs
-pixels from beyond its corners, so neither side can be turned after it was cut:
+Quarter turns (``search/sun_align.py``) keep the rig's camera square on the image axes and
+lose no pixel. Any other turn needs pixels from beyond a square's corners, so neither side is
+turned after it was cut:
 
 - a map window is sampled from the map itself, the window's square turned about its centre
   (``cv2.warpAffine``, bilinear, at the map's own resolution), then shrunk to the model input
   as every window is (``grid.model_inputs``);
 - the rover's query is reprojected from its views again with the ground square turned by the
   same angle, which is the reprojection at the heading ``yaw - psi``
-  (``geometry.ground.GroundProjector``; the views see all round, so the turned square's corners
-  are seen as well as the north-up one's).
+  (``geometry.ground.GroundProjector``). The views see a square around the rover that turns
+  with it, so a turned query shows that square turned, its corners outside it black.
+
+Heading alignment (``query_turns_deg`` with ``heading_align``) turns each query by its rover's
+heading modulo 90 deg, so that square lies on the image axes as in every training set (rovers
+facing north). Exact sun alignment turns every query by the map's sun azimuth minus the
+model's; it is worse than quarter turns for the tiny models (README, "Rovers that do not face
+north").
 
 Turning counter-clockwise by ``psi`` moves light from azimuth ``a`` to ``a - psi`` (azimuths
 clockwise from north, degrees), as ``np.rot90(w, k)`` does for ``psi = 90 k``; at those angles
@@ -57,6 +63,13 @@ def window_turn(centre_ij: tuple[float, float], side_px: int, angle_deg: float) 
     return m
 
 
+def turned_half_extent(half_px: float, angle_deg: float) -> float:
+    """Half the side of the axis-aligned box around a square of half side ``half_px`` turned
+    by ``angle_deg``, pixels."""
+    a = math.radians(angle_deg)
+    return half_px * (abs(math.cos(a)) + abs(math.sin(a)))
+
+
 def turned_crops(image: np.ndarray, grid: CandidateGrid, indices: np.ndarray, angle_deg: float) -> np.ndarray:
     """(k, n, n) windows of a (H, W) map at candidates ``indices``, each turned
     counter-clockwise by ``angle_deg`` about its centre, at the map's resolution.
@@ -92,8 +105,7 @@ def turned_raster_crops(
     of such a map does unturned."""
     i0, j0, n = window_pixels(grid)
     half = (n - 1) / 2.0
-    a = math.radians(angle_deg)
-    reach = int(math.ceil(half * (abs(math.cos(a)) + abs(math.sin(a))))) + 2
+    reach = int(math.ceil(turned_half_extent(half, angle_deg))) + 2  # a margin for the sampler
     height, width = raster.shape
     crops = np.empty((len(indices), n, n), np.float32)
     nodata = np.empty(len(indices), np.float64)
@@ -147,8 +159,7 @@ def windows_beyond_map(grid: CandidateGrid, angle_deg: float) -> int:
     """How many of the grid's windows, turned by ``angle_deg``, need pixels beyond the map."""
     i0, j0, n = window_pixels(grid)
     half = (n - 1) / 2.0
-    a = math.radians(angle_deg)
-    reach = half * (abs(math.cos(a)) + abs(math.sin(a)))  # half the turned square's bounding box
+    reach = turned_half_extent(half, angle_deg)
     ci, cj = i0 + half, j0 + half
     h, w = grid.geo.height_px, grid.geo.width_px
     outside = (ci - reach < -0.5) | (cj - reach < -0.5) | (ci + reach > h - 0.5) | (cj + reach > w - 0.5)
@@ -173,7 +184,7 @@ def dataset_projector(root: str | Path) -> Any:
     root = Path(root)
     for name in ("config.yaml", "rig.yaml"):
         if not (root / name).is_file():
-            raise DataError(f"{root / name} is missing: exact sun alignment reprojects the views with it")
+            raise DataError(f"{root / name} is missing: a turned query is reprojected from the views with it")
     settings = resolve_render_settings(load_config(DataConfig, root / "config.yaml"))
     return GroundProjector(load_rig_config(root / "rig.yaml"), settings.reproject)
 
