@@ -48,7 +48,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "planet_nn.sun_sweep",
         "each model's result per world against its sun's elevation, in one figure",
     ),
-    "export": ("planet_nn.export.onnx", "export a checkpoint to ONNX for the rover runtime"),
+    "export": ("planet_nn.export.command", "export a checkpoint to ONNX for the rover runtime"),
     "ensemble": ("planet_nn.export.ensemble", "several exported v0 models as one model folder (mean score)"),
     "card": ("planet_nn.export.card_heldout", "write a held-out evaluation into an exported model's card"),
     "validate": ("planet_nn.export.validate", "check an exported model folder: graphs, runtime, parity"),

@@ -281,9 +281,13 @@ def _turn_for_model(cfg: EvalConfig, scorer: Any, zone: Any, results: dict, what
                 "map_sun_azimuth_deg": map_az,
                 "model_sun_azimuth_deg": model_az,
             }
-    turns = query_turns_deg(zone.yaw_rad, cfg.heading_align, rotation, map_az, model_az)
+    turns = query_turns_deg(zone.yaw_rad, cfg.heading_align, rotation, map_az, model_az, cfg.heading_step_deg)
     if cfg.heading_align:
-        results["heading_align"] = {"turn_range_deg": [float(turns.min()), float(turns.max())]}
+        results["heading_align"] = {
+            "turn_range_deg": [float(turns.min()), float(turns.max())],
+            "step_deg": cfg.heading_step_deg,
+            "turns": int(len(np.unique(np.round(turns, 6)))),
+        }
     print(
         f"queries and windows turned {turns.min():g} to {turns.max():g} deg "
         f"({'heading' if cfg.heading_align else 'exact sun'} alignment)"

@@ -10,7 +10,10 @@ is welcome here, it is what it is for. Writes::
     OUT/results.json           per set and method: the pooled summary (planet_nn.metrics),
                                Best N as % of candidates, the targets, the sun slice
     OUT/table.md               the tables below, in Markdown
-    OUT/<set>/<member>/        each member's own evaluation folder (results, figures)
+    OUT/<set>/<member>/        each member's own evaluation folder (results, figures) and
+                               evaluated.json, what made its results: a rerun reads back a
+                               member whose config, model, data and code are unchanged
+                               (planet_nn.evaluation_reuse; --fresh evaluates every member)
 
 Table 1, one row per set and method: Best N @ 5 m and @ 10 m (mean rank, and as % of the
 candidates), R@1 within 5 m, median top-1 error, and for the model whether it meets the
@@ -107,6 +110,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from planet_nn.evaluation import add_arguments as add_eval_arguments
 
     add_eval_arguments(parser)
+    parser.add_argument(
+        "--fresh",
+        action="store_true",
+        help="configs with sets: evaluate every member again, even one whose folder holds the results "
+        "of an identical evaluation (the same config, model, data and code)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -115,6 +124,11 @@ def run(args: argparse.Namespace) -> int:
     from planet_nn.search.config import EvalConfig
 
     if not is_sets_config(args.config):
+        if args.fresh:
+            raise InputError(
+                "--fresh evaluates the members of a config with sets: again; a one-zone evaluation "
+                "keeps only its map index, which it rebuilds whenever model, map or grid change"
+            )
         if evaluation.load_eval_config(args).v1 is not None:
             from planet_nn.evaluation_v1 import run as run_v1
 
@@ -127,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     methods = load_config(EvalConfig, cfg.base, cfg.base_overrides).methods
     scorer = evaluation.load_scorer(args, methods)
     source = evaluation.model_source(args, scorer)
-    evaluate_sets(cfg, scorer=scorer, progress=not args.quiet, model_source=source)
+    evaluate_sets(cfg, scorer=scorer, progress=not args.quiet, model_source=source, fresh=args.fresh)
     return 0
 
 
@@ -178,13 +192,20 @@ def set_members(s: EvalSetConfig) -> list[Path]:
 
 
 def evaluate_sets(
-    cfg: EvalSetsConfig, scorer: Any = None, progress: bool = True, model_source: str | None = None
+    cfg: EvalSetsConfig,
+    scorer: Any = None,
+    progress: bool = True,
+    model_source: str | None = None,
+    fresh: bool = False,
 ) -> dict:
     """Evaluate every set, pool each suite's members, write and print the tables.
 
     ``model_source``: the path the scorer was loaded from, recorded in ``results["model"]``.
+    A member whose folder holds the results of an identical evaluation (``evaluation_reuse``:
+    the same config, model, data and code) is read back, not evaluated again, unless ``fresh``.
     """
-    from planet_nn.evaluation import evaluate
+    from planet_nn.evaluation import evaluate, model_record
+    from planet_nn.evaluation_reuse import member_stamp, stored_result, write_stamp
     from planet_nn.search.config import EvalConfig
 
     base = load_config(EvalConfig, cfg.base, cfg.base_overrides)
@@ -211,8 +232,18 @@ def evaluate_sets(
             if n == 0:
                 continue
             evaluated.append(member.name)
-            mcfg = _member_config(base, s, member, n, out / slug(s.name) / member.name)
-            member_result = evaluate(mcfg, scorer=scorer, progress=progress, model_source=model_source)
+            member_out = out / slug(s.name) / member.name
+            mcfg = _member_config(base, s, member, n, member_out)
+            stamp = member_stamp(to_dict(mcfg), model_record(scorer, model_source), member)
+            member_result = None if fresh else stored_result(member_out, stamp)
+            if member_result is None:
+                member_result = evaluate(mcfg, scorer=scorer, progress=progress, model_source=model_source)
+                write_stamp(member_out, stamp)
+            else:
+                print(
+                    f"set {s.name!r}, {member.name}: reused {member_out / 'results.json'} "
+                    "(the same config, model, data and code)"
+                )
             region = member_result["regions"]["zone"]
             record = member_result.get("model", record)
             mirror = member_result.get("mirror", mirror)

@@ -11,6 +11,7 @@ from conftest import heavy_imports
     "module",
     [
         "planet_nn.export.card_heldout",  # a card is JSON and Markdown
+        "planet_nn.export.command",  # flags, --out and the checkpoint path checked first
         "planet_nn.export.validate",  # onnx and onnxruntime; torch only for --checkpoint parity
         "planet_nn.train.command",  # config, run folder and training data checked first
     ],

@@ -279,6 +279,12 @@ CASES += [
         check=_no_result,
     ),
     Case(
+        "localise_heading_step_not_dividing_90",
+        [*LOCALISE, "--query", "{assets}/query.png", "--heading-step-deg", "7"],
+        error=["--heading-step-deg", "divide 90"],
+        check=_no_result,
+    ),
+    Case(
         "localise_float_query_0_255",
         [*LOCALISE, "--query", "{assets}/q_float_0_255.tiff"],
         error=["float image", "[0, 1]", "255"],
@@ -606,6 +612,12 @@ CASES += [
             "{assets}/v1.pt",
         ],
         error=["--v0-model", "is a v1 model", "needs a v0 model"],
+    ),
+    Case(
+        "evaluate_fresh_on_one_zone",
+        ["evaluate", "--config", EVAL, "--out", "{tmp}/e", "--onnx", "models/v0_tiny", "--fresh"],
+        error=["--fresh", "config with sets:"],
+        check=_nothing_evaluated,
     ),
     Case(
         "evaluate_v0_config_with_a_v0_row",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -255,3 +257,58 @@ def test_cameras_off_the_axes_fold_the_heading_to_0_45_deg():
     off = _camera_axis_offsets([0.0, 37.0, 120.0, 200.0, 315.0, -44.0, 90.0])
     np.testing.assert_allclose(off, [0.0, 37.0, 30.0, 20.0, 45.0, 44.0, 0.0], atol=1e-9)
     assert (off < 45.0).all()  # 45 deg off counts in the bin below 45
+
+
+def test_a_rerun_reads_back_members_evaluated_alike_and_evaluates_changed_ones(tmp_path, capsys):
+    """A real sets evaluation (the shipped ONNX model, real dataset folders) run again: each
+    member with the same config, model and data is read back, not evaluated; a changed config
+    value, a changed dataset, a half-written member and ``fresh`` each evaluate afresh."""
+    import json
+    from pathlib import Path
+
+    import yaml
+    from dataset_files import small_eval_base, write_suite
+
+    from planet_nn.search.adapters import load_model_as
+
+    write_suite(tmp_path / "fam", {"w000": 1, "w001": 2}, locations=6, zones=("val",), sun_deg=(30.0, 90.0))
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(small_eval_base()))
+    out = tmp_path / "out"
+    cfg = EvalSetsConfig(
+        base=str(tmp_path / "base.yaml"),
+        out=str(out),
+        num_queries=6,
+        sets=[EvalSetConfig("fam", str(tmp_path / "fam"), "val")],
+    )
+    model = load_model_as(Path(__file__).resolve().parents[1] / "models" / "v0_tiny", "v0", "--onnx")
+    members = {m: out / "fam" / m / "results.json" for m in ("w000", "w001")}
+
+    def written() -> dict[str, int]:
+        return {m: p.stat().st_mtime_ns for m, p in members.items()}
+
+    first = evaluate_sets(cfg, scorer=model, progress=False)
+    before = written()
+    assert all((out / "fam" / m / "evaluated.json").is_file() for m in members)
+    capsys.readouterr()
+    again = evaluate_sets(cfg, scorer=model, progress=False)
+    assert written() == before and capsys.readouterr().out.count("reused") == 2
+    assert json.dumps(again["sets"], sort_keys=True) == json.dumps(first["sets"], sort_keys=True)
+    # a different member config (the seed that picks the queries): both evaluated again
+    evaluate_sets(dataclasses.replace(cfg, base_overrides=["seed=1"]), scorer=model, progress=False)
+    after_seed = written()
+    assert all(after_seed[m] != before[m] for m in members)
+    # w001's data changed (its manifest): only w001 again
+    manifest = tmp_path / "fam" / "w001" / "manifest.json"
+    manifest.write_text(manifest.read_text().replace("{", '{"note": "regenerated", ', 1))
+    evaluate_sets(dataclasses.replace(cfg, base_overrides=["seed=1"]), scorer=model, progress=False)
+    now = written()
+    assert now["w000"] == after_seed["w000"] and now["w001"] != after_seed["w001"]
+    # a member whose stamp is gone (crashed before it was written), and fresh=True
+    (out / "fam" / "w000" / "evaluated.json").unlink()
+    evaluate_sets(dataclasses.replace(cfg, base_overrides=["seed=1"]), scorer=model, progress=False)
+    assert written()["w000"] != now["w000"]
+    now = written()
+    evaluate_sets(
+        dataclasses.replace(cfg, base_overrides=["seed=1"]), scorer=model, progress=False, fresh=True
+    )
+    assert all(written()[m] != now[m] for m in members)

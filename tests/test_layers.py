@@ -37,6 +37,7 @@ RANKS: dict[str, int] = {
     "train": 7,  # training loop (validating with the search, train/search_val.py)
     "evaluation": 8,  # Best N evaluation of models and baselines
     "evaluation_sets": 8,  # one table over the in-distribution zone and the held-out sets
+    "evaluation_reuse": 8,  # a sets evaluation reads back members evaluated alike before
     "stored_scores": 8,  # ensembles ranked from the score matrices evaluations keep
     "model_selection": 8,  # what the selection scripts share: evaluate once, refuse held-out data
     "evaluation_v1": 8,  # v1: first pass over pre-rendered candidates, + offset, hybrid search

@@ -201,10 +201,9 @@ def test_localise_from_rover_images_equals_localise_from_the_reprojection(tmp_pa
     assert a["top"] == b["top"]
 
 
-def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
-    """A rover at 30 deg: its query is reprojected as if it faced north and every window is
-    turned by the same 30 deg, under an index of its own; ``auto`` does it for a model whose
-    card measured it, and at 90 deg nothing is turned."""
+def _rover_at_30_deg(tmp_path):
+    """The rig's views of a rover at 30 deg written as PNGs beside a 160 m map, and
+    ``run(yaw_deg, mode, out, model="v0_tiny", **kw)``: ``localise`` of them as that heading."""
     from planet_nn.runtime.localise import localise
     from planet_nn.runtime.rover_views import make_rover_query
 
@@ -217,11 +216,22 @@ def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
     cv2.imwrite(str(tmp_path / "map.png"), to_uint8(small / small.max()))
     MapGeo(-80.0, 80.0, 0.4, 400, 400).save(tmp_path / "map.json")
 
-    def run(yaw_deg, mode, out, model="v0_tiny"):
+    def run(yaw_deg, mode, out, model="v0_tiny", **extra):
         query = make_rover_query(names, RIG_PATH, yaw_deg, tmp_path / out)
-        kw = {"step_m": 10.0, "top": 3, "threads": 1, "out_dir": tmp_path / out, "mirror": False}
+        kw = {"step_m": 10.0, "top": 3, "threads": 1, "out_dir": tmp_path / out, "mirror": False, **extra}
         return localise(ROOT / "models" / model, tmp_path / "map.png", None, rover_query=query,
                         heading_align=mode, refine_top=0, **kw)  # fmt: skip
+
+    return views, run
+
+
+def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
+    """A rover at 30 deg: its query is reprojected as if it faced north and every window is
+    turned by the same 30 deg, under an index of its own; ``auto`` does it for a model whose
+    card measured it, and at 90 deg nothing is turned."""
+    from planet_nn.runtime.localise import localise
+
+    views, run = _rover_at_30_deg(tmp_path)
 
     turned, plain = run(30.0, "on", "turned"), run(30.0, "off", "plain")
     assert turned["heading_align"] == {
@@ -244,3 +254,33 @@ def test_localise_turns_a_rover_off_the_axes_onto_them(tmp_path):
     with pytest.raises(InputError, match="needs the rover's views"):
         localise(ROOT / "models" / "v0_tiny", tmp_path / "map.png", turned["query"], heading_align="on",
                  out_dir=tmp_path / "file")  # fmt: skip
+
+
+def test_heading_bins_share_one_index_per_bin(tmp_path):
+    """With ``heading_step_deg`` 10, rovers at 28 and 33 deg are turned by the bin's 30 deg and
+    searched under one index, built once; their queries keep the cameras 2 deg and 3 deg off the
+    image axes, and say so. A step that does not divide 90 deg is refused."""
+    from planet_nn.runtime.localise import localise
+
+    views, run = _rover_at_30_deg(tmp_path)
+    first = run(28.0, "on", "bins", heading_step_deg=10.0)
+    second = run(33.0, "on", "bins", heading_step_deg=10.0)
+    assert first["heading_align"] == {
+        "applied": True,
+        "yaw_deg": 28.0,
+        "axis_turn_deg": 30.0,
+        "turn_deg": 30.0,
+        "step_deg": 10.0,
+        "cameras_off_axes_deg": pytest.approx(-2.0),
+    }
+    assert second["heading_align"]["turn_deg"] == 30.0
+    assert second["heading_align"]["cameras_off_axes_deg"] == pytest.approx(3.0)
+    assert first["index_built"] and not second["index_built"] and first["index"] == second["index"]
+    # the query: reprojected at the heading less the bin's turn
+    query = cv2.imread(second["query"], cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(query, training_side(views, RIG, math.radians(3.0)))
+    exact = run(33.0, "on", "exact")  # unbinned: a turn, and an index, of its own
+    assert exact["heading_align"]["turn_deg"] == 33.0 and "step_deg" not in exact["heading_align"]
+    with pytest.raises(InputError, match="divide 90"):
+        localise(ROOT / "models" / "v0_tiny", tmp_path / "map.png", second["query"], heading_step_deg=7.0,
+                 out_dir=tmp_path / "seven")  # fmt: skip

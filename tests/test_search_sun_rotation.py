@@ -24,7 +24,9 @@ from planet_nn.search.sun_align import turn_name
 from planet_nn.search.sun_rotation import (
     TurnedZone,
     alignment_angle_deg,
+    binned_axis_turn_deg,
     camera_axis_turn_deg,
+    check_heading_step,
     dataset_projector,
     exact_turn,
     query_turns_deg,
@@ -126,6 +128,29 @@ def test_heading_turns_lay_the_cameras_on_the_axes_and_bring_the_light_near(yaw_
     assert math.isclose(math.remainder(yaw_deg - turn, 90.0), 0.0, abs_tol=1e-6)  # cameras on the axes
     assert abs(math.remainder(light - turn - model, 360.0)) <= 45.0 + 1e-6  # light within 45 deg
     assert query_turns_deg(yaw, False, "none", None, None)[0] == 0.0
+
+
+@given(st.floats(-720, 720), st.sampled_from([5.0, 10.0, 15.0, 30.0]), st.floats(0, 360), st.floats(0, 360))
+def test_heading_bins_round_the_turn_to_the_nearest_multiple_of_the_step(yaw_deg, step, light, model):
+    yaw = np.array([math.radians(yaw_deg)])
+    binned = binned_axis_turn_deg(yaw, step)[0]
+    assert math.isclose(math.remainder(binned, step), 0.0, abs_tol=1e-6)
+    assert abs(binned - camera_axis_turn_deg(yaw)[0]) <= step / 2 + 1e-6  # cameras within half a bin
+    turn = query_turns_deg(yaw, True, "quarter", light, model, step)[0]
+    assert math.isclose(math.remainder(turn - binned, 90.0), 0.0, abs_tol=1e-6)  # the bin plus quarter turns
+    assert binned_axis_turn_deg(yaw, 0.0)[0] == camera_axis_turn_deg(yaw)[0]
+
+
+def test_a_heading_step_must_divide_90_deg():
+    assert check_heading_step(0) == 0.0 and check_heading_step(15) == 15.0
+    for bad in (7.0, -5.0, 120.0):
+        with pytest.raises(InputError, match="divide 90"):
+            check_heading_step(bad)
+    with pytest.raises(ConfigError, match="heading_step_deg"):
+        EvalConfig(heading_align=True, heading_step_deg=7.0)
+    with pytest.raises(ConfigError, match="heading_align"):
+        EvalConfig(heading_step_deg=5.0)
+    assert EvalConfig(heading_align=True, heading_step_deg=5.0).heading_step_deg == 5.0
 
 
 def test_heading_alignment_cannot_go_with_exact_turns():

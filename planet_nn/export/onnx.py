@@ -11,6 +11,7 @@ B and N are dynamic axes. Beside them: ``model_config.yaml`` (the ``model:`` sec
 ``model_card.json`` (read by the runtime: input size, dims, files and their sha256, parity)
 and ``model_card.md`` for people. :func:`validate_onnx` re-runs random inputs through
 onnxruntime and eager torch and reports the largest differences, like timm's onnx_validate.
+The command line is ``export/command.py``, which checks its flags before torch is imported.
 """
 
 from __future__ import annotations
@@ -33,10 +34,8 @@ from planet_nn.errors import DataError, PlanetNNError
 from planet_nn.export.card_text import card_markdown
 from planet_nn.fileio import atomic_open, sha256_file, write_json_atomic
 from planet_nn.models.modes import eval_mode
-from planet_nn.search.onnx_scorer import FILES
 
 CARD_FORMAT = 1
-OPSETS = (13, 20)  # opsets the exporter is run with here (torch's TorchScript exporter stops at 20)
 
 
 class QueryTowerGraph(nn.Module):
@@ -339,33 +338,11 @@ def _training_data(root: Any) -> list[dict[str, Any]] | None:
         return None
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--checkpoint", required=True, help="training checkpoint (best.pt / last.pt)")
-    parser.add_argument("--out", required=True, help="folder for the ONNX graphs and the model card")
-    parser.add_argument(
-        "--opset", type=int, default=17, help=f"ONNX opset, {OPSETS[0]} to {OPSETS[1]} (default 17)"
-    )
-    parser.add_argument("--force", action="store_true", help="overwrite a model already exported in --out")
-    parser.add_argument("--window-m", type=float, default=50.0, help="map window side in metres (model card)")
-    parser.add_argument("--no-verify", action="store_true", help="skip the onnxruntime vs eager check")
-    parser.add_argument(
-        "--notes", default="", help="free text for the model card: data provenance, evaluation, caveats"
-    )
-
-
-def run(args: argparse.Namespace) -> int:
+def export_checkpoint(args: argparse.Namespace) -> dict[str, Any]:
+    """``planet-nn export`` once its flags are checked (``export/command.py``): the checkpoint
+    exported, verified and moved into ``args.out``; returns what the command prints."""
     import shutil
 
-    from planet_nn.errors import InputError
-
-    if not args.window_m > 0:
-        raise InputError(f"--window-m must be positive, got {args.window_m}")
-    if not OPSETS[0] <= args.opset <= OPSETS[1]:
-        raise InputError(f"--opset must be in {OPSETS[0]}..{OPSETS[1]}, got {args.opset}")
-    out = Path(args.out)
-    held = [name for name in (*FILES, "model_card.json") if (out / name).exists()]
-    if held and not args.force:
-        raise InputError(f"{out} already holds an exported model ({held[0]}); pass --force to overwrite it")
     from planet_nn.data.roots import checkpoint_training_sun
     from planet_nn.models.checkpoint import load_checkpoint_model
 
@@ -390,6 +367,7 @@ def run(args: argparse.Namespace) -> int:
         "notes": args.notes,
     }
     # written and checked beside --out, then moved in: a refused model never lands in --out
+    out = Path(args.out)
     stage = out.parent / f".{out.name}.export-tmp"
     shutil.rmtree(stage, ignore_errors=True)
     try:
@@ -415,8 +393,7 @@ def run(args: argparse.Namespace) -> int:
             os.replace(stage / p.name, out / p.name)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-    print(json.dumps(result, default=str))
-    return 0
+    return result
 
 
 def check_finite_outputs(model: nn.Module, what: str, seed: int = 0) -> None:

@@ -52,6 +52,7 @@ from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
 from planet_nn.search.refine import measured_refinement
 from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
+from planet_nn.search.sun_rotation import check_heading_step
 
 SUN_ALIGN_MODES = ("auto", "on", "off")
 NONFINITE_HINT = "the model is broken (a diverged run?): export it again from a finite checkpoint"
@@ -150,23 +151,27 @@ def sun_alignment(
 
 
 def heading_turn(
-    mode: str, yaw_deg: float, sun: dict[str, Any], card: dict[str, Any]
+    mode: str, yaw_deg: float, sun: dict[str, Any], card: dict[str, Any], step_deg: float = 0.0
 ) -> tuple[float, dict[str, Any]]:
     """(the turn of query and windows in degrees, what was done for ``localise.json``).
 
     Applied (``on``, or ``auto`` for a model whose card measured it and a heading off the image
-    axes), the turn is the rover's heading modulo 90 deg plus, when ``sun`` was applied, the
-    quarter turns that then bring the map's light nearest the model's (``query_turns_deg``);
-    ``sun`` is updated to say so. Not applied, the turn is 0 and the sun alignment's quarter
-    turns (a wrapper) stand.
+    axes), the turn is the rover's heading modulo 90 deg, rounded to a multiple of ``step_deg``
+    unless that is 0 (``binned_axis_turn_deg``: one cached map index per bin), plus, when
+    ``sun`` was applied, the quarter turns that then bring the map's light nearest the model's
+    (``query_turns_deg``); ``sun`` is updated to say so. Not applied, the turn is 0 and the sun
+    alignment's quarter turns (a wrapper) stand.
     """
     from planet_nn.search.sun_rotation import (
+        binned_axis_turn_deg,
         camera_axis_turn_deg,
         measured_with_heading_alignment,
         query_turns_deg,
     )
 
-    axis = float(camera_axis_turn_deg(np.array([np.radians(yaw_deg)]))[0])
+    yaw = np.array([np.radians(yaw_deg)])
+    exact = float(camera_axis_turn_deg(yaw)[0])
+    axis = float(binned_axis_turn_deg(yaw, step_deg)[0])
     if mode == "off":
         return 0.0, {"applied": False, "reason": "--heading-align off"}
     if mode == "auto":
@@ -174,17 +179,22 @@ def heading_turn(
         if not measured_with_heading_alignment(card):
             why = "the model card has no evaluation measured with heading alignment"
         elif axis == 0.0:
-            why = "the heading is a multiple of 90 deg"
+            why = "the heading is a multiple of 90 deg" + (
+                f" within half a {step_deg:g} deg bin" if exact != 0.0 else ""
+            )
         if why:
             return 0.0, {"applied": False, "reason": f"auto: {why}"}
     if sun["applied"]:
         map_az, model_az = sun["map_sun_azimuth_deg"], sun["model_sun_azimuth_deg"]
-        turn = float(query_turns_deg(np.array([np.radians(yaw_deg)]), True, "quarter", map_az, model_az)[0])
+        turn = float(query_turns_deg(yaw, True, "quarter", map_az, model_az, step_deg)[0])
         sun["quarter_turns"] = int(round((turn - axis) / 90.0)) % 4
         sun["seen_sun_azimuth_deg"] = (map_az - turn) % 360.0
     else:
         turn = axis
-    return turn, {"applied": True, "yaw_deg": float(yaw_deg), "axis_turn_deg": axis, "turn_deg": turn}
+    record = {"applied": True, "yaw_deg": float(yaw_deg), "axis_turn_deg": axis, "turn_deg": turn}
+    if step_deg:  # the cameras lie this far off the image axes: the bin's price
+        record.update(step_deg=float(step_deg), cameras_off_axes_deg=exact - axis)
+    return turn, record
 
 
 def rank(
@@ -246,6 +256,7 @@ def localise(
     mirror: bool | None = None,
     refine_top: int | None = None,
     heading_align: str = "auto",
+    heading_step_deg: float = 0.0,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -268,7 +279,9 @@ def localise(
     and every window by the rover's heading modulo 90 deg (with the sun alignment's quarter
     turns), so its cameras lie along the image axes as in training (``search/sun_rotation.py``);
     ``auto`` does it for a model whose card measured it (``measured_with_heading_alignment``)
-    and a heading that is not a multiple of 90 deg.
+    and a heading that is not a multiple of 90 deg. ``heading_step_deg`` > 0 (a divisor of 90)
+    rounds that turn to its multiples, so a map needs at most ``90 / step`` cached indexes
+    whatever the headings (each is built at the first heading of its bin).
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads, refine_top=refine_top)
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
@@ -283,6 +296,7 @@ def localise(
         raise InputError(
             f"--heading-align must be one of {', '.join(SUN_ALIGN_MODES)}, got {heading_align!r}"
         )
+    check_heading_step(heading_step_deg, "--heading-step-deg")
     if heading_align == "on" and rover_query is None:
         raise InputError(
             "--heading-align on turns the query by the rover's heading, so it needs the rover's views "
@@ -302,7 +316,7 @@ def localise(
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
     heading = {"applied": False, "reason": "a query image (no views to turn)"}
     if rover_query is not None:
-        turn, heading = heading_turn(heading_align, rover_query.yaw_deg, sun, unturned.card)
+        turn, heading = heading_turn(heading_align, rover_query.yaw_deg, sun, unturned.card, heading_step_deg)
         if heading["applied"]:
             scorer, maps = unturned, maps.turned(turn, scorer.input_hw)
         query_image, query_info = rover_query(window_m, turn)
@@ -518,6 +532,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "off the axes; README 'Rovers that do not face north'; default auto)",
     )
     parser.add_argument(
+        "--heading-step-deg",
+        type=float,
+        default=0.0,
+        help="heading alignment: round the turn to a multiple of this (a divisor of 90, e.g. 5), so "
+        "the map needs one cached index per bin (90 / step at most) instead of one per heading; "
+        "the cameras then lie up to half a step off the image axes (default 0: the heading itself)",
+    )
+    parser.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -615,6 +637,7 @@ def run(args: argparse.Namespace) -> int:
             mirror=args.mirror,
             refine_top=args.refine_top,
             heading_align=args.heading_align,
+            heading_step_deg=args.heading_step_deg,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]

@@ -139,6 +139,9 @@ class EvalConfig:
     # turn each query and its windows by the rover's heading modulo 90 deg, so its cameras lie
     # along the image axes as in a training set of rovers facing north (search/sun_rotation.py)
     heading_align: bool = False
+    # heading alignment's turn rounded to a multiple of this (0 = the heading itself): one map
+    # index per bin, 90 / step of them, instead of one per heading (search/sun_rotation.py)
+    heading_step_deg: float = 0.0
     mirror: bool = False  # also score each pair mirrored across the model's sun line (search/mirrored.py)
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
@@ -158,6 +161,7 @@ class EvalConfig:
         "figures": True,
         "sun_align_rotation": "quarter",
         "heading_align": False,
+        "heading_step_deg": 0.0,
     }
 
     def __post_init__(self) -> None:
@@ -187,6 +191,15 @@ class EvalConfig:
         require(
             not (self.heading_align and self.sun_align_rotation == "exact"),
             "heading_align turns by the rover's heading; it cannot go with sun_align_rotation: exact",
+        )
+        require(
+            self.heading_step_deg == 0.0
+            or (0.0 < self.heading_step_deg <= 90.0 and (90.0 / self.heading_step_deg).is_integer()),
+            f"heading_step_deg must be 0 or divide 90 deg (e.g. 5, 10, 15), got {self.heading_step_deg:g}",
+        )
+        require(
+            self.heading_step_deg == 0.0 or self.heading_align,
+            "heading_step_deg rounds the heading alignment's turn; set heading_align: true too",
         )
         require(self.refine_top >= 0, f"refine_top must be >= 0 (0 = off), got {self.refine_top}")
         require(

@@ -200,6 +200,27 @@ def camera_axis_turn_deg(yaw_rad: np.ndarray) -> np.ndarray:
     return (yaw_deg + 45.0) % 90.0 - 45.0
 
 
+def check_heading_step(step_deg: float, name: str = "heading_step_deg") -> float:
+    """``step_deg`` as a float: 0 (turn by the heading itself) or a step that divides 90 deg
+    (1, 2, 3, 5, 6, 9, 10, 15, 18, 30, 45, 90), so every quarter turn of a bin is a bin too;
+    an InputError otherwise."""
+    step = float(step_deg)
+    if step != 0.0 and not (0.0 < step <= 90.0 and abs(90.0 / step - round(90.0 / step)) < 1e-9):
+        raise InputError(f"{name} must be 0 or divide 90 deg (e.g. 5, 10, 15), got {step_deg:g}")
+    return step
+
+
+def binned_axis_turn_deg(yaw_rad: np.ndarray, step_deg: float) -> np.ndarray:
+    """(L,) ``camera_axis_turn_deg`` rounded to a multiple of ``step_deg`` (0: not rounded).
+
+    A map index is built per turn: with bins of ``step_deg`` a map needs ``90 / step_deg`` of
+    them whatever the headings, at the price of cameras up to ``step_deg / 2`` off the image
+    axes (README "Rovers that do not face north" measures what that costs)."""
+    turn = camera_axis_turn_deg(yaw_rad)
+    step = check_heading_step(step_deg)
+    return turn if step == 0.0 else np.round(turn / step) * step
+
+
 def measured_with_heading_alignment(card: dict) -> bool:
     """Whether one of the model card's held-out evaluations was measured with heading alignment
     (``planet-nn card --section heading`` of an evaluation with ``heading_align=true``): what
@@ -214,13 +235,15 @@ def query_turns_deg(
     rotation: str,
     map_azimuth_deg: float | None,
     model_azimuth_deg: float | None,
+    heading_step_deg: float = 0.0,
 ) -> np.ndarray:
     """(L,) the counter-clockwise turn of each location's query and of the windows it is scored
     against, degrees.
 
     ``rotation`` "quarter" / "exact" is the sun alignment's (azimuths known), "none" without;
-    with ``heading_align`` the turn is the camera-axis turn plus, with a quarter sun alignment,
-    the quarter turns that bring the light so turned nearest the model's.
+    with ``heading_align`` the turn is the camera-axis turn (rounded to ``heading_step_deg``
+    when that is not 0: ``binned_axis_turn_deg``) plus, with a quarter sun alignment, the
+    quarter turns that bring the light so turned nearest the model's.
     """
     n = len(yaw_rad)
     if rotation == "exact":
@@ -229,7 +252,7 @@ def query_turns_deg(
                 "heading_align turns by the rover's heading; it cannot go with sun_align_rotation: exact"
             )
         return np.full(n, alignment_angle_deg(map_azimuth_deg, model_azimuth_deg))
-    base = camera_axis_turn_deg(yaw_rad) if heading_align else np.zeros(n)
+    base = binned_axis_turn_deg(yaw_rad, heading_step_deg) if heading_align else np.zeros(n)
     if rotation == "quarter":
         k = np.array([quarter_turns(map_azimuth_deg - b, model_azimuth_deg) for b in base])
         return base + 90.0 * k
