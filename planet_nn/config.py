@@ -189,14 +189,24 @@ def from_dict(cls: type[T], data: Mapping[str, Any], source: str = "<dict>", pre
 def to_dict(cfg: Any) -> dict[str, Any]:
     """A dataclass config as plain Python (lists for tuples), ready for YAML or JSON.
 
-    Top-level keys a class lists in ``LATER_DEFAULTS`` (added after configs were hashed)
-    are left out while at their default, so older configs keep their dict and hash.
+    Keys a class lists in ``LATER_DEFAULTS`` (added after configs were hashed) are left out
+    while at their default, so older configs keep their dict and hash; so are those of a
+    nested section's class (``WorldConfig.terrain``'s).
     """
     d = json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+    _drop_later_defaults(cfg, d)
+    return d
+
+
+def _drop_later_defaults(cfg: Any, d: dict[str, Any]) -> None:
+    """Remove from ``d`` (``cfg`` as a dict) each later key at its default, section by section."""
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value) and isinstance(d.get(f.name), dict):
+            _drop_later_defaults(value, d[f.name])
     for key, default in getattr(type(cfg), "LATER_DEFAULTS", {}).items():
         if key in d and d[key] == default:
             d.pop(key)
-    return d
 
 
 def save_config(cfg: Any, path: str | os.PathLike) -> Path:

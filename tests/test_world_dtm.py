@@ -156,3 +156,42 @@ def test_generate_renders_finite_views_on_the_real_terrain_deterministically(cro
     w = make_world(world)
     assert not any(w.keep_out(x, y) for x, y in z["xy_m"])  # no rover in or by the pit
     assert (z["z_m"] > 80.0).all() and (z["z_m"] < 120.0).all()  # on the mare, within the DTM's range
+
+
+@needs_pit
+def test_ortho_albedo_carries_the_orthoimage_into_the_rover_world(crop_world_yaml, crop_world):
+    """``terrain.albedo: ortho``: the rover world's albedo follows the orthoimage (its
+    brightness over the DTM's shading), where the procedural one does not; the heights are
+    the same, and the key stays out of a config that leaves it at its default."""
+    from planet_nn.world.dtm import ORTHO_ALBEDO_RANGE
+    from planet_nn.world.orbital import shade
+    from planet_nn.world.source import make_world
+
+    cfg = load_config(WorldConfig, crop_world_yaml, ["terrain.albedo=ortho"])
+    textured = make_world(cfg)
+    geo = textured.products.ortho_geo  # the orthoimage's own 0.5 m grid
+    mine, plain = textured.raster(geo), crop_world.raster(geo)
+    np.testing.assert_array_equal(mine.height_m.numpy(), plain.height_m.numpy())  # only the albedo moves
+    ortho = textured.products.ortho.astype(np.float64)
+    hole = np.kron(textured.products.nodata, np.ones((4, 4), bool))
+    away = ~cv2.dilate(hole.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)  # 10 m from the pit
+
+    def seen_from_above(raster):  # the world under the orthoimage's (fitted) sun, nadir
+        return shade(raster, cfg.sun, cfg.photometry).numpy().astype(np.float64)[away]
+
+    def corr(a):
+        return float(np.corrcoef(a, ortho[away])[0, 1])
+
+    with_texture, without = corr(seen_from_above(mine)), corr(seen_from_above(plain))
+    assert with_texture > 0.45 and with_texture > without + 0.5, (with_texture, without)  # 0.57, -0.27
+    rel = textured._ortho_albedo.numpy()
+    assert ORTHO_ALBEDO_RANGE[0] <= rel.min() and rel.max() <= ORTHO_ALBEDO_RANGE[1]
+    assert np.all(rel[hole] == 1.0) and abs(float(np.median(rel[away])) - 1.0) < 0.05
+    real = load_config(WorldConfig, REPO / "configs/world/real_tranquillitatis_pit.yaml")
+    assert "albedo" not in to_dict(real)["terrain"] and to_dict(cfg)["terrain"]["albedo"] == "ortho"
+    assert (
+        to_dict(load_config(WorldConfig, REPO / "configs/world/real_tranquillitatis_pit_ortho_albedo.yaml"))[
+            "terrain"
+        ]["albedo"]
+        == "ortho"
+    )

@@ -181,9 +181,20 @@ class TerrainSource:
     smooth_sigma_m: float = 2.0  # Gaussian removing the 8-bit terraces, metres (valid pixels only)
     keep_out_m: float = 5.0  # rover locations keep this far from no-data pixels (the pit), metres
     test_zone_m: float = 300.0  # side of the one zone ("test"), centred in the footprint, metres
+    # the rover world's albedo: "procedural" (the virtual Moon's noise, the orthoimage unused),
+    # or "ortho": the orthoimage divided by the DTM's shading under the world's sun (its own,
+    # estimated), so the rover sees the albedo the orbiter saw (planet_nn/world/dtm.py)
+    albedo: str = "procedural"
+
+    # added after the real-terrain datasets were made: left out of config.yaml while at its default
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"albedo": "procedural"}
 
     def __post_init__(self) -> None:
         require(bool(self.dem) and bool(self.ortho), "terrain needs both dem and ortho paths")
+        require(
+            self.albedo in ("procedural", "ortho"),
+            f"terrain.albedo must be procedural or ortho, got {self.albedo!r}",
+        )
         require(self.dem_range_m > 0, f"terrain.dem_range_m must be positive, got {self.dem_range_m}")
         require(self.footprint_m > 0, f"terrain.footprint_m must be positive, got {self.footprint_m}")
         require(self.smooth_sigma_m >= 0, "terrain.smooth_sigma_m must be >= 0")

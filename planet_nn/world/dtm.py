@@ -6,7 +6,9 @@ sub-DTM detail of :class:`planet_nn.world.terrain.World`: regolith micro-relief 
 craters (``craters``) and rocks (``rocks``), seeded, each drawn only on grids fine enough to
 hold it (craters >= 2.5 px, rocks and noise octaves >= 2 px). On the DTM's own grid the
 detail the world config allows vanishes and the twin world sees the DTM itself. Albedo is
-procedural as on the virtual Moon (the orthoimage has its sun baked in). The orbital map is
+procedural as on the virtual Moon (the orthoimage has its sun baked in), or with
+``terrain.albedo: ortho`` the orthoimage over the DTM's shading under the world's (fitted)
+sun: ``ortho_relative_albedo``. The orbital map is
 the orthoimage resampled onto the requested grid; no sun or sensor model applies to it.
 
 The DTM is read as follows (north up, row 0 the northern edge, pixels edge to edge over
@@ -109,13 +111,19 @@ def read_products(src: TerrainSource) -> DtmProducts:
     return DtmProducts(height, holes, dem_geo, ortho, ortho_geo)
 
 
-def sample_clamped_bicubic(dem: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """Bicubic sample of a (Hd, Wd) grid on the grid of ``x`` (W,), ``y`` (H,) metres, clamped
-    to the min / max of the 2 x 2 pixels around each point (no overshoot at cliffs). (H, W)."""
+def _sample_grid(geo: MapGeo, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """(grid (1, H, W, 2) for ``F.grid_sample`` over ``geo``, yy, xx (H, W) metres) of the grid
+    of ``x`` (W,), ``y`` (H,) metres."""
     yy, xx = torch.meshgrid(y, x, indexing="ij")
     gx = (2.0 * (xx - geo.x_min_m) / (geo.width_px * geo.res_m) - 1.0).float()
     gy = (2.0 * (geo.y_max_m - yy) / (geo.height_px * geo.res_m) - 1.0).float()
-    grid = torch.stack([gx, gy], dim=-1)[None]  # (1, H, W, 2)
+    return torch.stack([gx, gy], dim=-1)[None], yy, xx
+
+
+def sample_clamped_bicubic(dem: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Bicubic sample of a (Hd, Wd) grid on the grid of ``x`` (W,), ``y`` (H,) metres, clamped
+    to the min / max of the 2 x 2 pixels around each point (no overshoot at cliffs). (H, W)."""
+    grid, yy, xx = _sample_grid(geo, x, y)
     field = dem[None, None]
     cubic = F.grid_sample(field, grid, mode="bicubic", padding_mode="border", align_corners=False)[0, 0]
     # the 2 x 2 neighbourhood of each point: pixel-centre coordinates, floor and floor + 1
@@ -125,6 +133,53 @@ def sample_clamped_bicubic(dem: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: t
     i1, j1 = (i0 + 1).clamp(max=geo.height_px - 1), (j0 + 1).clamp(max=geo.width_px - 1)
     corners = torch.stack([dem[i0, j0], dem[i0, j1], dem[i1, j0], dem[i1, j1]])
     return torch.minimum(torch.maximum(cubic, corners.min(0).values), corners.max(0).values).contiguous()
+
+
+def sample_bilinear(field: torch.Tensor, geo: MapGeo, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Bilinear sample of a (Hg, Wg) grid on the grid of ``x`` (W,), ``y`` (H,) metres, the
+    border value beyond the edge. (H, W) float32."""
+    grid = _sample_grid(geo, x, y)[0]
+    out = F.grid_sample(
+        field[None, None].float(), grid, mode="bilinear", padding_mode="border", align_corners=False
+    )
+    return out[0, 0].contiguous()
+
+
+# relative albedo kept within: mare albedo varies by tens of percent, fresh ejecta up to 2x;
+# beyond it is the orthoimage's noise over dim shading or the DTM's smoothing at the pit's rim
+ORTHO_ALBEDO_RANGE = (0.5, 2.0)
+
+
+def ortho_relative_albedo(world: DtmWorld) -> np.ndarray:
+    """The orthoimage's albedo relative to its median, (Ho, Wo) float32 on the orthoimage grid.
+
+    The orthoimage divided by the DTM's shading under the world's sun (``sun``, the
+    orthoimage's own, estimated) and photometric law on the orthoimage's grid (the DTM sampled
+    as the world samples it; no cast shadows: the fitted sun is high), over the median of the
+    valid pixels, clipped to ``ORTHO_ALBEDO_RANGE``; 1 in the holes and where the DTM is
+    unlit. What the 2 m DTM does not carry (metre-scale craters, ejecta) stays in it, so the
+    rover sees the orthoimage's texture under its own light.
+    """
+    from planet_nn.base.photometry import reflectance, surface_normals
+
+    p, cfg = world.products, world.cfg
+    # shaded on the DTM's own grid, then sampled bilinearly: normals of the DTM sampled finer
+    # ripple with its pixels, which would print a grid into the albedo
+    n = surface_normals(world._dem, p.dem_geo.res_m)
+    sun = torch.tensor(cfg.sun.direction(), dtype=torch.float32)
+    cos_i = (n * sun[:, None, None]).sum(0)
+    phase = math.pi / 2 - math.radians(cfg.sun.elevation_deg)  # a nadir view
+    geo = p.ortho_geo
+    x = geo.x_min_m + (torch.arange(geo.width_px, dtype=torch.float64) + 0.5) * geo.res_m
+    y = geo.y_max_m - (torch.arange(geo.height_px, dtype=torch.float64) + 0.5) * geo.res_m
+    shade = sample_bilinear(reflectance(cos_i, n[2], phase, cfg.photometry), p.dem_geo, x, y).numpy()
+    holes = sample_bilinear(torch.from_numpy(p.nodata.astype(np.float32)), p.dem_geo, x, y).numpy() > 0.0
+    valid = ~holes & (p.ortho > 0) & (shade > 0.05 * float(shade.max()))
+    ratio = np.ones(shade.shape, np.float64)
+    ratio[valid] = p.ortho[valid].astype(np.float64) / shade[valid]
+    rel = np.clip(ratio / np.median(ratio[valid]), *ORTHO_ALBEDO_RANGE)
+    rel[~valid] = 1.0
+    return rel.astype(np.float32)
 
 
 class DtmWorld(World):
@@ -143,6 +198,15 @@ class DtmWorld(World):
         side, centre = src.test_zone_m, src.footprint_m / 2
         self.zones = {"test": Zone("test", centre - side / 2, centre - side / 2, side)}
         self._keep_out_px = self._keep_out_distance()
+        self._ortho_albedo = torch.from_numpy(ortho_relative_albedo(self)) if src.albedo == "ortho" else None
+
+    def relative_albedo(self, x: torch.Tensor, y: torch.Tensor, min_wl: float) -> torch.Tensor:
+        """``terrain.albedo: ortho``: the orthoimage's relative albedo (``ortho_relative_albedo``)
+        sampled bilinearly on the grid of ``x`` (W,), ``y`` (H,) metres; else the virtual
+        Moon's noise."""
+        if self._ortho_albedo is None:
+            return super().relative_albedo(x, y, min_wl)
+        return sample_bilinear(self._ortho_albedo, self.products.ortho_geo, x, y)
 
     def relief_height(self, x: torch.Tensor, y: torch.Tensor, min_wl: float) -> torch.Tensor:
         """The DTM on the grid of ``x`` (W,), ``y`` (H,) metres (clamped bicubic), (H, W) float32."""

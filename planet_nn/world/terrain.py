@@ -83,12 +83,7 @@ class World:
         min_wl = 2.0 * res
         height = self.relief_height(x, y, min_wl)
         height += fbm_grid(x, y, cfg.micro, self.seed, _SALT_MICRO, min_wl)
-        alb_noise_cfg = type(cfg.relief)(
-            amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
-        )
-        alb_rel = (
-            1.0 + cfg.albedo.variation * fbm_grid(x, y, alb_noise_cfg, self.seed, _SALT_ALBEDO, min_wl) / 1.6
-        )
+        alb_rel = self.relative_albedo(x, y, min_wl)
         bright = torch.zeros_like(height)
 
         b = geo.bounds
@@ -116,6 +111,17 @@ class World:
         )
         albedo = (cfg.albedo.base * alb_rel * (1.0 + bright)).clamp(0.005, 1.0)
         return height, albedo.to(torch.float32)
+
+    def relative_albedo(self, x: torch.Tensor, y: torch.Tensor, min_wl: float) -> torch.Tensor:
+        """The ground's albedo relative to ``albedo.base`` (H, W) on the grid of ``x`` (W,),
+        ``y`` (H,) metres, before craters and rocks brighten it: 1 + ``albedo.variation`` x
+        value-noise fBm of wavelengths up to ``albedo.wavelength_m`` (a DTM world may take its
+        orthoimage's instead)."""
+        cfg = self.cfg
+        noise = type(cfg.relief)(
+            amplitude_m=1.0, wavelength_max_m=cfg.albedo.wavelength_m, wavelength_min_m=2.0, hurst=0.5
+        )
+        return 1.0 + cfg.albedo.variation * fbm_grid(x, y, noise, self.seed, _SALT_ALBEDO, min_wl) / 1.6
 
     def relief_height(self, x: torch.Tensor, y: torch.Tensor, min_wl: float) -> torch.Tensor:
         """The regional relief (H, W) float32 on the grid of ``x`` (W,) and ``y`` (H,) metres:
