@@ -285,6 +285,12 @@ CASES += [
         check=_no_result,
     ),
     Case(
+        "localise_prebuild_heading_bins_without_bins",
+        [*LOCALISE, "--query", "{assets}/query.png", "--prebuild-heading-bins"],
+        error=["--prebuild-heading-bins", "--heading-step-deg"],
+        check=_no_result,
+    ),
+    Case(
         "localise_float_query_0_255",
         [*LOCALISE, "--query", "{assets}/q_float_0_255.tiff"],
         error=["float image", "[0, 1]", "255"],

@@ -279,6 +279,15 @@ def test_heading_bins_share_one_index_per_bin(tmp_path):
     # the query: reprojected at the heading less the bin's turn
     query = cv2.imread(second["query"], cv2.IMREAD_UNCHANGED)
     np.testing.assert_array_equal(query, training_side(views, RIG, math.radians(3.0)))
+    # every bin's index built ahead (30 deg bins: -30, 0, 30), then no rover builds one
+    ahead = run(31.0, "on", "ahead", heading_step_deg=30.0, prebuild_heading_bins=True)
+    assert ahead["heading_bins"]["turns_deg"] == [-30.0, 0.0, 30.0] and ahead["heading_bins"]["built"] == 2
+    assert len(list((tmp_path / "ahead").glob("index_*.npz"))) == 3
+    for yaw in (2.0, 118.0, -80.0, 200.0):
+        later = run(yaw, "on", "ahead", heading_step_deg=30.0)
+        assert not later["index_built"], yaw
+    with pytest.raises(InputError, match="--heading-step-deg"):
+        run(31.0, "on", "no_step", prebuild_heading_bins=True)
     exact = run(33.0, "on", "exact")  # unbinned: a turn, and an index, of its own
     assert exact["heading_align"]["turn_deg"] == 33.0 and "step_deg" not in exact["heading_align"]
     with pytest.raises(InputError, match="divide 90"):

@@ -29,6 +29,7 @@ from planet_nn.search.sun_rotation import (
     check_heading_step,
     dataset_projector,
     exact_turn,
+    heading_bins_deg,
     query_turns_deg,
     turned_crops,
     windows_beyond_map,
@@ -134,8 +135,10 @@ def test_heading_turns_lay_the_cameras_on_the_axes_and_bring_the_light_near(yaw_
 def test_heading_bins_round_the_turn_to_the_nearest_multiple_of_the_step(yaw_deg, step, light, model):
     yaw = np.array([math.radians(yaw_deg)])
     binned = binned_axis_turn_deg(yaw, step)[0]
-    assert math.isclose(math.remainder(binned, step), 0.0, abs_tol=1e-6)
-    assert abs(binned - camera_axis_turn_deg(yaw)[0]) <= step / 2 + 1e-6  # cameras within half a bin
+    assert math.isclose(math.remainder(binned, step), 0.0, abs_tol=1e-6) and -45.0 <= binned < 45.0
+    assert binned in heading_bins_deg(step) and len(heading_bins_deg(step)) == round(90 / step)
+    off = math.remainder(binned - camera_axis_turn_deg(yaw)[0], 90.0)
+    assert abs(off) <= step / 2 + 1e-6  # the cameras within half a bin of the axes
     turn = query_turns_deg(yaw, True, "quarter", light, model, step)[0]
     assert math.isclose(math.remainder(turn - binned, 90.0), 0.0, abs_tol=1e-6)  # the bin plus quarter turns
     assert binned_axis_turn_deg(yaw, 0.0)[0] == camera_axis_turn_deg(yaw)[0]

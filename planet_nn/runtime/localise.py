@@ -30,6 +30,7 @@ this module adds the image files, the ONNX scorer's checks and the command.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -52,7 +53,7 @@ from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
 from planet_nn.search.refine import measured_refinement
 from planet_nn.search.sun_align import align, map_sun_azimuth, model_sun_azimuth
-from planet_nn.search.sun_rotation import check_heading_step
+from planet_nn.search.sun_rotation import check_heading_step, heading_bins_deg
 
 SUN_ALIGN_MODES = ("auto", "on", "off")
 NONFINITE_HINT = "the model is broken (a diverged run?): export it again from a finite checkpoint"
@@ -197,6 +198,49 @@ def heading_turn(
     return turn, record
 
 
+@dataclasses.dataclass
+class HeadingSearches:
+    """What a v0 search scores at a rover heading: the scorer and the map's candidates, turned
+    as ``heading_turn`` says (the windows resampled turned and the unturned scorer when heading
+    alignment applies, else the sun alignment's scorer and the plain windows)."""
+
+    unturned: Any  # the scorer before sun alignment (mirrored if asked)
+    aligned: Any  # the scorer after it (a quarter-turn wrapper when it applied)
+    maps: Any  # runtime.map_input.MapCandidates of the map, unturned
+    sun: dict[str, Any]  # sun_alignment's record
+    mode: str  # --heading-align
+    step_deg: float  # --heading-step-deg (0: the heading itself)
+
+    def at(self, yaw_deg: float) -> tuple[float, dict[str, Any], Any, Any]:
+        """(turn deg, localise.json's heading_align, scorer, candidates) for a rover at
+        ``yaw_deg``; ``self.sun`` then records the quarter turns heading alignment took."""
+        turn, record = heading_turn(self.mode, yaw_deg, self.sun, self.unturned.card, self.step_deg)
+        if record["applied"]:
+            return turn, record, self.unturned, self.maps.turned(turn, self.aligned.input_hw)
+        return turn, record, self.aligned, self.maps
+
+    def prebuild(self, out: Path, meta: dict[str, Any], batch_size: int) -> dict[str, Any]:
+        """Every bin's map index cached in ``out`` as a rover of that bin's heading would build
+        it (``cached_index``: those already there are reused); the record for
+        ``localise.json``: the bins' turns, how many were built and the seconds."""
+        t0, turns, built = time.perf_counter(), [], 0
+        for axis in heading_bins_deg(self.step_deg):  # a rover heading that bin's turn
+            turn, _, scorer, maps = dataclasses.replace(self, sun=dict(self.sun)).at(float(axis))
+            bin_meta = {**meta, "grid": maps.grid}
+            built += int(
+                cached_index(
+                    scorer, out, maps.pixels, maps.grid, maps.xy_m, maps.windows, bin_meta, batch_size
+                )[2]
+            )
+            turns.append(turn)
+        return {
+            "step_deg": self.step_deg,
+            "turns_deg": turns,
+            "built": built,
+            "seconds": round(time.perf_counter() - t0, 3),
+        }
+
+
 def rank(
     scorer: ExportedScorer,
     query: np.ndarray,
@@ -257,6 +301,7 @@ def localise(
     refine_top: int | None = None,
     heading_align: str = "auto",
     heading_step_deg: float = 0.0,
+    prebuild_heading_bins: bool = False,
 ) -> dict[str, Any]:
     """v0: a top-down query against every window of an orbital map; returns (and writes) the JSON.
 
@@ -281,7 +326,10 @@ def localise(
     ``auto`` does it for a model whose card measured it (``measured_with_heading_alignment``)
     and a heading that is not a multiple of 90 deg. ``heading_step_deg`` > 0 (a divisor of 90)
     rounds that turn to its multiples, so a map needs at most ``90 / step`` cached indexes
-    whatever the headings (each is built at the first heading of its bin).
+    whatever the headings (each is built at the first heading of its bin);
+    ``prebuild_heading_bins`` builds them all now, into ``out_dir`` beside this search's, so a
+    rover's later searches from that folder, at any heading, build none (``localise.json``
+    ``heading_bins``).
     """
     check_search_flags(top=top, step_m=step_m, nms_m=nms_m, threads=threads, refine_top=refine_top)
     scorer = open_exported(model_dir, threads=threads)  # one model or an ensemble of v0 models
@@ -297,6 +345,11 @@ def localise(
             f"--heading-align must be one of {', '.join(SUN_ALIGN_MODES)}, got {heading_align!r}"
         )
     check_heading_step(heading_step_deg, "--heading-step-deg")
+    if prebuild_heading_bins and not heading_step_deg:
+        raise InputError(
+            "--prebuild-heading-bins builds one map index per heading bin; give the bins with "
+            "--heading-step-deg S (a divisor of 90, e.g. 5)"
+        )
     if heading_align == "on" and rover_query is None:
         raise InputError(
             "--heading-align on turns the query by the rover's heading, so it needs the rover's views "
@@ -314,11 +367,10 @@ def localise(
     unturned = scorer  # heading alignment turns by its own angle, the quarter turns included
     scorer, sun = sun_alignment(scorer, sun_align, map_path, geo_path, map_sun_azimuth_deg)
     maps = map_candidates(map_path, geo_path, window_m, step_m, scorer.input_hw, dtm_path)
+    searches = HeadingSearches(unturned, scorer, maps, sun, heading_align, heading_step_deg)
     heading = {"applied": False, "reason": "a query image (no views to turn)"}
     if rover_query is not None:
-        turn, heading = heading_turn(heading_align, rover_query.yaw_deg, sun, unturned.card, heading_step_deg)
-        if heading["applied"]:
-            scorer, maps = unturned, maps.turned(turn, scorer.input_hw)
+        turn, heading, scorer, maps = searches.at(rover_query.yaw_deg)
         query_image, query_info = rover_query(window_m, turn)
     query = query_input(query_image, scorer.input_hw, str(query_info["query"]))
     grid, xy_m, (rows, cols) = maps.grid, maps.xy_m, maps.cand.shape
@@ -334,6 +386,7 @@ def localise(
             refine_record.update(record)
         ranked = rank(scorer, query, proj, xy_m, top, nms_m, refiner)
         coordinates = add_map_coordinates(ranked["top"], maps)
+        prebuilt = searches.prebuild(out, meta, batch_size) if prebuild_heading_bins else None
     finally:
         maps.close()
     result = {
@@ -352,6 +405,8 @@ def localise(
     }
     result["sun_align"] = sun
     result["heading_align"] = heading
+    if prebuilt is not None:
+        result["heading_bins"] = prebuilt
     result["mirror"] = mirror_record
     result["refine"] = refine_record if refine_top else None
     result["frame"].update(coordinates)
@@ -540,6 +595,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "the cameras then lie up to half a step off the image axes (default 0: the heading itself)",
     )
     parser.add_argument(
+        "--prebuild-heading-bins",
+        action="store_true",
+        help="with --heading-step-deg: also build every bin's map index into --out now, so later "
+        "searches from that folder build none at any heading (one per bin, 90 / step)",
+    )
+    parser.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -638,6 +699,7 @@ def run(args: argparse.Namespace) -> int:
             refine_top=args.refine_top,
             heading_align=args.heading_align,
             heading_step_deg=args.heading_step_deg,
+            prebuild_heading_bins=args.prebuild_heading_bins,
         )
         where = f"{result['candidates']} candidates ({result['grid_shape'][0]} x {result['grid_shape'][1]})"
         rs, skipped = result["resampling"], result["skipped_nodata"]
@@ -649,9 +711,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"coordinates: {result['frame']['crs'] or result['frame']['axes']}")
         sun, heading = result["sun_align"], result["heading_align"]
         if heading["applied"]:
+            axes = (
+                f"{heading['cameras_off_axes_deg']:+.3g} deg off the image axes "
+                f"({heading['step_deg']:g} deg bins)"
+                if "step_deg" in heading
+                else "on the image axes"
+            )
             print(
                 f"heading alignment: rover heading {heading['yaw_deg']:g} deg: query and windows turned "
-                f"{heading['turn_deg']:g} deg counter-clockwise, its cameras on the image axes"
+                f"{heading['turn_deg']:g} deg counter-clockwise, its cameras {axes}"
                 + (f", the map's light from {sun['seen_sun_azimuth_deg']:g} deg" if sun["applied"] else "")
             )
         elif sun["applied"] and sun["quarter_turns"]:
@@ -659,6 +727,13 @@ def run(args: argparse.Namespace) -> int:
                 f"sun alignment: map sun from {sun['map_sun_azimuth_deg']:g} deg, model trained under "
                 f"{sun['model_sun_azimuth_deg']:g} deg: query and windows turned {sun['quarter_turns']} "
                 "quarter turn(s) counter-clockwise"
+            )
+        if "heading_bins" in result:
+            bins = result["heading_bins"]
+            print(
+                f"heading bins of {bins['step_deg']:g} deg: {len(bins['turns_deg'])} map indexes in "
+                f"{args.out} ({bins['built']} built now, {bins['seconds']:g} s): "
+                "later searches there build none"
             )
         if result["mirror"]:
             across = result["mirror"]["across_deg"]

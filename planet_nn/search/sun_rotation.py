@@ -211,14 +211,23 @@ def check_heading_step(step_deg: float, name: str = "heading_step_deg") -> float
 
 
 def binned_axis_turn_deg(yaw_rad: np.ndarray, step_deg: float) -> np.ndarray:
-    """(L,) ``camera_axis_turn_deg`` rounded to a multiple of ``step_deg`` (0: not rounded).
+    """(L,) ``camera_axis_turn_deg`` rounded to a multiple of ``step_deg`` and folded back
+    into [-45, 45) (0: not rounded): one of the ``heading_bins_deg``.
 
     A map index is built per turn: with bins of ``step_deg`` a map needs ``90 / step_deg`` of
     them whatever the headings, at the price of cameras up to ``step_deg / 2`` off the image
     axes (README "Rovers that do not face north" measures what that costs)."""
     turn = camera_axis_turn_deg(yaw_rad)
     step = check_heading_step(step_deg)
-    return turn if step == 0.0 else np.round(turn / step) * step
+    return turn if step == 0.0 else (np.round(turn / step) * step + 45.0) % 90.0 - 45.0
+
+
+def heading_bins_deg(step_deg: float) -> np.ndarray:
+    """The ``90 / step_deg`` turns ``binned_axis_turn_deg`` can give, ascending in [-45, 45)."""
+    step = check_heading_step(step_deg)
+    if step == 0.0:
+        raise InputError("heading bins need a step that divides 90 deg, not 0")
+    return np.unique((np.arange(round(90.0 / step)) * step + 45.0) % 90.0 - 45.0)
 
 
 def measured_with_heading_alignment(card: dict) -> bool:
