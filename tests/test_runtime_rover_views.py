@@ -286,6 +286,9 @@ def test_heading_bins_share_one_index_per_bin(tmp_path):
     for yaw in (2.0, 118.0, -80.0, 200.0):
         later = run(yaw, "on", "ahead", heading_step_deg=30.0)
         assert not later["index_built"], yaw
+    edge = run(-45.0, "on", "ahead", heading_step_deg=30.0)  # rounds to -60 deg, i.e. the 30 deg bin
+    assert edge["heading_align"]["turn_deg"] == 30.0 and not edge["index_built"]
+    assert edge["heading_align"]["cameras_off_axes_deg"] == pytest.approx(15.0)
     with pytest.raises(InputError, match="--heading-step-deg"):
         run(31.0, "on", "no_step", prebuild_heading_bins=True)
     exact = run(33.0, "on", "exact")  # unbinned: a turn, and an index, of its own

@@ -194,7 +194,7 @@ def heading_turn(
         turn = axis
     record = {"applied": True, "yaw_deg": float(yaw_deg), "axis_turn_deg": axis, "turn_deg": turn}
     if step_deg:  # the cameras lie this far off the image axes: the bin's price
-        record.update(step_deg=float(step_deg), cameras_off_axes_deg=exact - axis)
+        record.update(step_deg=float(step_deg), cameras_off_axes_deg=(exact - axis + 45.0) % 90.0 - 45.0)
     return turn, record
 
 
