@@ -282,17 +282,18 @@ def _turn_for_model(cfg: EvalConfig, scorer: Any, zone: Any, results: dict, what
                 "model_sun_azimuth_deg": model_az,
             }
     turns = query_turns_deg(zone.yaw_rad, cfg.heading_align, rotation, map_az, model_az, cfg.heading_step_deg)
+    turned = TurnedZone(zone, turns, dataset_projector(cfg.dataset))
     if cfg.heading_align:
         results["heading_align"] = {
             "turn_range_deg": [float(turns.min()), float(turns.max())],
             "step_deg": cfg.heading_step_deg,
-            "turns": int(len(np.unique(np.round(turns, 6)))),
+            "turns": len(turned.groups(np.arange(len(turns)))),  # one map index each
         }
     print(
         f"queries and windows turned {turns.min():g} to {turns.max():g} deg "
         f"({'heading' if cfg.heading_align else 'exact sun'} alignment)"
     )
-    return scorer, TurnedZone(zone, turns, dataset_projector(cfg.dataset)), results
+    return scorer, turned, results
 
 
 def evaluate_region(

@@ -166,6 +166,7 @@ def heading_turn(
     from planet_nn.search.sun_rotation import (
         binned_axis_turn_deg,
         camera_axis_turn_deg,
+        fold_to_axes_deg,
         measured_with_heading_alignment,
         query_turns_deg,
     )
@@ -194,7 +195,7 @@ def heading_turn(
         turn = axis
     record = {"applied": True, "yaw_deg": float(yaw_deg), "axis_turn_deg": axis, "turn_deg": turn}
     if step_deg:  # the cameras lie this far off the image axes: the bin's price
-        record.update(step_deg=float(step_deg), cameras_off_axes_deg=(exact - axis + 45.0) % 90.0 - 45.0)
+        record.update(step_deg=float(step_deg), cameras_off_axes_deg=float(fold_to_axes_deg(exact - axis)))
     return turn, record
 
 

@@ -14,6 +14,14 @@ METHODS = ("model", "sad", "ssd", "ncc", "random")
 SUN_ALIGN_ROTATIONS = ("quarter", "exact")  # how sun alignment turns query and windows
 
 
+def is_heading_step(step_deg: float) -> bool:
+    """Whether ``step_deg`` is a heading alignment's bin: 0 (no bins, the heading itself) or a
+    step that divides 90 deg (1, 2, 3, 5, 6, 9, 10, 15, 18, 30, 45, 90), so every quarter turn
+    of a bin is a bin too."""
+    step = float(step_deg)
+    return step == 0.0 or (0.0 < step <= 90.0 and abs(90.0 / step - round(90.0 / step)) < 1e-9)
+
+
 @dataclasses.dataclass
 class GridConfig:
     """A regular grid of square candidate windows over a map region."""
@@ -193,8 +201,7 @@ class EvalConfig:
             "heading_align turns by the rover's heading; it cannot go with sun_align_rotation: exact",
         )
         require(
-            self.heading_step_deg == 0.0
-            or (0.0 < self.heading_step_deg <= 90.0 and (90.0 / self.heading_step_deg).is_integer()),
+            is_heading_step(self.heading_step_deg),
             f"heading_step_deg must be 0 or divide 90 deg (e.g. 5, 10, 15), got {self.heading_step_deg:g}",
         )
         require(

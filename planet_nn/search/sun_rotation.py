@@ -39,6 +39,7 @@ import numpy as np
 
 from planet_nn.base.pixels import to_uint8
 from planet_nn.errors import DataError, InputError
+from planet_nn.search.config import is_heading_step
 from planet_nn.search.grid import CandidateGrid, model_inputs, window_pixels
 from planet_nn.search.sun_align import known_azimuths, quarter_turns
 
@@ -189,6 +190,12 @@ def dataset_projector(root: str | Path) -> Any:
     return GroundProjector(load_rig_config(root / "rig.yaml"), settings.reproject)
 
 
+def fold_to_axes_deg(angle_deg: Any) -> Any:
+    """``angle_deg`` modulo 90 deg, in [-45, 45): the same camera layout seen from the image
+    axes (a quarter turn maps the rig's square onto itself)."""
+    return (angle_deg + 45.0) % 90.0 - 45.0
+
+
 def camera_axis_turn_deg(yaw_rad: np.ndarray) -> np.ndarray:
     """(L,) the turn in [-45, 45) deg that brings a rover's cameras onto the image axes.
 
@@ -196,18 +203,15 @@ def camera_axis_turn_deg(yaw_rad: np.ndarray) -> np.ndarray:
     the diagonals; reprojected north up at heading ``yaw`` that square is turned by ``yaw``.
     Turning the query (and its windows) by ``yaw`` modulo 90 deg lays it as a rover facing north
     (or east, south, west: the same pattern) saw it, which is all a tiny training set shows."""
-    yaw_deg = np.degrees(np.asarray(yaw_rad, np.float64))
-    return (yaw_deg + 45.0) % 90.0 - 45.0
+    return fold_to_axes_deg(np.degrees(np.asarray(yaw_rad, np.float64)))
 
 
 def check_heading_step(step_deg: float, name: str = "heading_step_deg") -> float:
-    """``step_deg`` as a float: 0 (turn by the heading itself) or a step that divides 90 deg
-    (1, 2, 3, 5, 6, 9, 10, 15, 18, 30, 45, 90), so every quarter turn of a bin is a bin too;
-    an InputError otherwise."""
-    step = float(step_deg)
-    if step != 0.0 and not (0.0 < step <= 90.0 and abs(90.0 / step - round(90.0 / step)) < 1e-9):
+    """``step_deg`` as a float when it is a heading bin (``search.config.is_heading_step``: 0
+    or a divisor of 90 deg); an InputError naming ``name`` otherwise."""
+    if not is_heading_step(step_deg):
         raise InputError(f"{name} must be 0 or divide 90 deg (e.g. 5, 10, 15), got {step_deg:g}")
-    return step
+    return float(step_deg)
 
 
 def binned_axis_turn_deg(yaw_rad: np.ndarray, step_deg: float) -> np.ndarray:
@@ -219,7 +223,7 @@ def binned_axis_turn_deg(yaw_rad: np.ndarray, step_deg: float) -> np.ndarray:
     axes (README "Rovers that do not face north" measures what that costs)."""
     turn = camera_axis_turn_deg(yaw_rad)
     step = check_heading_step(step_deg)
-    return turn if step == 0.0 else (np.round(turn / step) * step + 45.0) % 90.0 - 45.0
+    return turn if step == 0.0 else fold_to_axes_deg(np.round(turn / step) * step)
 
 
 def heading_bins_deg(step_deg: float) -> np.ndarray:
@@ -227,7 +231,7 @@ def heading_bins_deg(step_deg: float) -> np.ndarray:
     step = check_heading_step(step_deg)
     if step == 0.0:
         raise InputError("heading bins need a step that divides 90 deg, not 0")
-    return np.unique((np.arange(round(90.0 / step)) * step + 45.0) % 90.0 - 45.0)
+    return np.unique(fold_to_axes_deg(np.arange(round(90.0 / step)) * step))
 
 
 def measured_with_heading_alignment(card: dict) -> bool:
