@@ -36,6 +36,8 @@ DEFAULT_DATA_CONFIG = REPO / "configs" / "data" / "luna_tiny.yaml"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from planet_nn.search.looks import add_rotation_looks_argument
+
     parser.add_argument(
         "--out", default="demo_out", help="folder for the map, views, results (default demo_out)"
     )
@@ -69,6 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="v0: also score every pair mirrored across the model's sun line, rank by the mean "
         "(default: as the model card's held-out results were measured)",
     )
+    add_rotation_looks_argument(parser)
     parser.add_argument(
         "--refine-top",
         type=int,
@@ -176,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--mirror mirrors orbital windows (v0); a v1 model searches twin-world views")
     if v1 and args.yaw_deg is not None:
         raise InputError("--yaw-deg turns a v0 rover's query; the v1 demo's twin candidates face north")
+    if v1 and args.rotation_looks_deg is not None:
+        raise InputError("--rotation-looks-deg turns orbital windows (v0); a v1 model searches twin views")
     if v1 and args.refine_top:
         raise InputError("--refine-top re-ranks orbital windows (v0); a v1 model searches twin-world views")
     torch.set_num_threads(1)  # small renders: one thread avoids oversubscription on 2 cores
@@ -237,6 +242,7 @@ def run(args: argparse.Namespace) -> int:
         out_dir=out,
         nms_m=args.nms_m,
         mirror=args.mirror,
+        rotation_looks_deg=args.rotation_looks_deg,
         refine_top=args.refine_top,
     )
     turns, heading = result["sun_align"].get("quarter_turns", 0), result["heading_align"]
@@ -254,6 +260,10 @@ def run(args: argparse.Namespace) -> int:
         m = result["mirror"]
         line = f"{m['across_deg']:g} deg: two looks, chosen by {m['chosen_by']}"
         print(f"      test-time mirror across the line to {line}")
+    if result["rotation_looks"]:
+        looks = result["rotation_looks"]
+        turns = ", ".join(f"{t:+g}" for t in looks["turns_deg"][1:])
+        print(f"      rotation looks: each pair also turned {turns} deg, chosen by {looks['chosen_by']}")
     if result["refine"]:
         r = result["refine"]
         print(

@@ -229,6 +229,10 @@ def evaluate(
     sidecar = Path(cfg.dataset) / "zones" / f"{zone.zone}_orbital.json"
     # the orbital map's sun, where its sidecar records one: what the rover's sun is offset from
     results["map_sun_azimuth_deg"] = map_sun_azimuth(sidecar)
+    if cfg.rotation_looks_deg and scorer is not None:  # innermost: turned in the model's frame
+        from planet_nn.search.looks import with_rotation_looks
+
+        scorer, results["rotation_looks"] = with_rotation_looks(scorer, cfg.rotation_looks_deg)
     if cfg.mirror and scorer is not None:  # inside the sun alignment: mirrored in the model's frame
         from planet_nn.search.mirrored import mirrored_for_model
 

@@ -145,6 +145,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+LOOK_KEYS = ("mirror", "rotation_looks")  # results.json records of the test-time looks
+
+
 def is_sets_config(path: str) -> bool:
     """True when the YAML at ``path`` is an EvalSetsConfig (it has ``sets:``)."""
     return "sets" in read_yaml(path)
@@ -217,7 +220,7 @@ def evaluate_sets(
     save_config(cfg, out / "config.yaml")
     pooled: dict[str, dict[str, Any]] = {}
     record = None  # results.json's model, as the members' evaluations recorded it
-    mirror = None  # the test-time mirror the members' evaluations ran with, if any
+    looks: dict[str, Any] = {}  # the test-time looks ("mirror", "rotation_looks") the members ran with
     for s in cfg.sets:
         members = set_members(s)
         k, n_set = len(members), s.num_queries or cfg.num_queries
@@ -246,7 +249,7 @@ def evaluate_sets(
                 )
             region = member_result["regions"]["zone"]
             record = member_result.get("model", record)
-            mirror = member_result.get("mirror", mirror)
+            looks.update({key: member_result[key] for key in LOOK_KEYS if member_result.get(key) is not None})
             if "sun_align" in member_result:
                 turns.append(member_result["sun_align"])
             sun += [np.nan if v is None else v for v in region["query_sun_elevation_deg"]]
@@ -283,8 +286,7 @@ def evaluate_sets(
     results = {"config": to_dict(cfg), "sets": pooled, "targets": _targets(cfg, pooled)}
     if record is not None:
         results["model"] = record
-    if mirror is not None:
-        results["mirror"] = mirror
+    results.update(looks)
     write_results(out, results, format_tables(results))
     print(f"wrote {out / 'results.json'} and {out / 'table.md'}")
     return results
@@ -494,6 +496,9 @@ def format_tables(results: dict) -> str:
             f"Test-time mirror: each pair also scored mirrored across the line to "
             f"{results['mirror']['across_deg']:g} deg (the model's sun), ranked by the mean",
         ]
+    if "rotation_looks" in results:
+        turns = ", ".join(f"{t:+g}" for t in results["rotation_looks"]["turns_deg"][1:])
+        lines += ["", f"Rotation looks: each pair also scored turned {turns} deg, ranked by the mean"]
     return "\n".join(lines)
 
 

@@ -62,8 +62,11 @@ def evaluate_v1(
         raise InputError("a v1 evaluation needs a v1 model (MatchOffsetNet): pass --checkpoint or --onnx")
     if v0_scorer is not None and model_version(v0_scorer) != "v0":
         raise InputError("the v0 row needs a v0 model (one top-down image); v0_model is a v1 model")
-    if cfg.sun_align or cfg.mirror:
-        raise InputError("sun_align and mirror turn orbital windows (v0); a v1 config must leave them false")
+    if cfg.sun_align or cfg.mirror or cfg.rotation_looks_deg:
+        raise InputError(
+            "sun_align, mirror and rotation_looks_deg turn orbital windows (v0); "
+            "a v1 config must leave them off"
+        )
     if zone is None:
         from planet_nn.data.shards import load_zone
 

@@ -133,3 +133,19 @@ def test_a_heading_aligned_evaluation_is_what_localise_auto_follows(tmp_path):
         assert not measured_with_heading_alignment(
             json.loads((REPO / "models" / name / "model_card.json").read_text())
         )
+
+
+def test_rotation_looks_measured_are_what_localise_follows(tmp_path):
+    from planet_nn.export.card_heldout import heldout_section
+    from planet_nn.search.looks import measured_rotation_looks
+
+    folder = evaluation_folder(tmp_path / "r", ("sun_align=true", "mirror=true", "rotation_looks_deg=[12]"))
+    results = json.loads((folder / "results.json").read_text())
+    results["rotation_looks"] = {"angles_deg": [12.0], "turns_deg": [0.0, 12.0, -12.0], "looks": 3}
+    (folder / "results.json").write_text(json.dumps(results))
+    looked = heldout_section(folder, "c", "")
+    plain = heldout_section(evaluation_folder(tmp_path / "p"), "c", "")
+    # older entries stay as they were
+    assert looked["rotation_looks_deg"] == [12.0] and "rotation_looks_deg" not in plain
+    assert measured_rotation_looks({"heldout": looked}) == (12.0,)
+    assert measured_rotation_looks({"heldout": plain}) == ()

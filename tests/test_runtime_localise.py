@@ -381,6 +381,62 @@ def test_mirror_ranks_by_the_mean_of_the_turned_and_the_mirrored_look(world, tmp
     assert json.loads((root / "out" / "localise.json").read_text())["mirror"] is None
 
 
+def test_rotation_looks_rank_by_the_mean_of_the_turned_looks_without_torch(world, tmp_path):
+    """``--rotation-looks-deg 12``: each score is the mean of the eager model's on the query and
+    windows as they are and turned by +12 and -12 deg, with no torch in the process; a card
+    measured with them gives them by default, the flag alone turns them off, and an angle past
+    45 deg is refused before any work."""
+    from planet_nn.base.image_turn import rotated
+
+    root = tmp_path
+    shutil.copytree(world["root"] / "model", root / "model")
+    shutil.copy(world["root"] / "map.png", root / "map.png")
+    shutil.copy(world["root"] / "query.png", root / "query.png")
+    shutil.copy(world["root"] / "map.json", root / "map.json")
+    res = localise_cmd(root, "--top", 64, "--step-m", 10, "--rotation-looks-deg", 12)
+    assert res.returncode == 0, res.stderr
+    assert "rotation looks: each pair also turned +12, -12 deg" in res.stdout
+    assert "TORCH_IMPORTED False" in res.stdout
+    out = json.loads((root / "out" / "localise.json").read_text())
+    assert out["rotation_looks"] == {
+        "angles_deg": [12.0],
+        "turns_deg": [0.0, 12.0, -12.0],
+        "looks": 3,
+        "chosen_by": "--rotation-looks-deg",
+    }
+    model, geo = world["model"], world["geo"]
+    grey = world["image"].astype(np.float32) / 255.0
+    query = cv2.imread(str(root / "query.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    query = cv2.resize(query, (64, 64), interpolation=cv2.INTER_AREA)[None, None]
+    by_place = {(t["x_m"], t["y_m"]): t["score"] for t in out["top"]}
+    centres = sorted(by_place)
+    windows = np.stack(
+        [cv2.resize(geo.crop(grey, x, y, 50.0), (64, 64), interpolation=cv2.INTER_AREA) for x, y in centres]
+    )[:, None]
+    looks = []
+    with torch.no_grad():
+        for angle in (0.0, 12.0, -12.0):
+            q = torch.from_numpy(rotated(query, angle)).expand(len(centres), -1, -1, -1)
+            looks.append(model.match_score(model(q, torch.from_numpy(rotated(windows, angle)))).numpy())
+    np.testing.assert_allclose([by_place[c] for c in centres], np.mean(looks, axis=0), rtol=1e-4, atol=1e-4)
+    assert not np.allclose(looks[0], looks[1], atol=1e-3)
+    # a card whose held-out results were measured with them gets them by default
+    card_path = root / "model" / "model_card.json"
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "heldout": {"rotation_looks_deg": [12.0]}}))
+    res = localise_cmd(root, "--top", 64, "--step-m", 10)
+    assert res.returncode == 0, res.stderr
+    by_card = json.loads((root / "out" / "localise.json").read_text())
+    assert by_card["rotation_looks"]["chosen_by"] == "the model card" and by_card["index_built"] is False
+    assert by_card["top"] == out["top"]
+    res = localise_cmd(root, "--top", 3, "--step-m", 10, "--rotation-looks-deg")
+    assert res.returncode == 0, res.stderr
+    plain = json.loads((root / "out" / "localise.json").read_text())
+    assert plain["rotation_looks"] is None and plain["index_built"] is True  # its own index
+    res = localise_cmd(root, "--top", 3, "--rotation-looks-deg", 50)
+    assert res.returncode == 2 and "--rotation-looks-deg: each angle once, in (0, 45] deg" in res.stderr
+
+
 def test_camera_size_views_are_shrunk_like_the_training_loaders(tmp_path):
     """256 x 144 px camera images for a 128 x 72 px model: within 1 grey level of the
     loaders' uint8 shrink (data/datasets.py resize_stack); another aspect ratio is refused."""

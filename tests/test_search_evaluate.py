@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from planet_nn.base.image_turn import rotated
 from planet_nn.base.mapgeo import MapGeo
 from planet_nn.config import from_dict
 from planet_nn.data.zone_arrays import ZoneArrays
@@ -162,3 +163,45 @@ def test_the_test_time_mirror_is_the_mean_of_two_looks_and_keeps_its_own_index(t
     second = np.load(tmp_path / "second" / "eval" / "scores_zone.npz")["scores_model"]
     np.testing.assert_allclose(mirrored, (first + second) / 2, rtol=1e-5, atol=1e-5)
     assert not np.allclose(first, second, atol=1e-4)
+
+
+class _TurnedLook:
+    """The model shown only every image turned by ``angle`` degrees: one rotation look."""
+
+    def __init__(self, model, angle):
+        self.model, self.angle = model, angle
+
+    def __getattr__(self, name):
+        return getattr(self.model, name)
+
+    def fingerprint(self):
+        return f"turned {self.angle}"
+
+    def encode_query(self, q):
+        return self.model.encode_query(rotated(q, self.angle))
+
+    def encode_map(self, c):
+        return self.model.encode_map(rotated(c, self.angle))
+
+
+def test_rotation_looks_are_the_mean_of_the_turned_looks_and_are_recorded(tmp_path, model, texture):
+    """``rotation_looks_deg: [10]``: each stored score is the mean of three runs, one per look
+    (as it is, turned +10 and -10 deg); results.json and a sets table name the looks."""
+    from planet_nn.evaluation_sets import format_tables
+
+    one_region = {"regions": [{"name": "zone", "size_m": None, "num_queries": 4}], "methods": ["model"]}
+    zone = make_zone(texture)
+    res = evaluate(
+        config(tmp_path / "looks", **one_region, rotation_looks_deg=[10.0]), scorer=model, zone=zone
+    )
+    assert res["rotation_looks"] == {"angles_deg": [10.0], "turns_deg": [0.0, 10.0, -10.0], "looks": 3}
+    looked = np.load(tmp_path / "looks" / "eval" / "scores_zone.npz")["scores_model"]
+    each = []
+    for angle in (0.0, 10.0, -10.0):
+        out = tmp_path / f"turned_{angle:g}"
+        evaluate(config(out, **one_region), scorer=_TurnedLook(model, angle), zone=zone, progress=False)
+        each.append(np.load(out / "eval" / "scores_zone.npz")["scores_model"])
+    np.testing.assert_allclose(looked, np.mean(each, axis=0), rtol=1e-5, atol=1e-5)
+    assert not np.allclose(each[0], each[1], atol=1e-4)
+    table = format_tables({"sets": {}, "targets": {}, "rotation_looks": res["rotation_looks"]})
+    assert "Rotation looks: each pair also scored turned +10, -10 deg, ranked by the mean" in table

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
+from planet_nn.base.image_turn import rotated
 from planet_nn.base.mapgeo import MapGeo
 from planet_nn.base.sun_mirror import mirror
 from planet_nn.data.augment import AugmentConfig, dihedral, draw_dihedral, photometric
@@ -169,6 +170,12 @@ class PairDataset(Dataset):
                     az = self.augment.paired_mirror_deg  # the mined negative mirrors with its pair
                     query, cand = mirror(query, az), mirror(cand, az)
                     hard = None if hard is None else mirror(hard, az)
+            if self.augment.paired_rotation_deg > 0.0 and self.mode == "v0":
+                a = self.augment.paired_rotation_deg  # one angle for the pair and its mined negative
+                u = float(torch.rand((), generator=sample_generator(self.seed, self.epoch, k, 6)))
+                angle = a * (2.0 * u - 1.0)
+                query, cand = rotated(query, angle), rotated(cand, angle)
+                hard = None if hard is None else rotated(hard, angle)
         item = {
             "query": query,
             "map": cand,

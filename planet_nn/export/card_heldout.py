@@ -10,8 +10,9 @@ writes it into ``MODEL/model_card.json`` under ``heldout`` ({command, sun_align,
 (``configs/search/eval_heldout_family_tiny.yaml``) beside it instead, ``--section real`` the
 real-terrain one (``configs/search/eval_real_pit.yaml``), ``--section heading`` rovers that do not
 face north (``configs/search/eval_heading_tiny.yaml``). ``heldout`` stays the
-primary: its ``mirror`` and ``refine_top`` / ``refine_divisions`` (from the evaluation's
-``base_overrides``) are how the runtime searches the model by default. The graphs and their
+primary: its ``mirror``, ``refine_top`` / ``refine_divisions`` (from the evaluation's
+``base_overrides``) and ``rotation_looks_deg`` (from its ``rotation_looks`` record) are how
+the runtime searches the model by default. The graphs and their
 sha256 are not touched.
 """
 
@@ -55,6 +56,8 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
     settings = dict(o.split("=", 1) for o in overrides if "=" in o)
     # heading alignment only where it was on: older entries stay key for key as they were
     heading = {"heading_align": True} if settings.get("heading_align") == "true" else {}
+    looks = results.get("rotation_looks")  # the evaluation's record (search/looks.py)
+    rotation = {"rotation_looks_deg": looks["angles_deg"]} if looks else {}
     return {
         "command": command,
         **heading,
@@ -62,6 +65,7 @@ def heldout_section(evaluation: str | Path, command: str, summary: str) -> dict[
         "mirror": settings.get("mirror") == "true",
         "refine_top": int(settings.get("refine_top", 0)),
         "refine_divisions": int(settings.get("refine_divisions", 3)),
+        **rotation,
         "sets": {name: s["methods"] for name, s in results["sets"].items()},
         "targets": results.get("targets", {}),
         "summary": summary,

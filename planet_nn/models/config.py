@@ -8,7 +8,7 @@ backbone trains from scratch (no weights can be downloaded here) and sees one gr
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from planet_nn.config import from_dict, require
 
@@ -65,6 +65,12 @@ class ModelConfig:
     disp_grid: tuple[int, int] = (3, 4)  # disparity head: cells per view (row bands, column blocks)
     freeze_backbone: bool = False  # keep the backbone fixed (eval mode, no gradient), as the thesis
     pretrained: str | None = None  # local weight file for the backbone(s) (.safetensors/.pt) or null
+    # every BatchNorm keeps its running statistics in training (eval mode; its scale and shift
+    # still learn): for training on from an export's weights (models/onnx_weights.py)
+    freeze_norm_stats: bool = False
+
+    # added after configs were saved: left out of the saved config while at their default
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"freeze_norm_stats": False}
 
     def __post_init__(self) -> None:
         require(self.depth in (18, 34, 50), f"model.depth must be 18, 34 or 50, got {self.depth}")

@@ -247,6 +247,10 @@ class SiameseMatcher(nn.Module):
         if self.backbone_frozen:  # a frozen extractor keeps its BatchNorm statistics
             for tower in self.towers():
                 tower.backbone.eval()
+        if self.cfg.freeze_norm_stats:
+            for module in self.modules():
+                if isinstance(module, nn.modules.batchnorm._BatchNorm):
+                    module.eval()
         return self
 
     def check_input(self, x: torch.Tensor, side: str) -> None:

@@ -48,6 +48,7 @@ from planet_nn.runtime.sub_cells import Refiner, sub_cell_refiner
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
+from planet_nn.search.looks import add_rotation_looks_argument, measured_rotation_looks, with_rotation_looks
 from planet_nn.search.mirrored import measured_with_mirror, mirrored_for_model
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -299,6 +300,7 @@ def localise(
     map_sun_azimuth_deg: float | None = None,
     rover_query: RoverQuery | None = None,
     mirror: bool | None = None,
+    rotation_looks_deg: list[float] | None = None,
     refine_top: int | None = None,
     heading_align: str = "auto",
     heading_step_deg: float = 0.0,
@@ -316,6 +318,10 @@ def localise(
     ``mirror``: also score the query and every window mirrored across the line to the model's
     training sun and rank by the mean (``planet_nn.search.mirrored``; twice the encoder cost);
     None: as the model card's held-out results were measured (``measured_with_mirror``).
+    ``rotation_looks_deg``: also score the pair turned by +a and -a deg for each a, rank by the
+    mean of the looks (``planet_nn.search.looks``; 1 + 2 len(...) times the encoder cost, times
+    the mirror's 2); [] off; None: as the model card's held-out results were measured
+    (``measured_rotation_looks``).
     ``refine_top`` K > 0: re-rank the top K cells by the best of ``divisions x divisions``
     windows inside each (``runtime/sub_cells.py``; divisions from the card, default 3); 0: off;
     None: as the model card's held-out results were measured (``measured_refinement``).
@@ -358,6 +364,13 @@ def localise(
         )
     if rover_query is None:
         query_image, query_info = read_grey(query_path, "query"), {"query": str(query_path)}
+    looks_by = "--rotation-looks-deg" if rotation_looks_deg is not None else "the model card"
+    if rotation_looks_deg is None:
+        rotation_looks_deg = list(measured_rotation_looks(scorer.card))
+    # innermost: turned in the model's frame
+    scorer, looks_record = with_rotation_looks(scorer, rotation_looks_deg, "--rotation-looks-deg")
+    if looks_record is not None:
+        looks_record["chosen_by"] = looks_by
     mirror_record = None
     chosen_by = "--mirror" if mirror is not None else "the model card"
     if mirror is None:
@@ -409,6 +422,7 @@ def localise(
     if prebuilt is not None:
         result["heading_bins"] = prebuilt
     result["mirror"] = mirror_record
+    result["rotation_looks"] = looks_record
     result["refine"] = refine_record if refine_top else None
     result["frame"].update(coordinates)
     if dtm_path is not None:
@@ -609,6 +623,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "training sun, rank by the mean (twice the encoder cost; README 'Two looks at every place'); "
         "default: as the model card's held-out results were measured",
     )
+    add_rotation_looks_argument(parser)
     parser.add_argument(
         "--refine-top",
         type=int,
@@ -638,6 +653,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--batch-size must be >= 1, got {args.batch_size}")
     card = read_model_card(Path(args.model))  # which search the flags must fit: v0 or v1
     v0_flags = [args.map, args.query, args.rig, args.geo, args.dtm, args.window_m, args.map_sun_azimuth_deg]
+    v0_flags.append(args.rotation_looks_deg)
     if model_kind(card) == "v1" and (any(f is not None for f in v0_flags) or args.mirror or args.refine_top):
         check_model_kind(card, args.model, "v0")
     if model_kind(card) == "v0" and args.candidates is not None:
@@ -697,6 +713,7 @@ def run(args: argparse.Namespace) -> int:
             map_sun_azimuth_deg=args.map_sun_azimuth_deg,
             rover_query=rover_query,
             mirror=args.mirror,
+            rotation_looks_deg=args.rotation_looks_deg,
             refine_top=args.refine_top,
             heading_align=args.heading_align,
             heading_step_deg=args.heading_step_deg,
@@ -741,6 +758,13 @@ def run(args: argparse.Namespace) -> int:
             print(
                 f"test-time mirror across the line to {across:g} deg: ranked by the mean of two looks "
                 f"(chosen by {result['mirror']['chosen_by']})"
+            )
+        if result["rotation_looks"]:
+            looks = result["rotation_looks"]
+            turns = ", ".join(f"{t:+g}" for t in looks["turns_deg"][1:])
+            print(
+                f"rotation looks: each pair also turned {turns} deg, ranked by the mean of "
+                f"{looks['looks']} looks (chosen by {looks['chosen_by']})"
             )
         if result["refine"]:
             r = result["refine"]

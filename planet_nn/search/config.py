@@ -6,6 +6,7 @@ Every field has a default and a comment; ranges are checked in ``__post_init__``
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar
 
 from planet_nn.config import require
@@ -20,6 +21,20 @@ def is_heading_step(step_deg: float) -> bool:
     of a bin is a bin too."""
     step = float(step_deg)
     return step == 0.0 or (0.0 < step <= 90.0 and abs(90.0 / step - round(90.0 / step)) < 1e-9)
+
+
+# A rotation look turns the light with the images; past this the model would see a sun from
+# where no training family lit its maps (the two-sun family's azimuths lie within 45 deg of
+# its mean). Rotation looks: search/looks.py.
+MAX_ROTATION_LOOK_DEG = 45.0
+
+
+def are_rotation_looks(angles_deg: list[float]) -> bool:
+    """Whether ``angles_deg`` are rotation looks' angles: each finite, in (0,
+    ``MAX_ROTATION_LOOK_DEG``] and given once (each stands for the looks +a and -a)."""
+    angles = [float(a) for a in angles_deg]
+    in_range = all(math.isfinite(a) and 0.0 < a <= MAX_ROTATION_LOOK_DEG for a in angles)
+    return in_range and len(set(angles)) == len(angles)
 
 
 @dataclasses.dataclass
@@ -151,6 +166,9 @@ class EvalConfig:
     # index per bin, 90 / step of them, instead of one per heading (search/sun_rotation.py)
     heading_step_deg: float = 0.0
     mirror: bool = False  # also score each pair mirrored across the model's sun line (search/mirrored.py)
+    # also score each pair turned by +a and -a deg for every a here, rank by the mean of the
+    # looks (search/looks.py); [] = off
+    rotation_looks_deg: list[float] = dataclasses.field(default_factory=list)
     v1: V1EvalConfig | None = None  # evaluate a v1 model (4 views vs twin views); null = v0
     v0_model: str | None = None  # v1 evaluations: a v0 checkpoint or export for the v0 row (or --v0-model)
     keep_scores: bool = True  # write scores_<region>.npz: every method's (Q, N) scores, 4 bytes each
@@ -164,6 +182,7 @@ class EvalConfig:
         "v0_model": None,
         "keep_scores": True,
         "mirror": False,
+        "rotation_looks_deg": [],
         "refine_top": 0,
         "refine_divisions": 3,
         "figures": True,
@@ -207,6 +226,11 @@ class EvalConfig:
         require(
             self.heading_step_deg == 0.0 or self.heading_align,
             "heading_step_deg rounds the heading alignment's turn; set heading_align: true too",
+        )
+        require(
+            are_rotation_looks(self.rotation_looks_deg),
+            f"rotation_looks_deg: each angle once, in (0, {MAX_ROTATION_LOOK_DEG:g}] deg (each gives the "
+            f"looks +a and -a), got {self.rotation_looks_deg}",
         )
         require(self.refine_top >= 0, f"refine_top must be >= 0 (0 = off), got {self.refine_top}")
         require(

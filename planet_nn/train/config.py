@@ -11,7 +11,7 @@ processes.
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import Any, ClassVar, Literal
 
 from planet_nn.config import require
 from planet_nn.data.augment_config import AugmentConfig
@@ -106,6 +106,13 @@ class TrainConfig:
     # learn an exported model's (an ensemble's) in-batch scores as well as the labels; null = labels only
     distill: DistillConfig | None = None
     progress: bool = True  # show a tqdm progress bar (rank 0)
+    # start from these weights instead of a random init: a training checkpoint (.pt) or an
+    # exported v0 folder (its graphs' weights, models/onnx_weights.py); the optimiser starts
+    # afresh. null = random init
+    init_from: str | None = None
+
+    # added after configs were saved: left out of the saved config while at their default
+    LATER_DEFAULTS: ClassVar[dict[str, Any]] = {"init_from": None}
 
     def __post_init__(self) -> None:
         require(self.steps >= 1, f"train.steps must be >= 1, got {self.steps}")
@@ -220,9 +227,16 @@ class RunConfig:
     def __post_init__(self) -> None:
         augment = self.data.augment
         require(
-            not ((augment.paired_dihedral or augment.paired_mirror_deg is not None) and self.mode == "v1"),
-            "data.augment.paired_dihedral and paired_mirror_deg turn top-down squares (v0); v1 pairs "
-            "are perspective views",
+            not (
+                (
+                    augment.paired_dihedral
+                    or augment.paired_mirror_deg is not None
+                    or augment.paired_rotation_deg
+                )
+                and self.mode == "v1"
+            ),
+            "data.augment.paired_dihedral, paired_mirror_deg and paired_rotation_deg turn top-down squares "
+            "(v0); v1 pairs are perspective views",
         )
         require(
             self.data.twin_offsets is None or self.mode == "v1",

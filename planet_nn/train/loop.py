@@ -110,6 +110,23 @@ def distilled(loss, metrics, outputs, batch, hard_maps, teacher, cfg: RunConfig)
     return blend(loss, metrics, outputs, scores, cfg.train.distill, cfg.model.temperature)
 
 
+def initial_weights(source: str, model: torch.nn.Module) -> dict[str, torch.Tensor]:
+    """``train.init_from``'s state dict for ``model``: an exported v0 folder's graphs'
+    weights (``models/onnx_weights.py``) or a training checkpoint's ``model``."""
+    path = Path(source)
+    if path.is_dir():
+        from planet_nn.models.onnx_weights import state_dict_from_export
+
+        if not model.cfg.freeze_norm_stats:  # its folded norms hold no batch statistics
+            raise ConfigError(
+                f"train.init_from {source} is an export: its conv1 + norm2 folds come back as norms "
+                "without batch statistics, so set model.freeze_norm_stats: true"
+            )
+
+        return state_dict_from_export(path, model)
+    return ckpt_io.load_checkpoint(path)["model"]
+
+
 def load_zones(cfg: RunConfig) -> tuple[list[ZoneArrays], list[ZoneArrays]]:
     """(train zones, val zones), one per world behind ``data.root`` (or synthetic ones).
 
@@ -264,6 +281,8 @@ def _train(cfg, out, resume, zones, stop_at_step, info: DistInfo) -> Path:
         model = model.to(memory_format=torch.channels_last)
     if state is not None:
         load_state_dict_checked(model, state["model"], str(last_path))
+    elif t.init_from is not None:
+        load_state_dict_checked(model, initial_weights(t.init_from, model), t.init_from)
     core = model
     if info.distributed:
         if t.sync_batchnorm and device.type == "cuda":
