@@ -374,14 +374,19 @@ def test_heldout_configs_are_named_flagged_and_disjoint():
     assert inrange.worlds.orbital_sun == onesun.worlds.orbital_sun
     tiny = [c for n, c in heldout.items() if n.endswith("_tiny")]  # the 120 m test zones
     assert all(len(c.zones) == 1 and c.zones.get("test") == 200 for c in tiny)
-    # the selection families are for choosing: no train zone, worlds of their own, suns off
-    # every training and held-out azimuth; the second lit as low as the held-out families
+    # the selection families are for choosing: no train zone, worlds of their own; the first two
+    # with suns off every training and held-out azimuth, the second lit as low as the held-out
+    # families; the third drawn inside the training ranges, under the training sun
     selection = {n: c for n, c in configs.items() if not c.eval_only and "train" not in c.zones}
-    assert set(selection) == {"luna_select_tiny", "luna_select_lowsun_tiny"}
+    assert set(selection) == {"luna_select_tiny", "luna_select_lowsun_tiny", "luna_select_inrange_tiny"}
     seeds = {n: {s for s, _ in _worlds(c)} for n, c in configs.items()}
     for name, cfg in selection.items():
         assert set(cfg.zones) == {"val"}
         assert not seeds[name] & set().union(*(v for n, v in seeds.items() if n != name)), name
+    select_inrange = selection.pop("luna_select_inrange_tiny")
+    assert select_inrange.rover_sun is None and select_inrange.worlds.orbital_sun == onesun.worlds.orbital_sun
+    assert all(min(k_onesun) <= k <= max(k_onesun) for _, k in _worlds(select_inrange))
+    for name, cfg in selection.items():
         assert cfg.worlds.orbital_sun.azimuth_deg == (150.0, 200.0), name
         assert min(k for _, k in _worlds(cfg)) >= k_max - 1e-9, name  # as dense as the densest
     assert _lowest_sun_deg(selection["luna_select_tiny"]) == 20.0
