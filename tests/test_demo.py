@@ -19,6 +19,7 @@ SHIPPED_NAMES = (
     "v0_tiny_worlds",
     "v0_tiny_worlds24",
     "v0_tiny_distil24",
+    "v0_tiny_finetune48_rot12_s1",
     "v0_cpu",
 )
 SHIPPED = [REPO / "models" / name for name in SHIPPED_NAMES]
