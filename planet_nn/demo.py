@@ -261,8 +261,10 @@ def run(args: argparse.Namespace) -> int:
         line = f"{m['across_deg']:g} deg: two looks, chosen by {m['chosen_by']}"
         print(f"      test-time mirror across the line to {line}")
     if result["rotation_looks"]:
+        from planet_nn.search.looks import turns_text
+
         looks = result["rotation_looks"]
-        turns = ", ".join(f"{t:+g}" for t in looks["turns_deg"][1:])
+        turns = turns_text(looks)
         print(f"      rotation looks: each pair also turned {turns} deg, chosen by {looks['chosen_by']}")
     if result["refine"]:
         r = result["refine"]

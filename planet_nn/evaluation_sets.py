@@ -497,7 +497,9 @@ def format_tables(results: dict) -> str:
             f"{results['mirror']['across_deg']:g} deg (the model's sun), ranked by the mean",
         ]
     if "rotation_looks" in results:
-        turns = ", ".join(f"{t:+g}" for t in results["rotation_looks"]["turns_deg"][1:])
+        from planet_nn.search.looks import turns_text
+
+        turns = turns_text(results["rotation_looks"])
         lines += ["", f"Rotation looks: each pair also scored turned {turns} deg, ranked by the mean"]
     return "\n".join(lines)
 

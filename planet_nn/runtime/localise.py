@@ -48,7 +48,12 @@ from planet_nn.runtime.sub_cells import Refiner, sub_cell_refiner
 from planet_nn.search.candidates_file import read_candidates
 from planet_nn.search.ensemble import ExportedScorer, open_exported
 from planet_nn.search.index import MapIndex, image_index_fingerprint, load_or_build, project_index
-from planet_nn.search.looks import add_rotation_looks_argument, measured_rotation_looks, with_rotation_looks
+from planet_nn.search.looks import (
+    add_rotation_looks_argument,
+    measured_rotation_looks,
+    turns_text,
+    with_rotation_looks,
+)
 from planet_nn.search.mirrored import measured_with_mirror, mirrored_for_model
 from planet_nn.search.onnx_scorer import OnnxScorer
 from planet_nn.search.ranking import top_places
@@ -761,9 +766,8 @@ def run(args: argparse.Namespace) -> int:
             )
         if result["rotation_looks"]:
             looks = result["rotation_looks"]
-            turns = ", ".join(f"{t:+g}" for t in looks["turns_deg"][1:])
             print(
-                f"rotation looks: each pair also turned {turns} deg, ranked by the mean of "
+                f"rotation looks: each pair also turned {turns_text(looks)} deg, ranked by the mean of "
                 f"{looks['looks']} looks (chosen by {looks['chosen_by']})"
             )
         if result["refine"]:

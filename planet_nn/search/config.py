@@ -27,6 +27,10 @@ def is_heading_step(step_deg: float) -> bool:
 # where no training family lit its maps (the two-sun family's azimuths lie within 45 deg of
 # its mean). Rotation looks: search/looks.py.
 MAX_ROTATION_LOOK_DEG = 45.0
+# what every refusal of rotation looks' angles says
+ROTATION_LOOKS_RULE = (
+    f"each angle once, in (0, {MAX_ROTATION_LOOK_DEG:g}] deg (each gives the looks +a and -a)"
+)
 
 
 def are_rotation_looks(angles_deg: list[float]) -> bool:
@@ -229,8 +233,7 @@ class EvalConfig:
         )
         require(
             are_rotation_looks(self.rotation_looks_deg),
-            f"rotation_looks_deg: each angle once, in (0, {MAX_ROTATION_LOOK_DEG:g}] deg (each gives the "
-            f"looks +a and -a), got {self.rotation_looks_deg}",
+            f"rotation_looks_deg: {ROTATION_LOOKS_RULE}, got {self.rotation_looks_deg}",
         )
         require(self.refine_top >= 0, f"refine_top must be >= 0 (0 = off), got {self.refine_top}")
         require(

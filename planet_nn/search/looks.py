@@ -20,13 +20,14 @@ inputs, so the rover's onnxruntime path runs it with numpy and OpenCV alone.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
 
 from planet_nn.base.image_turn import rotated
 from planet_nn.errors import InputError
-from planet_nn.search.config import MAX_ROTATION_LOOK_DEG, are_rotation_looks
+from planet_nn.search.config import ROTATION_LOOKS_RULE, are_rotation_looks
 from planet_nn.search.sun_align import inner_fingerprint
 
 
@@ -49,7 +50,7 @@ def split_looks(features: Any, n_looks: int) -> list[Any]:
     return [features[..., i * d : (i + 1) * d] for i in range(n_looks)]
 
 
-class MultiLookScorer:
+class MultiLookScorer(ABC):
     """A Siamese scorer that ranks by the mean score of ``n_looks`` looks at each pair.
 
     Subclasses give ``n_looks``, ``look(images, i)`` (look 0 is the identity) and
@@ -73,11 +74,13 @@ class MultiLookScorer:
     def projected_dim(self) -> int:
         return self.n_looks * int(self.inner.projected_dim)
 
+    @abstractmethod
     def look(self, images: Any, i: int) -> Any:
-        raise NotImplementedError
+        """Look ``i`` of ``images`` (..., H, W), the same type back; look 0 is the images as they are."""
 
+    @abstractmethod
     def fingerprint_suffix(self) -> str:
-        raise NotImplementedError
+        """What sets these looks apart in a map index's fingerprint."""
 
     def fingerprint(self) -> str:
         """The wrapped scorer's, plus the looks: an index built with other looks is never reused."""
@@ -108,10 +111,8 @@ def check_rotation_looks(angles_deg: Any, name: str = "rotation_looks_deg") -> t
     (``search.config.are_rotation_looks``); else an InputError."""
     angles = tuple(float(a) for a in angles_deg)
     if not are_rotation_looks(list(angles)):
-        raise InputError(
-            f"{name}: each angle once, in (0, {MAX_ROTATION_LOOK_DEG:g}] deg (each gives the looks +a "
-            f"and -a; the light turns with them), got {list(angles)}"
-        )
+        rule = f"{name}: {ROTATION_LOOKS_RULE}; the light turns with the images"
+        raise InputError(f"{rule}; got {list(angles)}")
     return angles
 
 
@@ -145,6 +146,11 @@ def with_rotation_looks(
     wrapped = RotatedLooksScorer(scorer, angles)
     record = {"angles_deg": list(angles), "turns_deg": list(wrapped.turns_deg), "looks": wrapped.n_looks}
     return wrapped, record
+
+
+def turns_text(record: dict) -> str:
+    """The turned looks of a ``with_rotation_looks`` record for a person: "+12, -12"."""
+    return ", ".join(f"{t:+g}" for t in record["turns_deg"][1:])
 
 
 def measured_rotation_looks(card: dict) -> tuple[float, ...]:

@@ -226,15 +226,10 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         augment = self.data.augment
+        turned = augment.paired_mirror_deg is not None or augment.paired_rotation_deg > 0
+        turns_squares = augment.paired_dihedral or turned
         require(
-            not (
-                (
-                    augment.paired_dihedral
-                    or augment.paired_mirror_deg is not None
-                    or augment.paired_rotation_deg
-                )
-                and self.mode == "v1"
-            ),
+            not (turns_squares and self.mode == "v1"),
             "data.augment.paired_dihedral, paired_mirror_deg and paired_rotation_deg turn top-down squares "
             "(v0); v1 pairs are perspective views",
         )
