@@ -16,11 +16,13 @@ from pathlib import Path
 from planet_nn.errors import InputError
 
 
-def model_only(mirror: bool = False) -> str:
-    """The ``base_overrides`` of a selection evaluation: the model alone, sun-aligned, and with
-    the test-time mirror when ``mirror``; no figures (a selection reads results.json only)."""
+def model_only(mirror: bool = False, search: tuple[str, ...] = ()) -> str:
+    """The ``base_overrides`` of a selection evaluation: the model alone, sun-aligned, with the
+    test-time mirror when ``mirror`` and the eval-config overrides ``search`` (``key=value``,
+    e.g. ``sun_align_rotation=exact``); no figures (a selection reads results.json only)."""
     mirrored = ['"mirror=true"'] if mirror else []
-    parts = ['"sun_align=true"', *mirrored, '"methods=[model]"', '"figures=false"']
+    extra = [f'"{item}"' for item in search]
+    parts = ['"sun_align=true"', *mirrored, *extra, '"methods=[model]"', '"figures=false"']
     return f"base_overrides=[{','.join(parts)}]"
 
 

@@ -5,8 +5,9 @@
 
 Every kept checkpoint of the run (``step_*.pt``, written every ``train.keep_every`` steps) is
 exported to ``--work/<step>/model`` and evaluated, the model alone and sun-aligned (with the
-test-time mirror under ``--mirror``), on each config into ``--work/<step>/<config
-stem>[_mirror]``. A checkpoint's score is the mean of ``--metric`` over the configs, each
+test-time mirror under ``--mirror``, and any eval-config overrides of ``--search``, e.g.
+``--search sun_align_rotation=exact``), on each config into ``--work/<step>/<config
+stem>[_mirror][_<key>-<value>...]``. A checkpoint's score is the mean of ``--metric`` over the configs, each
 config the mean over its sets, so every selection family counts once whatever its number of
 queries; the lowest wins. Held-out configs are refused. Finished exports and evaluations are
 reused: a stopped selection resumes, and a run still training can be scored again as its
@@ -46,14 +47,23 @@ def set_means(results_dir: Path, metrics: tuple[str, ...]) -> dict[str, float]:
     return means
 
 
-def score_checkpoint(checkpoint: Path, configs: list[str], work: Path, metric: str, mirror: bool) -> dict:
+def search_suffix(mirror: bool, search: tuple[str, ...]) -> str:
+    """The evaluation folder's name after the config stem: ``_mirror`` and one ``_key-value`` per
+    override, so evaluations searched differently never share a folder."""
+    parts = (["mirror"] if mirror else []) + [item.replace("=", "-") for item in search]
+    return "".join(f"_{p}" for p in parts)
+
+
+def score_checkpoint(
+    checkpoint: Path, configs: list[str], work: Path, metric: str, mirror: bool, search: tuple[str, ...] = ()
+) -> dict:
     """{step, metric, recall@1_5m, per_config} of one checkpoint, evaluated where needed."""
     step_dir = work / checkpoint.stem
     model = exported(checkpoint, step_dir / "model")
     per_config = {}
     for config in configs:
-        name = Path(config).stem + ("_mirror" if mirror else "")
-        folder = evaluated(model, config, step_dir / name, model_only(mirror))
+        name = Path(config).stem + search_suffix(mirror, search)
+        folder = evaluated(model, config, step_dir / name, model_only(mirror, search))
         per_config[name] = set_means(folder, (metric, "recall@1_5m"))
     row = {"step": checkpoint.stem, "model": str(model)}
     for m in (metric, "recall@1_5m"):
@@ -81,7 +91,17 @@ def main() -> int:
     parser.add_argument("--work", help="folder for exports and evaluations (default runs/ckpt_select/<run>)")
     parser.add_argument("--metric", default="best_n_5m_pct", help="lower is better (default best_n_5m_pct)")
     parser.add_argument("--mirror", action="store_true", help="search with the test-time mirror")
+    parser.add_argument(
+        "--search",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="eval-config overrides of the search, e.g. sun_align_rotation=exact",
+    )
     args = parser.parse_args()
+    for item in args.search:
+        if "=" not in item or any(c in item for c in "\"'/ "):
+            raise InputError(f"--search {item!r}: give key=value, e.g. sun_align_rotation=exact")
     for config in args.config:
         refuse_held_out(config)
     run = Path(args.run)
@@ -89,7 +109,8 @@ def main() -> int:
     if not checkpoints:
         raise InputError(f"{run} holds no step_*.pt checkpoints (train with train.keep_every set)")
     work = Path(args.work) if args.work else Path("runs") / "ckpt_select" / run.name
-    rows = [score_checkpoint(c, args.config, work, args.metric, args.mirror) for c in checkpoints]
+    search = tuple(args.search)
+    rows = [score_checkpoint(c, args.config, work, args.metric, args.mirror, search) for c in checkpoints]
     chosen = min(rows, key=lambda r: r[args.metric])
     print(table(rows, args.metric))
     selection = {
@@ -97,6 +118,7 @@ def main() -> int:
         "configs": args.config,
         "metric": args.metric,
         "mirror": args.mirror,
+        "search": list(search),
         "rows": rows,
         "chosen": chosen["step"],
         "model": chosen["model"],

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -23,6 +24,12 @@ import torch.nn.functional as F
 
 from planet_nn.config import to_dict
 from planet_nn.models.checkpoint import save_checkpoint
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # One worker a core (README: pytest -n 2): each worker and every process it starts keeps to
+    # one thread, since two threads each on two shared cores wait on each other.
+    os.environ["OMP_NUM_THREADS"] = "1"
+    torch.set_num_threads(1)
 
 
 def make_texture(n: int, seed: int, scales: tuple[int, ...] = (4, 16, 64)) -> np.ndarray:

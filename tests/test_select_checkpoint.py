@@ -97,3 +97,19 @@ def test_held_out_configs_and_empty_runs_are_refused(run_and_configs, tmp_path):
     (tmp_path / "empty").mkdir()
     empty = select(tmp_path / "empty", "--config", configs[0], "--work", tmp_path / "w")
     assert empty.returncode != 0 and "no step_*.pt" in empty.stderr
+
+
+def test_search_overrides_reach_every_evaluation_and_its_folder_name(run_and_configs):
+    run, configs, root = run_and_configs
+    work = root / "work_refined"
+    proc = select(run, "--config", configs[0], "--work", work, "--search", "refine_top=2")
+    assert proc.returncode == 0, proc.stderr
+    for step in ("step_000100", "step_000200"):
+        folder = work / step / f"{configs[0].stem}_refine_top-2"
+        res = json.loads((folder / "results.json").read_text())
+        assert res["config"]["base_overrides"].count("refine_top=2") == 1
+        member = json.loads((folder / "plain_val" / "plain" / "results.json").read_text())
+        assert member["config"]["refine_top"] == 2  # the search that ran, not only its name
+    assert json.loads((work / "selection.json").read_text())["search"] == ["refine_top=2"]
+    bad = select(run, "--config", configs[0], "--work", root / "w_bad", "--search", "refine_top")
+    assert bad.returncode != 0 and "key=value" in bad.stderr
