@@ -23,7 +23,8 @@ import math
 import sys
 from pathlib import Path
 
-from planet_nn.errors import InputError
+from planet_nn.config import parse_override
+from planet_nn.errors import ConfigError, InputError
 from planet_nn.model_selection import evaluated, model_only, refuse_held_out, run_cli
 
 
@@ -100,8 +101,12 @@ def main() -> int:
     )
     args = parser.parse_args()
     for item in args.search:
-        if "=" not in item or any(c in item for c in "\"'/ "):
-            raise InputError(f"--search {item!r}: give key=value, e.g. sun_align_rotation=exact")
+        try:
+            parse_override(item)  # the key=value shape of every planet-nn override
+        except ConfigError as e:
+            raise InputError(f"--search: {e}") from None
+        if any(c in item for c in "\"'/ "):
+            raise InputError(f"--search {item!r}: no quotes, slashes or spaces (it names a folder)")
     for config in args.config:
         refuse_held_out(config)
     run = Path(args.run)
