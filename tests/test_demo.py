@@ -14,6 +14,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 # the demo's default first
 SHIPPED_NAMES = (
+    "v0_tiny_finetune_anyheading",
     "v0_tiny_distil48_mirror",
     "v0_tiny",
     "v0_tiny_worlds",
@@ -69,6 +70,10 @@ def test_demo_localises_a_rover_with_the_shipped_model(default_demo):
     refine = {"chosen_by": "the model card", "top_k": 5, "divisions": 3, "fine_step_m": 5 / 3}
     assert result["refine"] == refine
     assert "sub-cell refinement: the top 5 cells" in proc.stdout
+    # and with the turned looks its card was measured with
+    looks = result["rotation_looks"]
+    assert looks["chosen_by"] == "the model card" and looks["angles_deg"] == [12.0] and looks["looks"] == 3
+    assert "rotation looks: each pair also turned +12, -12 deg, chosen by the model card" in proc.stdout
     assert all(max(abs(r["refined_x_m"] - r["x_m"]), abs(r["refined_y_m"] - r["y_m"])) <= 5 / 3 + 1e-6
                for r in result["top"])  # fmt: skip
     xy = np.array([[r["x_m"], r["y_m"]] for r in result["top"]])
