@@ -32,7 +32,7 @@ from planet_nn.errors import InputError
 REPO = Path(__file__).resolve().parents[1]
 # the shipped model chosen by the written rule on the selection families, never on held-out sets
 # (README "Where issue 10 stands")
-DEFAULT_MODEL = REPO / "models" / "v0_tiny_finetune_anyheading"
+DEFAULT_MODEL = REPO / "models" / "v0_tiny_finetune_anyheading16"
 DEFAULT_DATA_CONFIG = REPO / "configs" / "data" / "luna_tiny.yaml"
 
 

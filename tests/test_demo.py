@@ -14,6 +14,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 # the demo's default first
 SHIPPED_NAMES = (
+    "v0_tiny_finetune_anyheading16",
     "v0_tiny_finetune_anyheading",
     "v0_tiny_distil48_mirror",
     "v0_tiny",
